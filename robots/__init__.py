@@ -1,0 +1,1 @@
+"""URDF files shipped with stickslip (installed as the package ``stickslip.robots``)."""

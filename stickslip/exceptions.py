@@ -1,0 +1,74 @@
+"""One exception hierarchy for everything stickslip raises on purpose.
+
+Every error a user can cause derives from :class:`StickslipError`; where a builtin
+fits, the subclass also derives from it (``ValueError``, ``FileNotFoundError``,
+``LookupError``, ``ImportError``), so generic ``except`` clauses keep working.
+Messages name the offending key, file or value and, where there is a closed set of
+valid choices, list them.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+
+class StickslipError(Exception):
+    """Base class of all errors raised by stickslip."""
+
+
+class ScenarioError(StickslipError, ValueError):
+    """A scenario file or dictionary is malformed or holds an invalid value."""
+
+
+class ParameterError(StickslipError, ValueError):
+    """A model or controller parameter has the wrong shape, sign or value."""
+
+
+class UnknownNameError(StickslipError, LookupError):
+    """A name (robot, friction model, controller, key) is not one of the valid choices."""
+
+    def __init__(self, what: str, name: object, choices: Iterable[str]) -> None:
+        self.what, self.name, self.choices = what, name, sorted(choices)
+        super().__init__(unknown_message(what, name, self.choices))
+
+    def __str__(self) -> str:  # LookupError would quote the message otherwise
+        return str(self.args[0])
+
+
+class URDFError(StickslipError, ValueError):
+    """A URDF file exists but cannot be parsed or turned into a Pinocchio model."""
+
+
+class URDFNotFoundError(StickslipError, FileNotFoundError):
+    """A URDF file does not exist."""
+
+
+class SimulationError(StickslipError, RuntimeError):
+    """The simulation could not proceed (for example an inconsistent stick/slip mode)."""
+
+
+class DivergenceError(SimulationError):
+    """The state became non-finite or exceeded the sanity bound on velocity."""
+
+    def __init__(self, message: str, t: float) -> None:
+        super().__init__(message)
+        self.t = t
+
+
+class OptionalDependencyError(StickslipError, ImportError):
+    """An optional part was used without its extra installed."""
+
+    def __init__(self, package: str, extra: str, purpose: str) -> None:
+        super().__init__(
+            f"{purpose} needs the optional package '{package}': "
+            f'pip install "stickslip[{extra}]"'
+        )
+
+
+def unknown_message(what: str, name: object, choices: Iterable[str]) -> str:
+    """Message for an unknown name: the closest valid choice, then all of them."""
+    choices = sorted(choices)
+    close = difflib.get_close_matches(str(name), choices, n=1, cutoff=0.6)
+    hint = f" (did you mean '{close[0]}'?)" if close else ""
+    return f"unknown {what} {name!r}{hint}; valid: {', '.join(choices)}"

@@ -1,0 +1,103 @@
+"""The friction-model base class: slip magnitude and breakaway bound, per joint.
+
+Cai & Song's Eq. (1) splits joint friction into a slip part and a stick part,
+
+    tau_fric = -sgn(v) tau_slip(q, v) - (1 - |sgn(v)|) tau_stick(tau_appl),   (1)
+
+with ``|tau_stick| <= tau_max`` (Eq. 3). A model here answers the two questions that
+do not depend on how stick/slip is resolved: the slip magnitude ``tau_slip(q, v) >= 0``
+and the breakaway bound ``tau_max(q) >= 0``. Resolving which joints stick, and the
+holding torque they get, belongs to the simulator (``stickslip.simulation``).
+
+Every method works on arrays with any leading batch axes: ``q, v`` of shape ``(nv,)``
+or ``(B, nv)``; parameters are ``()``, ``(nv,)`` or ``(B, nv)`` and broadcast.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from types import SimpleNamespace
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..params import Param, check_joint_shape, resolve_params
+
+
+class Friction:
+    """Base class of per-joint friction models.
+
+    Subclasses declare ``name`` (the scenario's ``model =``) and ``params`` and implement
+    :meth:`tau_slip` and :meth:`tau_max`. Parameter values are validated and frozen
+    once, in the constructor; they are read-only arrays in ``self.p`` (``self.p.a``).
+
+    Class attributes:
+        smooth: the friction torque is a continuous function of ``v`` that vanishes at
+            ``v = 0`` (no stiction); the simulator then applies it as a plain force.
+        n_state: internal states per joint (LuGre's bristle deflection); 0 for static models.
+    """
+
+    name: ClassVar[str] = ""
+    params: ClassVar[tuple[Param, ...]] = ()
+    smooth: ClassVar[bool] = False
+    n_state: ClassVar[int] = 0
+    symmetric: ClassVar[bool] = True
+
+    def __init__(self, **values: Any) -> None:
+        self.values = resolve_params(f"friction '{self.name}'", self.params, values)
+        self.p = SimpleNamespace(**self.values)
+        self.validate()
+
+    def validate(self) -> None:
+        """Cross-parameter checks (e.g. slip never negative); override to add some."""
+
+    def bind(self, nv: int, joint_names: Sequence[str]) -> None:
+        """Check per-joint parameter lengths against a robot with ``nv`` joints."""
+        check_joint_shape(f"friction '{self.name}'", self.values, self.params, nv, joint_names)
+
+    # ------------------------------------------------------------------ model
+    def tau_slip(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Slip friction magnitude [N·m] (>= 0), shape of ``v``."""
+        raise NotImplementedError
+
+    def tau_max(self, q: np.ndarray) -> np.ndarray:
+        """Breakaway (maximum static) torque [N·m] (>= 0), shape of ``q``."""
+        raise NotImplementedError
+
+    def slip_torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Friction torque while slipping, ``-sgn(v) tau_slip(q, v)`` (Eq. 1, slip part)."""
+        return -np.sign(v) * self.tau_slip(q, v)
+
+    def __repr__(self) -> str:
+        shown = ", ".join(f"{k}={_short(v)}" for k, v in self.values.items() if v is not None)
+        return f"{type(self).__name__}({shown})"
+
+
+class StatefulFriction(Friction):
+    """A dynamic friction model with internal state ``z`` (one value per joint).
+
+    The friction torque is ``torque(q, v, z)`` and the state obeys
+    ``dz/dt = state_derivative(q, v, z)``; the simulator integrates ``z`` with the
+    plant instead of resolving stick/slip.
+    """
+
+    n_state: ClassVar[int] = 1
+
+    def initial_state(self, nv: int) -> np.ndarray:
+        return np.zeros(nv)
+
+    def torque(self, q: np.ndarray, v: np.ndarray, z: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def state_derivative(self, q: np.ndarray, v: np.ndarray, z: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def step_state(self, q: np.ndarray, v: np.ndarray, z: np.ndarray, dt: float) -> np.ndarray:
+        """Advance ``z`` over ``dt`` at frozen ``(q, v)``; explicit Euler by default."""
+        return z + dt * self.state_derivative(q, v, z)
+
+
+def _short(value: Any) -> str:
+    if isinstance(value, np.ndarray):
+        return repr(value.tolist()) if value.size <= 8 else f"array{value.shape}"
+    return repr(value)

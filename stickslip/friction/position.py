@@ -1,0 +1,88 @@
+"""Position-dependent models: Table I and Eqs. (47)-(48) (Case 2) of Cai & Song."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..exceptions import ParameterError
+from ..params import Param
+from .friction import Friction
+
+
+class PositionDependent(Friction):
+    """Position-dependent model (Table I): ``tau_slip = a + b sin(c q + theta)``, a > b.
+
+    The breakaway torque is ``tau_max`` if given, else the slip level at the same
+    position (stiction equal to the local Coulomb level).
+    """
+
+    name = "position_dependent"
+    params = (
+        Param("a", doc="mean Coulomb torque [N·m]"),
+        Param("b", doc="amplitude of the position ripple [N·m], < a"),
+        Param("c", doc="spatial frequency of the ripple [1/rad]"),
+        Param("theta", default=0.0, minimum=None, doc="phase of the ripple [rad]"),
+        Param("tau_max", default=None,
+              doc="breakaway torque [N·m]; defaults to a + b sin(c q + theta)"),
+    )
+
+    def validate(self) -> None:
+        if np.any(self.p.b > self.p.a):
+            raise ParameterError(
+                f"friction '{self.name}': 'b' ({self.p.b.tolist()}) must not exceed 'a' "
+                f"({self.p.a.tolist()}) (Table I requires a > b, so slip friction stays >= 0)"
+            )
+
+    def _ripple(self, q: np.ndarray) -> np.ndarray:
+        return self.p.a + self.p.b * np.sin(self.p.c * q + self.p.theta)
+
+    def tau_slip(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return np.broadcast_to(self._ripple(q), np.broadcast_shapes(np.shape(q), np.shape(v)))
+
+    def tau_max(self, q: np.ndarray) -> np.ndarray:
+        value = self.p.tau_max
+        if value is None:
+            return self._ripple(q)
+        return np.broadcast_to(value, np.shape(q)).astype(float)
+
+
+class CaiSongCase2(Friction):
+    """The friction of Case 2 (Section 5.2), Eqs. (47)-(48) with Table IV.
+
+        tau_max  = tau_m0 + a0 sin(b0 q + theta0)                              (47)
+        tau_slip = tau_b + tau_a (1 - exp(-|v| / qdot0)) + k_v |v|
+                   + a sin(b q + theta)                                        (48)
+
+    Eq. (48) is implemented as printed (friction rises from ``tau_b`` with speed).
+    """
+
+    name = "cai_song_case2"
+    params = (
+        Param("tau_m0", doc="mean breakaway torque [N·m]"),
+        Param("a0", doc="breakaway ripple amplitude [N·m], <= tau_m0"),
+        Param("b0", doc="breakaway ripple frequency [1/rad]"),
+        Param("theta0", default=0.0, minimum=None, doc="breakaway ripple phase [rad]"),
+        Param("tau_b", doc="slip torque at rest [N·m]"),
+        Param("tau_a", doc="rise of slip torque with speed [N·m]"),
+        Param("qdot0", minimum=0.0, strict=True, doc="velocity scale [rad/s], > 0"),
+        Param("k_v", doc="viscous coefficient [N·m·s/rad]"),
+        Param("a", doc="slip ripple amplitude [N·m], <= tau_b"),
+        Param("b", doc="slip ripple frequency [1/rad]"),
+        Param("theta", default=0.0, minimum=None, doc="slip ripple phase [rad]"),
+    )
+
+    def validate(self) -> None:
+        for amp, mean in (("a0", "tau_m0"), ("a", "tau_b")):
+            if np.any(self.values[amp] > self.values[mean]):
+                raise ParameterError(
+                    f"friction '{self.name}': '{amp}' ({self.values[amp].tolist()}) must not "
+                    f"exceed '{mean}' ({self.values[mean].tolist()}), or friction turns negative"
+                )
+
+    def tau_slip(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        speed = np.abs(v)
+        return (self.p.tau_b + self.p.tau_a * (1.0 - np.exp(-speed / self.p.qdot0))
+                + self.p.k_v * speed + self.p.a * np.sin(self.p.b * q + self.p.theta))
+
+    def tau_max(self, q: np.ndarray) -> np.ndarray:
+        return self.p.tau_m0 + self.p.a0 * np.sin(self.p.b0 * q + self.p.theta0)

@@ -1,0 +1,37 @@
+"""Run a scenario into a folder: ``trajectory.npz``, ``scenario.toml``, ``summary.json``.
+
+Files are written atomically and ``summary.json`` last, so its presence means the
+folder is complete. A run that stopped early still writes its partial trajectory and
+a summary with ``success = false``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+from .io import write_json, write_text
+from .scenario import Scenario
+from .summary import summarize
+from .trajectory import Trajectory
+
+
+def run_to_dir(scenario: Scenario, out_dir: str | os.PathLike,
+               observers: Sequence = ()) -> tuple[Trajectory, dict]:
+    """Simulate ``scenario`` and write its outputs to ``out_dir``; return both."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    traj = scenario.run(observers=observers)
+    traj.save(out / "trajectory.npz")
+    write_text(out / "scenario.toml", scenario.to_toml())
+    summary = summarize(traj)
+    source = scenario.robot.source
+    summary["robot"] = {
+        "name": scenario.robot.name,
+        "urdf": str(source.urdf) if source else None,
+        "package_dirs": [str(p) for p in source.package_dirs] if source else [],
+    }
+    summary["scenario"] = str(Path(scenario.source).resolve()) if scenario.source else None
+    write_json(out / "summary.json", summary)
+    return traj, summary

@@ -1,0 +1,262 @@
+"""Scenario files: a whole experiment as data (TOML), validated before anything runs.
+
+    [robot]       urdf = "arm.urdf" | name = "ur5";  gravity = [0, 0, -9.81]
+    [friction]    model = "coulomb_viscous";  a = 0.5;  b = [0.1, 0.2]; ...
+    [controller]  type = "pd_gravity";  kp = 40;  kv = 30;  nominal_masses = [...]
+    [reference]   type = "setpoint";  q = [0, 0]
+    [initial]     q = [1.0, 0.65];  v = [0, 0]
+    [simulation]  duration = 5;  method = "event";  dt = 1e-3; ...
+
+Every table and key is checked: unknown ones are errors that name the closest valid
+choice, per-joint lists must have the robot's ``nv`` values, numbers must be finite.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from .controllers import CONTROLLERS, Controller, make_controller
+from .exceptions import ScenarioError, StickslipError, UnknownNameError
+from .friction import FRICTION_MODELS, Friction, make_friction
+from .params import joint_vector
+from .reference import REFERENCES, Reference
+from .robot import Robot
+from .simulation import ClosedLoop, SimulationOptions, simulate
+from .trajectory import Trajectory
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+TOP_LEVEL_KEYS = {"title": str, "description": str}
+FIXED_TABLES = {
+    "robot": ("urdf", "name", "gravity"),
+    "initial": ("q", "v"),
+    "simulation": tuple(f.name for f in fields(SimulationOptions)),
+}
+TABLES = ("robot", "friction", "controller", "reference", "initial", "simulation")
+CONTROLLER_MODEL_KEYS = ("nominal_robot", "nominal_masses")
+
+
+@dataclass
+class Scenario:
+    """A validated experiment, ready to run.
+
+    Attributes:
+        data: the scenario's tables as given (plain Python values).
+        robot, friction, controller, reference: the built objects (bound to the robot).
+        q0, v0: initial state, shape (nv,).
+        options: simulation options.
+        source: the file it was read from, if any (relative paths are taken from its folder).
+        text: the file's text, while the scenario is unchanged from it.
+    """
+
+    data: dict
+    robot: Robot
+    friction: Friction
+    controller: Controller
+    reference: Reference
+    q0: Any
+    v0: Any
+    options: SimulationOptions
+    source: Path | None = None
+    text: str | None = None
+
+    # ------------------------------------------------------------ loading
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike) -> Scenario:
+        """Read and validate a scenario file."""
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise ScenarioError(f"scenario file not found: {path}") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ScenarioError(f"{path}: cannot read: {exc}") from None
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"{path}: malformed TOML: {exc}") from None
+        scenario = cls.from_dict(data, base_dir=path.resolve().parent, source=path)
+        scenario.text = text
+        return scenario
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], base_dir: str | os.PathLike | None = None,
+                  source: Path | None = None) -> Scenario:
+        """Validate and build a scenario from its tables (``base_dir`` anchors relative paths)."""
+        where = str(source) if source is not None else "scenario"
+        data = copy.deepcopy(dict(data))
+        base = Path(base_dir) if base_dir is not None else Path.cwd()
+        _check_layout(data, where)
+        section = "robot"
+        try:
+            robot = _build_robot(data.get("robot", {}), base, where)
+            section = "friction"
+            friction = _build_friction(data.get("friction", {}), robot)
+            section = "controller"
+            controller = _build_controller(data.get("controller", {}), robot, base)
+            section = "reference"
+            reference = _build_reference(data.get("reference", {}), robot)
+            section = "initial"
+            init = data.get("initial", {})
+            q0 = joint_vector("initial", "q", init.get("q", 0.0), robot.nv, robot.joint_names)
+            v0 = joint_vector("initial", "v", init.get("v", 0.0), robot.nv, robot.joint_names)
+            section = "simulation"
+            options = SimulationOptions(**data.get("simulation", {}))
+        except StickslipError as exc:
+            raise _with_context(exc, f"{where}: [{section}]") from None
+        except TypeError as exc:  # e.g. a table where a number was expected
+            raise ScenarioError(f"{where}: [{section}]: {exc}") from None
+        return cls(data, robot, friction, controller, reference, q0, v0, options, source)
+
+    # ------------------------------------------------------------ running
+    @property
+    def loop(self) -> ClosedLoop:
+        return ClosedLoop(self.robot, self.friction, self.controller, self.reference)
+
+    def run(self, observers: Sequence = (), **overrides: Any) -> Trajectory:
+        """Simulate; keyword arguments override ``[simulation]`` options (``method="timestep"``)."""
+        options = self.options.with_(**overrides) if overrides else self.options
+        return simulate(self.loop, self.q0, self.v0, options, observers)
+
+    def with_values(self, changes: Mapping[str, Any]) -> Scenario:
+        """A new scenario with dotted keys replaced, e.g. ``{"controller.alpha": 1e4}``."""
+        data = copy.deepcopy(self.data)
+        for dotted, value in changes.items():
+            table, _, key = dotted.partition(".")
+            if not key:
+                raise ScenarioError(f"override '{dotted}': use table.key, e.g. controller.kp")
+            if table not in TABLES:
+                raise UnknownNameError("scenario table", table, TABLES)
+            data.setdefault(table, {})[key] = value
+        base = self.source.resolve().parent if self.source else None
+        return Scenario.from_dict(data, base_dir=base, source=self.source)
+
+    def to_toml(self) -> str:
+        """The scenario as TOML: the original file's text if unchanged, else its tables."""
+        return self.text if self.text is not None else dumps_toml(self.data)
+
+
+# ---------------------------------------------------------------- builders
+def _check_layout(data: dict, where: str) -> None:
+    for key, value in data.items():
+        if key in TOP_LEVEL_KEYS:
+            if not isinstance(value, TOP_LEVEL_KEYS[key]):
+                raise ScenarioError(f"{where}: '{key}' must be a string")
+            continue
+        if key not in TABLES:
+            raise _with_context(UnknownNameError("table", f"[{key}]" if isinstance(value, dict)
+                                                 else key, [f"[{t}]" for t in TABLES]
+                                                 + list(TOP_LEVEL_KEYS)), where)
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where}: '{key}' must be a table [{key}], got {value!r}")
+    for table, keys in FIXED_TABLES.items():
+        for key in data.get(table, {}):
+            if key not in keys:
+                raise _with_context(UnknownNameError(f"key in [{table}]", key, keys), where)
+
+
+def _build_robot(table: dict, base: Path, where: str) -> Robot:
+    if ("urdf" in table) == ("name" in table):
+        raise ScenarioError("give exactly one of 'urdf' (a path) or 'name' (a robots/ stem or "
+                            "example-robot-data name)")
+    spec = table.get("urdf", table.get("name"))
+    if not isinstance(spec, str):
+        raise ScenarioError(f"'urdf'/'name' must be a string, got {spec!r}")
+    return Robot.load(spec, gravity=table.get("gravity"), base_dir=base)
+
+
+def _build_friction(table: dict, robot: Robot) -> Friction:
+    params = dict(table)
+    model = params.pop("model", "none")
+    if not isinstance(model, str):
+        raise ScenarioError(f"'model' must be a string, got {model!r}")
+    if model not in FRICTION_MODELS:
+        raise UnknownNameError("friction model", model, FRICTION_MODELS)
+    return make_friction(model, robot, **params)
+
+
+def _build_controller(table: dict, robot: Robot, base: Path) -> Controller:
+    params = dict(table)
+    kind = params.pop("type", "pd_gravity")
+    if not isinstance(kind, str):
+        raise ScenarioError(f"'type' must be a string, got {kind!r}")
+    if kind not in CONTROLLERS:
+        raise UnknownNameError("controller type", kind, CONTROLLERS)
+    model_keys = {k: params.pop(k) for k in CONTROLLER_MODEL_KEYS if k in params}
+    controller = make_controller(kind, **params)
+    controller.bind(robot, model=nominal_model(robot, model_keys, base))
+    return controller
+
+
+def nominal_model(robot: Robot, keys: Mapping[str, Any], base: Path | None = None) -> Robot | None:
+    """The controller's model: another URDF (``nominal_robot``) and/or other joint masses."""
+    if not keys:
+        return None
+    model = robot
+    if "nominal_robot" in keys:
+        spec = keys["nominal_robot"]
+        if not isinstance(spec, str):
+            raise ScenarioError(f"'nominal_robot' must be a string, got {spec!r}")
+        model = Robot.load(spec, gravity=robot.gravity, base_dir=base)
+        if model.nv != robot.nv:
+            raise ScenarioError(f"'nominal_robot' {spec!r} has nv = {model.nv}, the plant has "
+                                f"nv = {robot.nv}")
+    if "nominal_masses" in keys:
+        masses = joint_vector("controller", "nominal_masses", keys["nominal_masses"], robot.nv,
+                              robot.joint_names)
+        model = model.with_joint_masses(masses)
+    return model
+
+
+def _build_reference(table: dict, robot: Robot) -> Reference:
+    params = dict(table)
+    kind = params.pop("type", "setpoint")
+    cls = REFERENCES.get(kind) if isinstance(kind, str) else None
+    if cls is None:
+        raise UnknownNameError("reference type", kind, REFERENCES)
+    return cls(robot.nv, robot.joint_names, **params)
+
+
+def _with_context(exc: StickslipError, where: str) -> StickslipError:
+    exc.args = (f"{where}: {exc}",) + exc.args[1:]
+    return exc
+
+
+# -------------------------------------------------------------- TOML output
+def dumps_toml(data: Mapping[str, Any]) -> str:
+    """Minimal TOML writer for scenario data (scalars, strings, lists, one level of tables)."""
+    lines = [f"{k} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for table, values in data.items():
+        if isinstance(values, dict):
+            lines += ["", f"[{table}]"]
+            lines += [f"{k} = {_toml_value(v)}" for k, v in values.items()]
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + "}"
+    if hasattr(value, "tolist"):
+        return _toml_value(value.tolist())
+    if isinstance(value, float):
+        if value != value:
+            return "nan"
+        if value in (float("inf"), float("-inf")):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    return str(value)

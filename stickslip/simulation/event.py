@@ -1,0 +1,282 @@
+"""The ``event`` method: variable-step integration that stops exactly at stick/slip events.
+
+Between events the stick/slip mode is fixed: stuck joints keep ``qdd = 0`` with the
+coupled holding torque of :func:`~stickslip.simulation.stiction.held_dynamics`, the
+others slide with ``-sgn(v) tau_slip``. A scipy ODE solver, stepped one step at a
+time, with the events located by root finding on each step's dense output, finds to
+the integrator's precision each moving joint's zero-velocity crossing and each stuck
+joint's breakaway (``|hold| = tau_max``); there the mode is recomputed
+(:func:`~stickslip.simulation.stiction.resolve_stuck_set`) and integration restarts.
+The controller is evaluated continuously (an analog controller) unless
+``control_dt`` asks for a zero-order hold.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
+from scipy.optimize import brentq
+
+from ..exceptions import DivergenceError, SimulationError
+from ..reference import RefSample
+from .closed_loop import ClosedLoop
+from .options import SimulationOptions
+from .recorder import Recorder
+from .stiction import Mode, held_dynamics, resolve_stuck_set
+
+_ZENO_LIMIT = 200  # events in a row without time advancing
+_HOLD_RTOL = 1e-10  # relative tolerance on the breakaway bound
+
+
+@dataclass
+class _Eval:
+    tau: np.ndarray
+    ref: RefSample
+    a: np.ndarray
+    f: np.ndarray
+    xdot: np.ndarray
+
+
+class EventSimulator:
+    """Integrates a :class:`ClosedLoop` with exact stick/slip events."""
+
+    def __init__(self, loop: ClosedLoop, options: SimulationOptions, recorder: Recorder) -> None:
+        self.loop, self.opts, self.rec = loop, options, recorder
+        nv = loop.nv
+        self.nv = nv
+        self.slices = (slice(0, nv), slice(nv, 2 * nv), slice(2 * nv, 2 * nv + loop.nz),
+                       slice(2 * nv + loop.nz, 2 * nv + loop.nz + loop.nc))
+        self._memo: tuple[float, bytes, int, _Eval] | None = None
+        self.held_control: tuple[np.ndarray, RefSample] | None = None
+        self.mode_id = 0
+        self.stats = {"steps": 0, "rhs_evaluations": 0, "segments": 0, "event_stops": 0}
+        self.integrator = options.integrator
+
+    # ------------------------------------------------------------- evaluation
+    def split(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
+        return tuple(x[s] for s in self.slices)
+
+    def evaluate(self, t: float, x: np.ndarray, mode: Mode) -> _Eval:
+        key = x.tobytes()
+        if self._memo is not None and self._memo[:3] == (t, key, self.mode_id):
+            return self._memo[3]
+        loop = self.loop
+        q, v, z, xc = self.split(x)
+        terms = loop.robot.terms(q, v)
+        if self.held_control is None:
+            tau, ref = loop.control(t, q, v, terms, xc)
+        else:
+            tau, ref = self.held_control
+        if loop.stateful:
+            f = loop.friction.torque(q, v, z)  # type: ignore[attr-defined]
+            zdot = loop.friction.state_derivative(q, v, z)  # type: ignore[attr-defined]
+            a = loop.robot.aba(q, v, tau + f)
+        elif not loop.set_valued:
+            f, zdot = loop.friction.slip_torque(q, v), z
+            a = loop.robot.aba(q, v, tau + f)
+        else:
+            zdot = z
+            f = np.where(mode.stuck, 0.0, -mode.direction * loop.friction.tau_slip(q, v))
+            if mode.stuck.any():
+                a, hold = held_dynamics(terms.M, tau - terms.nle + f, mode.stuck)
+                f = np.where(mode.stuck, hold, f)
+            else:
+                a = loop.robot.aba(q, v, tau + f)
+        xdot = np.concatenate([np.where(mode.stuck, 0.0, v), a, zdot,
+                               loop.controller_rate(t, q, v, ref, xc)])
+        if not np.all(np.isfinite(xdot)):
+            raise DivergenceError(f"non-finite state derivative at t = {t:.6g} s", t)
+        result = _Eval(tau, ref, a, f, xdot)
+        self._memo = (t, key, self.mode_id, result)
+        return result
+
+    # ----------------------------------------------------------------- modes
+    def resolve(self, t: float, x: np.ndarray, mode: Mode,
+                release: np.ndarray | None = None) -> Mode:
+        """Recompute the stuck set at ``t`` for joints at rest (``mode.stuck``)."""
+        loop = self.loop
+        q, v, _, xc = self.split(x)
+        terms = loop.robot.terms(q, v)
+        tau, _ = self.held_control if self.held_control is not None else loop.control(
+            t, q, v, terms, xc)
+        f = np.where(mode.stuck, 0.0, -mode.direction * loop.friction.tau_slip(q, v))
+        zero = np.zeros(self.nv)
+        new = resolve_stuck_set(terms.M, tau - terms.nle + f, loop.friction.tau_slip(q, zero),
+                                loop.friction.tau_max(q), mode, release, rtol=_HOLD_RTOL)
+        self.mode_id += 1
+        return new
+
+    def event_functions(self, mode: Mode) -> list:
+        loop, nv, opts = self.loop, self.nv, self.opts
+        events = []
+
+        def too_fast(t, x):
+            return opts.max_velocity - np.max(np.abs(x[nv:2 * nv]))
+
+        events.append(_terminal(too_fast))
+        if not loop.set_valued:
+            return events
+        for i in range(nv):
+            if mode.stuck[i]:
+                def breakaway(t, x, i=i):
+                    bound = loop.friction.tau_max(x[:nv])[i]
+                    hold = self.evaluate(t, x, mode).f[i]
+                    # the same tolerance as resolve_stuck_set, so g >= 0 after a resolve
+                    return float(bound + _HOLD_RTOL * (1.0 + bound) - abs(hold))
+                events.append(_terminal(breakaway, kind=("slip", i)))
+            else:
+                d = float(mode.direction[i])
+                # Offset by atol: a joint just released from rest starts at v = 0, and
+                # integration noise of that size must not count as a reversal.
+                band = opts.atol
+
+                def stops(t, x, i=i, d=d, band=band):
+                    return float(x[nv + i] * d + band)
+                events.append(_terminal(stops, kind=("stop", i)))
+        return events
+
+    # ------------------------------------------------------------------- run
+    def record(self, t: float, x: np.ndarray, mode: Mode) -> None:
+        q, v, _, _ = self.split(x)
+        ev = self.evaluate(t, x, mode)
+        ref = self.loop.reference.sample(t)
+        self.rec.sample(t, q, v, ev.tau, ev.f, mode.stuck.copy(), ref.q, ref.v)
+
+    def run(self, q0: np.ndarray, v0: np.ndarray) -> tuple[bool, str]:
+        loop, opts, nv = self.loop, self.opts, self.nv
+        z0, xc0 = loop.initial_extra()
+        x = np.concatenate([q0, v0, z0, xc0]).astype(float)
+        T = opts.duration
+        n_samples = max(1, round(T / opts.sample_dt))
+        self.sample_times = np.linspace(0.0, n_samples * opts.sample_dt, n_samples + 1)
+        self.sample_times = self.sample_times[self.sample_times <= T * (1 + 1e-12)]
+        self.k_sample = 1
+        sampled = opts.control_dt is not None
+        control_times = list(np.arange(1, math.ceil(T / opts.control_dt - 1e-9) + 1)
+                             * opts.control_dt) if sampled else []
+        t = 0.0
+        mode = Mode(np.zeros(nv, bool), np.sign(v0).astype(float))
+        try:
+            if sampled:
+                self.hold_control(t, x)
+            if loop.set_valued and np.any(v0 == 0):
+                mode = self.resolve(t, x, Mode(v0 == 0, np.sign(v0).astype(float)))
+            self.record(t, x, mode)
+            zeno = 0
+            while t < T:
+                t_bound = min([T] + [c for c in control_times if c > t + 1e-15])
+                t_new, x, fired = self.integrate(t, x, mode, t_bound)
+                zeno = zeno + 1 if fired and t_new <= t + 1e-12 else 0
+                if zeno > _ZENO_LIMIT:
+                    raise SimulationError(f"stick/slip events do not advance time at t = {t:.9g} s "
+                                          "(a Zeno or inconsistent stick/slip mode)")
+                t = t_new
+                if fired:
+                    mode = self.handle_events(t, x, mode, fired)
+                if sampled and control_times and t >= control_times[0] - 1e-15:
+                    while control_times and t >= control_times[0] - 1e-15:
+                        control_times.pop(0)
+                    self.hold_control(t, x)
+        except DivergenceError as exc:
+            return False, str(exc)
+        return True, ""
+
+    def integrate(self, t0: float, x0: np.ndarray, mode: Mode,
+                  t_bound: float) -> tuple[float, np.ndarray, list]:
+        """Step the ODE of one mode until ``t_bound`` or the first event; record samples.
+
+        Returns the time and state reached and the events that fired there.
+        """
+        opts = self.opts
+        events = self.event_functions(mode)
+        solver = _SOLVERS[self.integrator](
+            lambda s, y: self.evaluate(s, y, mode).xdot, t0, x0, t_bound,
+            rtol=opts.rtol, atol=opts.atol, max_step=opts.max_step)
+        self.stats["segments"] += 1
+        g_old = np.array([g(t0, x0) for g in events])
+        while solver.status == "running":
+            t_old = solver.t
+            message = solver.step()
+            if solver.status == "failed":
+                raise SimulationError(f"integrator {self.integrator} failed at "
+                                      f"t = {solver.t:.6g} s: {message}")
+            self.stats["steps"] += 1
+            t_new, x_new = solver.t, solver.y
+            g_new = np.array([g(t_new, x_new) for g in events])
+            crossing = (g_old >= 0.0) & (g_new < 0.0)
+            dense = solver.dense_output()
+            if crossing.any():
+                roots = {k: _root(events[k], dense, t_old, t_new) for k in
+                         np.flatnonzero(crossing)}
+                t_ev = min(roots.values())
+                x_ev = dense(t_ev)
+                self.record_until(t_ev, dense, mode)
+                fired = [events[k].kind for k, r in roots.items() if r <= t_ev + 1e-14]
+                self.stats["rhs_evaluations"] += solver.nfev
+                return t_ev, x_ev, fired
+            self.record_until(t_new, dense, mode)
+            g_old = g_new
+        self.stats["rhs_evaluations"] += solver.nfev
+        return solver.t, solver.y.copy(), []
+
+    def record_until(self, t_end: float, dense, mode: Mode) -> None:
+        times = self.sample_times
+        while self.k_sample < len(times) and times[self.k_sample] <= t_end:
+            ts = float(times[self.k_sample])
+            self.record(ts, dense(ts), mode)
+            self.k_sample += 1
+
+    def hold_control(self, t: float, x: np.ndarray) -> None:
+        q, v, _, xc = self.split(x)
+        self.held_control = None
+        self.held_control = self.loop.control(t, q, v, self.loop.robot.terms(q, v), xc)
+        self.mode_id += 1  # cached evaluations used the previous sample
+
+    def handle_events(self, t: float, x: np.ndarray, mode: Mode, fired: list) -> Mode:
+        nv = self.nv
+        if ("diverged", -1) in fired:
+            v = x[nv:2 * nv]
+            raise DivergenceError(
+                f"joint velocity {np.max(np.abs(v)):.3g} exceeds max_velocity = "
+                f"{self.opts.max_velocity:g} at t = {t:.6g} s", t)
+        candidates = mode.stuck.copy()
+        release = np.zeros(nv, bool)
+        stopped = np.zeros(nv, bool)
+        for kind, i in fired:
+            if kind == "stop":
+                x[nv + i] = 0.0
+                candidates[i] = stopped[i] = True
+            elif kind == "slip":
+                release[i] = True
+        new = self.resolve(t, x, Mode(candidates, mode.direction.copy()), release)
+        for i in range(nv):
+            if stopped[i]:
+                self.rec.event(t, i, "stick" if new.stuck[i] else "reverse")
+            elif mode.stuck[i] and not new.stuck[i]:
+                self.rec.event(t, i, "slip")
+        self.stats["event_stops"] += 1
+        return new
+
+
+def _terminal(fn, kind=("diverged", -1)):
+    """Mark an event function: it fires when it goes from >= 0 to < 0."""
+    fn.kind = kind
+    return fn
+
+
+def _root(event, dense, t_old: float, t_new: float) -> float:
+    """Where ``event`` crosses zero within one step, on the step's dense output."""
+    g_a = event(t_old, dense(t_old))
+    g_b = event(t_new, dense(t_new))
+    if g_a < 0.0:  # the interpolant starts past zero: the event is at the step's start
+        return t_old
+    if g_b >= 0.0:
+        return t_new
+    return float(brentq(lambda s: event(s, dense(s)), t_old, t_new, xtol=1e-15, rtol=1e-15))
+
+
+_SOLVERS = {"RK45": RK45, "RK23": RK23, "DOP853": DOP853, "LSODA": LSODA, "Radau": Radau,
+            "BDF": BDF}

@@ -1,0 +1,89 @@
+"""The ``karnopp`` method: the paper's own scheme, for faithful reproduction.
+
+Fixed-step classical RK4 on the plant of Eq. (4) with the friction of Eqs. (1)-(3)
+and (5): outside Karnopp's zero-velocity band ``|v_i| > DV`` (Eq. 2) a joint slides
+with ``-sgn(v_i) tau_slip``; inside it, the joint's stiction cancels its own applied
+torque up to ``tau_max`` (Eq. 3), joint by joint,
+
+    tau_stick_i = tau_appl_i             if |tau_appl_i| < tau_max_i
+                  tau_max_i sgn(tau_appl_i)  otherwise,     tau_fric_i = -tau_stick_i,
+
+where ``tau_appl = tau - C(q, v) v - G(q)`` is every non-friction torque on the
+joint. Inertial coupling from other joints is ignored, as in the paper, so a joint
+"stuck" in the band can still drift. The controller is evaluated at every RK stage
+(continuous control inside the integrator, as in the paper's simulation software).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .closed_loop import ClosedLoop
+from .options import SimulationOptions
+from .recorder import Recorder
+
+
+class KarnoppSimulator:
+    """Fixed-step RK4 with Karnopp's zero-velocity band and the per-joint stiction rule."""
+
+    def __init__(self, loop: ClosedLoop, options: SimulationOptions, recorder: Recorder) -> None:
+        self.loop, self.opts, self.rec = loop, options, recorder
+        self.stats = {"steps": 0, "rhs_evaluations": 0, "events": 0}
+        nv = loop.nv
+        self.slices = (slice(0, nv), slice(nv, 2 * nv), slice(2 * nv, 2 * nv + loop.nz),
+                       slice(2 * nv + loop.nz, 2 * nv + loop.nz + loop.nc))
+
+    def evaluate(self, t: float, x: np.ndarray):
+        """State derivative, torque, friction, band mask and reference at ``(t, x)``."""
+        loop = self.loop
+        q, v, z, xc = (x[s] for s in self.slices)
+        terms = loop.robot.terms(q, v)
+        tau, ref = loop.control(t, q, v, terms, xc)
+        zdot = z
+        band = np.abs(v) <= self.opts.zero_velocity_band
+        if loop.stateful:
+            f = loop.friction.torque(q, v, z)  # type: ignore[attr-defined]
+            zdot = loop.friction.state_derivative(q, v, z)  # type: ignore[attr-defined]
+        elif not loop.set_valued:
+            f = loop.friction.slip_torque(q, v)
+        else:
+            bound = loop.friction.tau_max(q)
+            stick = -np.clip(tau - terms.nle, -bound, bound)  # Eq. (3)
+            f = np.where(band, stick, -np.sign(v) * loop.friction.tau_slip(q, v))  # Eq. (5)
+        a = loop.robot.aba(q, v, tau + f)
+        self.stats["rhs_evaluations"] += 1
+        xdot = np.concatenate([v, a, zdot, loop.controller_rate(t, q, v, ref, xc)])
+        return xdot, tau, f, band, ref
+
+    def run(self, q0: np.ndarray, v0: np.ndarray) -> tuple[bool, str]:
+        loop, opts, nv = self.loop, self.opts, self.loop.nv
+        dt = opts.dt
+        n_steps = max(1, round(opts.duration / dt))
+        z0, xc0 = loop.initial_extra()
+        x = np.concatenate([q0, v0, z0, xc0]).astype(float)
+        stuck_prev = None
+        for k in range(n_steps + 1):
+            t = k * dt
+            k1, tau, f, band, ref = self.evaluate(t, x)
+            stuck = band if loop.set_valued else np.abs(x[nv:2 * nv]) <= opts.zero_velocity_band
+            if stuck_prev is not None:
+                for i in np.flatnonzero(stuck != stuck_prev):
+                    self.rec.event(t, i, "stick" if stuck[i] else "slip")
+                    self.stats["events"] += 1
+            stuck_prev = stuck
+            if k % opts.record_every == 0 or k == n_steps:
+                self.rec.sample(t, x[:nv], x[nv:2 * nv], tau, f, stuck, ref.q, ref.v)
+            if k == n_steps:
+                break
+            k2 = self.evaluate(t + dt / 2, x + dt / 2 * k1)[0]
+            k3 = self.evaluate(t + dt / 2, x + dt / 2 * k2)[0]
+            k4 = self.evaluate(t + dt, x + dt * k3)[0]
+            x_next = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            v_next = x_next[nv:2 * nv]
+            if not (np.all(np.isfinite(x_next)) and np.max(np.abs(v_next)) <= opts.max_velocity):
+                return False, (f"diverged at t = {t + dt:.6g} s: joint velocity "
+                               f"{np.max(np.abs(v_next)):.3g} exceeds max_velocity = "
+                               f"{opts.max_velocity:g} or is not finite")
+            x = x_next
+            self.stats["steps"] += 1
+        return True, ""

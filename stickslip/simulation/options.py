@@ -1,0 +1,81 @@
+"""How to simulate: method, step sizes, tolerances, sampling, sanity bounds."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+from ..exceptions import ParameterError, UnknownNameError
+
+METHODS = ("event", "timestep", "karnopp")
+INTEGRATORS = ("RK45", "DOP853", "LSODA", "Radau", "BDF", "RK23")
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    """Options of :func:`stickslip.simulation.simulate` (the scenario's ``[simulation]``).
+
+    Attributes:
+        duration: simulated time [s].
+        method: ``"event"`` (exact stick/slip events, the reference), ``"timestep"``
+            (fixed-step velocity-level friction impulses) or ``"karnopp"`` (the paper's
+            RK4 with a zero-velocity band).
+        dt: fixed step [s] of ``timestep`` and ``karnopp`` (and the control period of
+            ``timestep``).
+        output_dt: sampling period of the recorded trajectory [s]; default ``dt`` for
+            the fixed-step methods, 1e-3 for ``event``. Rounded to a multiple of ``dt``.
+        zero_velocity_band: Karnopp's ``DV`` [rad/s] (Eq. 2), ``karnopp`` only.
+        integrator: scipy ``solve_ivp`` method of ``event``.
+        rtol, atol: its tolerances.
+        max_step: its largest step [s] (``inf`` for none).
+        control_dt: ``event`` only: sample the controller with this period (zero-order
+            hold, a digital controller) instead of evaluating it continuously.
+        max_velocity: a joint faster than this [rad/s or m/s] counts as diverged.
+    """
+
+    duration: float = 1.0
+    method: str = "event"
+    dt: float = 1e-3
+    output_dt: float | None = None
+    zero_velocity_band: float = 1e-7
+    integrator: str = "LSODA"
+    rtol: float = 1e-9
+    atol: float = 1e-11
+    max_step: float = math.inf
+    control_dt: float | None = None
+    max_velocity: float = 1e4
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise UnknownNameError("simulation method", self.method, METHODS)
+        if self.integrator not in INTEGRATORS:
+            raise UnknownNameError("integrator", self.integrator, INTEGRATORS)
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in ("method", "integrator") or value is None:
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(f"simulation: '{f.name}' must be a number, got {value!r}")
+            if math.isnan(value) or value <= 0 or (math.isinf(value) and f.name != "max_step"):
+                raise ParameterError(f"simulation: '{f.name}' must be a positive finite number, "
+                                     f"got {value!r}")
+        if self.method != "event" and self.dt > self.duration:
+            raise ParameterError(f"simulation: 'dt' ({self.dt:g} s) exceeds the duration "
+                                 f"({self.duration:g} s)")
+
+    @property
+    def sample_dt(self) -> float:
+        """The recording period actually used [s]."""
+        if self.method == "event":
+            return self.output_dt or 1e-3
+        every = max(1, round((self.output_dt or self.dt) / self.dt))
+        return every * self.dt
+
+    @property
+    def record_every(self) -> int:
+        """Fixed-step methods: record every this many steps."""
+        return max(1, round(self.sample_dt / self.dt))
+
+    def with_(self, **changes: Any) -> SimulationOptions:
+        return replace(self, **changes)

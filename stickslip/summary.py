@@ -1,0 +1,40 @@
+"""The numbers a run is judged by, as one JSON-ready dictionary (``summary.json``)."""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any
+
+import numpy as np
+
+from .trajectory import Trajectory
+
+
+def summarize(traj: Trajectory) -> dict[str, Any]:
+    """Final state and error, sticking, and how the run was computed.
+
+    Keys: ``success``, ``message``, ``failed_at`` (time of the last sample of a run that
+    stopped early, else None), ``method``, ``control``, ``joint_names``, ``duration``,
+    ``final_q``, ``final_v``, ``final_error`` (``q - q_ref`` at the end), ``stuck_at_end``,
+    ``stick_time`` (per joint: when it stuck for good, or None), ``events`` (counts by
+    kind), ``steps``, ``wall_time_s`` and the method's other counters.
+    """
+    last = -1
+    summary: dict[str, Any] = {
+        "success": traj.success,
+        "message": traj.message,
+        "failed_at": None if traj.success else float(traj.t[last]),
+        "method": traj.method,
+        "control": traj.control,
+        "joint_names": list(traj.joint_names),
+        "duration": float(traj.t[last] - traj.t[0]),
+        "final_q": traj.q[last].tolist(),
+        "final_v": traj.v[last].tolist(),
+        "final_error": traj.error[last].tolist(),
+        "max_abs_final_error": float(np.max(np.abs(traj.error[last]))),
+        "stuck_at_end": traj.stuck[last].tolist(),
+        "stick_time": traj.stick_times(),
+        "events": dict(Counter(e.kind for e in traj.events)),
+    }
+    summary.update({k: v for k, v in traj.stats.items()})
+    return summary

@@ -1,0 +1,198 @@
+"""Simulation methods against analytic answers and physical invariants."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from stickslip import ClosedLoop, Robot, SetPoint, SimulationOptions, Trajectory, simulate
+from stickslip.controllers import make_controller
+from stickslip.friction import make_friction
+
+
+def make_loop(robot_name, friction, controller="pd", q_ref=0.0, **gains):
+    robot = Robot.load(robot_name)
+    fr = make_friction(*friction, robot) if isinstance(friction, tuple) else \
+        make_friction(friction["model"], robot, **{k: v for k, v in friction.items()
+                                                   if k != "model"})
+    ctrl = make_controller(controller, **gains)
+    ctrl.bind(robot)
+    return ClosedLoop(robot, fr, ctrl, SetPoint(robot.nv, robot.joint_names, q=q_ref))
+
+
+def coulomb_oscillator(x0, k, F, m=1.0):
+    """Mass-spring with Coulomb friction F (stiction = Coulomb) released at rest from x0.
+
+    Each half-cycle lasts pi sqrt(m/k) and moves the extreme from x to -(x - 2F/k sgn x);
+    the mass stops at the first extreme with k |x| <= F.
+    """
+    x, half_cycles = x0, 0
+    while k * abs(x) > F:
+        x = -(x - 2 * F / k * np.sign(x))
+        half_cycles += 1
+    return x, half_cycles * np.pi * np.sqrt(m / k)
+
+
+SPRING = dict(x0=1.05, k=1.0, F=0.1)
+
+
+def spring_loop():
+    return make_loop("slider_1dof", {"model": "coulomb", "a": SPRING["F"]}, "pd",
+                     kp=SPRING["k"], kv=0.0)
+
+
+def test_coulomb_oscillator_analytic_answer():
+    x_end, t_end = coulomb_oscillator(**SPRING)
+    assert x_end == pytest.approx(-0.05) and t_end == pytest.approx(5 * np.pi)
+
+
+@pytest.mark.parametrize("integrator", ["LSODA", "RK45", "DOP853"])
+def test_event_method_matches_coulomb_oscillator(integrator):
+    x_end, t_end = coulomb_oscillator(**SPRING)
+    traj = simulate(spring_loop(), [SPRING["x0"]], [0.0],
+                    SimulationOptions(duration=20.0, integrator=integrator))
+    assert traj.success
+    assert abs(traj.q[-1, 0] - x_end) <= 1e-7
+    assert traj.stuck[-1, 0]
+    assert abs(traj.stick_times()[0] - t_end) <= 1e-4
+    assert [e.kind for e in traj.events] == ["reverse"] * 4 + ["stick"]
+
+
+def test_timestep_method_matches_coulomb_oscillator():
+    x_end, t_end = coulomb_oscillator(**SPRING)
+    traj = simulate(spring_loop(), [SPRING["x0"]], [0.0],
+                    SimulationOptions(duration=20.0, method="timestep", dt=1e-3))
+    assert abs(traj.q[-1, 0] - x_end) <= 2e-5
+    assert traj.v[-1, 0] == 0.0  # held exactly, no creep
+    assert abs(traj.stick_times()[0] - t_end) <= 2e-3
+
+
+def test_karnopp_method_runs_with_the_band():
+    traj = simulate(spring_loop(), [SPRING["x0"]], [0.0],
+                    SimulationOptions(duration=20.0, method="karnopp", dt=1e-3,
+                                      zero_velocity_band=1e-3))
+    x_end, _ = coulomb_oscillator(**SPRING)
+    assert traj.stuck[-1, 0] and abs(traj.v[-1, 0]) <= 1e-3
+    assert abs(traj.q[-1, 0] - x_end) < 1e-2  # the band costs accuracy, as expected
+
+
+def hold_loop(elbow_bound):
+    """Two-link arm, no control, gravity; a weak shoulder and an elbow of given breakaway."""
+    return make_loop("cai_song_2link", {"model": "coulomb", "a": [0.05, 0.05],
+                                        "tau_max": [0.05, elbow_bound]}, "pd", kp=0.0, kv=0.0)
+
+
+@pytest.mark.parametrize("method", ["event", "timestep"])
+def test_stuck_joint_does_not_move_while_the_other_swings(method):
+    q0 = [0.3, 0.4]
+    traj = simulate(hold_loop(30.0), q0, [0.0, 0.0],
+                    SimulationOptions(duration=1.0, method=method, dt=1e-3))
+    assert traj.success
+    assert np.max(np.abs(traj.q[:, 1] - q0[1])) <= 1e-9  # elbow held exactly
+    assert np.ptp(traj.q[:, 0]) > 0.5  # the shoulder swings
+    assert traj.stuck[:, 1].all()
+    holding = np.abs(traj.tau_friction[:, 1])
+    # The holding torque includes the inertial coupling: not just the elbow's gravity.
+    gravity = np.abs([Robot.load("cai_song_2link").G(q)[1] for q in traj.q])
+    assert np.max(np.abs(holding - gravity)) > 0.5
+
+
+@pytest.mark.parametrize("method", ["event", "timestep"])
+def test_stuck_joint_breaks_away_below_the_holding_torque(method):
+    q0 = [0.3, 0.4]
+    held = simulate(hold_loop(30.0), q0, [0.0, 0.0],
+                    SimulationOptions(duration=1.0, method=method, dt=1e-3))
+    peak = np.max(np.abs(held.tau_friction[:, 1]))
+    start = abs(held.tau_friction[0, 1])
+    bound = 0.5 * (start + peak)  # holds at first, not at the peak of the swing
+    traj = simulate(hold_loop(bound), q0, [0.0, 0.0],
+                    SimulationOptions(duration=1.0, method=method, dt=1e-3))
+    slips = traj.events_of(1, "slip")
+    assert slips, "the elbow should break away"
+    t_slip = slips[0].t
+    assert 0.0 < t_slip < 1.0
+    before = traj.t < t_slip - 2e-3
+    assert np.max(np.abs(traj.q[before, 1] - q0[1])) <= 1e-9
+    assert np.ptp(traj.q[:, 1]) > 1e-3
+
+
+@pytest.mark.parametrize("method", ["event", "timestep", "karnopp"])
+def test_friction_dissipates_and_stiction_respects_its_bound(method):
+    loop = make_loop("cai_song_2link", {"model": "exponential_viscous", "tau_max": [1.0, 0.75],
+                                        "tau_a": [0.5, 0.325], "qdot0": 10.0, "k_v": 5.0},
+                     "pd_gravity", kp=[41.9, 40.1], kv=[3.0, 3.0])
+    traj = simulate(loop, [1.0, 0.65], [0.0, 0.0],
+                    SimulationOptions(duration=3.0, method=method, dt=1e-4))
+    slipping = ~traj.stuck & (traj.v != 0)
+    assert np.all((traj.tau_friction * traj.v)[slipping] <= 1e-12)
+    bound = np.array([loop.friction.tau_max(q) for q in traj.q])
+    assert np.all(np.abs(traj.tau_friction)[traj.stuck] <= bound[traj.stuck] * (1 + 1e-9))
+
+
+@pytest.mark.parametrize("method", ["event", "timestep", "karnopp"])
+def test_zero_friction_equals_frictionless(method):
+    opts = SimulationOptions(duration=1.0, method=method, dt=1e-3)
+    gains = dict(kp=[5.0, 3.0], kv=[0.5, 0.2])
+    none = simulate(make_loop("cai_song_2link", {"model": "none"}, "pd", **gains),
+                    [0.5, -0.2], [0.0, 0.0], opts)
+    zero = simulate(make_loop("cai_song_2link", {"model": "coulomb_viscous", "a": 0.0, "b": 0.0},
+                              "pd", **gains), [0.5, -0.2], [0.0, 0.0], opts)
+    np.testing.assert_allclose(zero.q, none.q, atol=1e-7)
+    np.testing.assert_array_equal(zero.tau_friction, 0.0)
+
+
+def test_frictionless_event_run_matches_independent_integration():
+    """No friction: the event method is plain ODE integration of Pinocchio's ABA."""
+    loop = make_loop("cai_song_2link", {"model": "none"}, "pd", kp=[5.0, 3.0], kv=[0.5, 0.2])
+    robot = loop.robot
+    traj = simulate(loop, [0.5, -0.2], [0.0, 0.0], SimulationOptions(duration=1.0))
+
+    def rhs(t, x):
+        q, v = x[:2], x[2:]
+        tau = -np.array([5.0, 3.0]) * q - np.array([0.5, 0.2]) * v
+        return np.concatenate([v, robot.aba(q, v, tau)])
+
+    ref = solve_ivp(rhs, (0, 1), [0.5, -0.2, 0, 0], rtol=1e-11, atol=1e-12, t_eval=traj.t)
+    np.testing.assert_allclose(traj.q, ref.y[:2].T, atol=1e-7)
+
+
+def test_diverging_run_stops_and_keeps_its_samples():
+    loop = make_loop("slider_1dof", {"model": "none"}, "pd", kp=1e6, kv=0.0)
+    traj = simulate(loop, [0.1], [0.0], SimulationOptions(duration=1.0, method="timestep",
+                                                          dt=1e-2, max_velocity=1e3))
+    assert not traj.success
+    assert "diverged at t =" in traj.message
+    assert 0 < len(traj) < 101 and np.all(np.isfinite(traj.q))
+
+
+def test_sampled_control_in_event_method_is_reported():
+    traj = simulate(spring_loop(), [SPRING["x0"]], [0.0],
+                    SimulationOptions(duration=2.0, control_dt=1e-2))
+    assert traj.control == "sampled" and traj.success
+    continuous = simulate(spring_loop(), [SPRING["x0"]], [0.0], SimulationOptions(duration=2.0))
+    assert continuous.control == "continuous"
+    assert 1e-6 < np.max(np.abs(traj.q - continuous.q)) < 1e-1
+
+
+def test_lugre_runs_with_all_methods():
+    loop = make_loop("slider_1dof", {"model": "lugre", "a": 0.1, "tau_max": 0.15}, "pd",
+                     kp=1.0, kv=0.0)
+    finals = []
+    for method in ("event", "timestep"):
+        traj = simulate(loop, [1.05], [0.0], SimulationOptions(duration=20.0, method=method,
+                                                               dt=1e-3))
+        assert traj.success
+        finals.append(traj.q[-1, 0])
+    assert abs(finals[0] - finals[1]) < 5e-3
+    assert abs(finals[0]) < 0.2  # sticks near the Coulomb dead band, as the static models do
+
+
+def test_trajectory_round_trip(tmp_path):
+    traj = simulate(spring_loop(), [SPRING["x0"]], [0.0], SimulationOptions(duration=5.0))
+    path = traj.save(tmp_path / "t.npz")
+    back = Trajectory.load(path)
+    for name in ("t", "q", "v", "tau", "tau_friction", "stuck", "q_ref", "v_ref"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(traj, name))
+    assert back.events == traj.events and back.method == "event"
+    assert back.joint_names == ("slide",)
