@@ -85,9 +85,16 @@ def test_cli_set_overrides(tmp_path):
 
 def test_run_from_an_unrelated_folder(tmp_path):
     """The robots/ stems resolve wherever the command runs."""
+    import os
+
+    import stickslip
+
     path = write(tmp_path, SPRING)
+    env = dict(os.environ)  # find this stickslip, installed or not, but not via the cwd
+    env["PYTHONPATH"] = str(Path(stickslip.__file__).resolve().parent.parent)
     result = subprocess.run([sys.executable, "-m", "stickslip", "run", str(path), "--out",
-                             str(tmp_path / "o")], cwd=tmp_path, capture_output=True, text=True)
+                             str(tmp_path / "o")], cwd=tmp_path, capture_output=True, text=True,
+                            env=env)
     assert result.returncode == 0, result.stderr
     assert (tmp_path / "o" / "summary.json").is_file()
 

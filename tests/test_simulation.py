@@ -196,3 +196,18 @@ def test_trajectory_round_trip(tmp_path):
         np.testing.assert_array_equal(getattr(back, name), getattr(traj, name))
     assert back.events == traj.events and back.method == "event"
     assert back.joint_names == ("slide",)
+
+
+def test_regulator_ends_inside_theorem_1_bound_on_the_paper_arm():
+    """Case 1 of the paper (Tables II-III): the compensator ends each joint within q_max."""
+    from stickslip.controllers import q_max
+
+    gains = dict(kp=[41.9, 40.1], kv=30.0, eps=[0.04, 0.02], alpha=1e8, tau_max=[1.0, 0.75])
+    loop = make_loop("cai_song_2link", {"model": "exponential_viscous", "tau_max": [1.0, 0.75],
+                                        "tau_a": [0.5, 0.325], "qdot0": 10.0, "k_v": 5.0},
+                     "cai_song_regulator", **gains)
+    bound = q_max([1.0, 0.75], [0.04, 0.02], 1e8)
+    np.testing.assert_allclose(bound, [1.966e-8, 2.165e-8], rtol=1e-3)
+    traj = simulate(loop, [1.0, 0.65], [0.0, 0.0], SimulationOptions(duration=8.0))
+    assert traj.success and traj.stuck[-1].all()
+    assert np.all(np.abs(traj.q[-1]) <= bound)

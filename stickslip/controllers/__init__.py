@@ -10,8 +10,11 @@ from typing import Any
 from ..exceptions import UnknownNameError
 from .controller import Controller
 from .pd import PD, PDGravity
+from .regulator import CaiSongRegulator, q_max
 
-CONTROLLERS: dict[str, type[Controller]] = {cls.name: cls for cls in (PD, PDGravity)}
+CONTROLLERS: dict[str, type[Controller]] = {
+    cls.name: cls for cls in (PD, PDGravity, CaiSongRegulator)
+}
 
 
 def make_controller(kind: str, **params: Any) -> Controller:
@@ -22,4 +25,7 @@ def make_controller(kind: str, **params: Any) -> Controller:
     return cls(**params)
 
 
-__all__ = ["CONTROLLERS", "PD", "Controller", "PDGravity", "make_controller"]
+__all__ = [
+    "CONTROLLERS", "PD", "CaiSongRegulator", "Controller", "PDGravity", "make_controller",
+    "q_max",
+]

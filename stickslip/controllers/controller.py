@@ -39,6 +39,7 @@ class Controller:
         self.values = resolve_params(f"controller '{self.name}'", self.params, values)
         self.p = SimpleNamespace(**self.values)
         self.model: Robot | None = None
+        self.gravity_model: Any = None
 
     def bind(self, robot: Robot, model: Robot | None = None) -> None:
         """Attach to the plant; ``model`` is the controller's nominal model (default: plant)."""
@@ -70,6 +71,16 @@ class Controller:
     def model_terms(self, terms: Terms) -> Terms:
         """The controller's own model terms at the state of ``terms``."""
         return terms if self.model is None else terms.for_robot(self.model)
+
+    def gravity(self, terms: Terms) -> np.ndarray:
+        """The gravity torque the controller compensates [N·m].
+
+        From ``gravity_model`` (any object with ``G(q)``, e.g. an estimate from
+        Appendix A) when one is set, else from the controller's model.
+        """
+        if self.gravity_model is not None:
+            return self.gravity_model.G(terms.q)
+        return self.model_terms(terms).G
 
     def __repr__(self) -> str:
         shown = ", ".join(f"{k}={v!r}" for k, v in self.values.items() if v is not None)

@@ -34,4 +34,4 @@ class PDGravity(PD):
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: RefSample, terms: Terms,
                 state: np.ndarray | None = None) -> np.ndarray:
-        return self.model_terms(terms).G + super().compute(t, q, v, ref, terms)
+        return self.gravity(terms) + super().compute(t, q, v, ref, terms)
