@@ -54,6 +54,7 @@ class EventSimulator:
         self.mode_id = 0
         self.stats = {"steps": 0, "rhs_evaluations": 0, "segments": 0, "event_stops": 0}
         self.integrator = options.integrator
+        self.last_step: float | None = None
 
     # ------------------------------------------------------------- evaluation
     def split(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -192,9 +193,12 @@ class EventSimulator:
         """
         opts = self.opts
         events = self.event_functions(mode)
+        # Restart with the last step size: after an event or a control sample the
+        # dynamics change little, and scipy's own first-step guess costs evaluations.
+        first = None if self.last_step is None else min(self.last_step, t_bound - t0)
         solver = _SOLVERS[self.integrator](
             lambda s, y: self.evaluate(s, y, mode).xdot, t0, x0, t_bound,
-            rtol=opts.rtol, atol=opts.atol, max_step=opts.max_step)
+            rtol=opts.rtol, atol=opts.atol, max_step=opts.max_step, first_step=first)
         self.stats["segments"] += 1
         g_old = np.array([g(t0, x0) for g in events])
         while solver.status == "running":
@@ -205,6 +209,8 @@ class EventSimulator:
                                       f"t = {solver.t:.6g} s: {message}")
             self.stats["steps"] += 1
             t_new, x_new = solver.t, solver.y
+            if t_new < t_bound:  # the last step is cut short by t_bound
+                self.last_step = t_new - t_old
             g_new = np.array([g(t_new, x_new) for g in events])
             crossing = (g_old >= 0.0) & (g_new < 0.0)
             dense = solver.dense_output()
