@@ -6,7 +6,7 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..params import Param
-from .friction import Friction
+from .friction import Friction, constant
 
 _A = Param("a", doc="Coulomb (slip) friction torque [N·m]")
 _TAU_MAX = Param("tau_max", default=None,
@@ -27,10 +27,10 @@ class Coulomb(Friction):
             _check_not_below(self.name, self.p.tau_max, self.p.a)
 
     def tau_slip(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return np.broadcast_to(self.p.a, np.shape(v)).astype(float)
+        return constant(self.p.a, v)
 
     def tau_max(self, q: np.ndarray) -> np.ndarray:
-        return np.broadcast_to(self._breakaway, np.shape(q)).astype(float)
+        return constant(self._breakaway, q)
 
 
 class CoulombViscous(Coulomb):

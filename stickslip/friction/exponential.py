@@ -6,7 +6,7 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..params import Param
-from .friction import Friction
+from .friction import Friction, constant
 
 
 class Exponential(Friction):
@@ -35,7 +35,7 @@ class Exponential(Friction):
         return self.p.tau_max - self.p.tau_a * (1.0 - np.exp(-np.abs(v) / self.p.qdot0))
 
     def tau_max(self, q: np.ndarray) -> np.ndarray:
-        return np.broadcast_to(self.p.tau_max, np.shape(q)).astype(float)
+        return constant(self.p.tau_max, q)
 
 
 class ExponentialViscous(Exponential):

@@ -97,6 +97,11 @@ class StatefulFriction(Friction):
         return z + dt * self.state_derivative(q, v, z)
 
 
+def constant(value: np.ndarray, like: np.ndarray) -> np.ndarray:
+    """A per-joint parameter broadcast to the shape of ``like`` (and of any batch axis)."""
+    return value + np.zeros(np.shape(like))
+
+
 def _short(value: Any) -> str:
     if isinstance(value, np.ndarray):
         return repr(value.tolist()) if value.size <= 8 else f"array{value.shape}"

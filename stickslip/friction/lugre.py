@@ -16,7 +16,7 @@ import numpy as np
 
 from ..params import Param
 from .coulomb import _check_not_below
-from .friction import StatefulFriction
+from .friction import StatefulFriction, constant
 
 
 class LuGre(StatefulFriction):
@@ -45,7 +45,7 @@ class LuGre(StatefulFriction):
         return self.g(v) + self.p.sigma2 * np.abs(v)
 
     def tau_max(self, q: np.ndarray) -> np.ndarray:
-        return np.broadcast_to(self.p.tau_max, np.shape(q)).astype(float)
+        return constant(self.p.tau_max, q)
 
     def state_derivative(self, q: np.ndarray, v: np.ndarray, z: np.ndarray) -> np.ndarray:
         return v - self.p.sigma0 * np.abs(v) * z / self.g(v)

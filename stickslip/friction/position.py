@@ -6,7 +6,7 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..params import Param
-from .friction import Friction
+from .friction import Friction, constant
 
 
 class PositionDependent(Friction):
@@ -37,13 +37,13 @@ class PositionDependent(Friction):
         return self.p.a + self.p.b * np.sin(self.p.c * q + self.p.theta)
 
     def tau_slip(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return np.broadcast_to(self._ripple(q), np.broadcast_shapes(np.shape(q), np.shape(v)))
+        return constant(self._ripple(q), v)
 
     def tau_max(self, q: np.ndarray) -> np.ndarray:
         value = self.p.tau_max
         if value is None:
             return self._ripple(q)
-        return np.broadcast_to(value, np.shape(q)).astype(float)
+        return constant(value, q)
 
 
 class CaiSongCase2(Friction):

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..params import Param
 from .coulomb import _check_not_below
-from .friction import Friction
+from .friction import Friction, constant
 
 
 class Stribeck(Friction):
@@ -36,4 +36,4 @@ class Stribeck(Friction):
         return self.p.a + (self.p.tau_max - self.p.a) * dip + self.p.b * speed
 
     def tau_max(self, q: np.ndarray) -> np.ndarray:
-        return np.broadcast_to(self.p.tau_max, np.shape(q)).astype(float)
+        return constant(self.p.tau_max, q)
