@@ -38,6 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     sub = parser.add_subparsers(title="commands", metavar="COMMAND")
     _add_run(sub)
+    _add_paper(sub)
     _add_robots(sub)
     return parser
 
@@ -90,6 +91,41 @@ def parse_assignments(items: Sequence[str]) -> dict:
             value = text  # a bare word: take it as a string
         out[key.strip()] = value
     return out
+
+
+# --------------------------------------------------------------------- paper
+def _add_paper(sub) -> None:
+    p = sub.add_parser("paper", help="reproduce a case of Cai & Song (1994), Section 5")
+    p.add_argument("case", choices=["case1", "case2"], help="Section 5.1 or 5.2")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument("--workers", type=int, default=None,
+                   help="processes for the runs (default: one per core, at most 4)")
+    p.set_defaults(func=_cmd_paper)
+
+
+def _cmd_paper(args) -> int:
+    from .paper import CASES
+
+    summary = CASES[args.case](args.out, figures=not args.no_figures, workers=args.workers)
+    failed = [name for name, run in summary["runs"].items() if not run["success"]]
+    for line in summary_lines(summary):
+        print(line)
+    if failed:
+        print(f"stickslip: runs failed: {', '.join(failed)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def summary_lines(summary: dict) -> list[str]:
+    lines = [f"{summary['case']}: {len(summary['runs'])} runs in {summary['wall_time_s']:.1f} s"]
+    for name, run in summary["runs"].items():
+        err = ", ".join(f"{e:.3g}" for e in run["final_error"])
+        lines.append(f"  {name:32s} {run['method']:8s} final error [{err}] "
+                     f"stuck {run['stuck_at_end']}")
+    for key, value in summary.get("checks", {}).items():
+        lines.append(f"  check {key}: {value}")
+    return lines
 
 
 # -------------------------------------------------------------------- robots

@@ -128,7 +128,11 @@ class Scenario:
         return simulate(self.loop, self.q0, self.v0, options, observers)
 
     def with_values(self, changes: Mapping[str, Any]) -> Scenario:
-        """A new scenario with dotted keys replaced, e.g. ``{"controller.alpha": 1e4}``."""
+        """A new scenario with dotted keys replaced, e.g. ``{"controller.alpha": 1e4}``.
+
+        A value of ``None`` removes the key (TOML has no null), e.g. to drop a
+        parameter the new ``controller.type`` does not take.
+        """
         data = copy.deepcopy(self.data)
         for dotted, value in changes.items():
             table, _, key = dotted.partition(".")
@@ -136,7 +140,10 @@ class Scenario:
                 raise ScenarioError(f"override '{dotted}': use table.key, e.g. controller.kp")
             if table not in TABLES:
                 raise UnknownNameError("scenario table", table, TABLES)
-            data.setdefault(table, {})[key] = value
+            if value is None:
+                data.get(table, {}).pop(key, None)
+            else:
+                data.setdefault(table, {})[key] = value
         base = self.source.resolve().parent if self.source else None
         return Scenario.from_dict(data, base_dir=base, source=self.source)
 

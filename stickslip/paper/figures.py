@@ -1,0 +1,134 @@
+"""Figures 6-23 of Cai & Song (1994), redrawn from our runs (needs ``stickslip[plot]``).
+
+Each figure keeps the paper's content, axes and units; where the paper shows a
+close-up window, the figure shows that window and, beside it, the window where our
+exact simulation shows the same event (the timing differs, see the README).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import OptionalDependencyError
+from ..trajectory import Trajectory
+
+EXACT, KARNOPP = "C0", "C3"
+
+
+def _plt():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise OptionalDependencyError("matplotlib", "plot", "Drawing the paper's figures") from None
+    return plt
+
+
+def _save(fig, out: Path, name: str, caption: str) -> str:
+    fig.suptitle(caption, fontsize=10)
+    fig.tight_layout()
+    path = out / f"{name}.png"
+    tmp = out / f".{name}.tmp.png"
+    fig.savefig(tmp, dpi=110)
+    tmp.replace(path)
+    _plt().close(fig)
+    return path.name
+
+
+def _window(traj: Trajectory, t0: float, t1: float) -> np.ndarray:
+    return (traj.t >= t0) & (traj.t <= t1)
+
+
+def _last_stick(traj: Trajectory) -> float:
+    times = [t for t in traj.stick_times() if t is not None]
+    return max(times) if times else float(traj.t[-1])
+
+
+def case1_figures(out: Path, runs: Mapping[str, Trajectory], q_max: np.ndarray,
+                  dead_band: np.ndarray) -> list[str]:
+    """Figures 6-13 of Case 1; returns the file names written into ``out``."""
+    plt = _plt()
+    w, wo = runs["with_compensator"], runs["without_compensator"]
+    kw, kwo = runs["karnopp_with_compensator"], runs["karnopp_without_compensator"]
+    names = []
+
+    # Fig. 6: close-up of joint positions without the compensator.
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+    for j, ax in enumerate(axes):
+        m, mk = _window(wo, 3.0, wo.t[-1]), _window(kwo, 3.0, kwo.t[-1])
+        ax.plot(wo.t[m], wo.q[m, j], color=EXACT, label="event (exact)")
+        ax.plot(kwo.t[mk], kwo.q[mk, j], "--", color=KARNOPP, label="Karnopp RK4")
+        ax.axhline(dead_band[j], color="k", lw=0.8, ls=":", label=r"$\tau_{max}/k_p$")
+        ax.set(xlabel="t [s]", ylabel=f"q{j + 1} [rad]", title=f"joint {j + 1}")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    names.append(_save(fig, out, "fig06", "Fig. 6: joint positions without the nonlinear "
+                       "compensator (close-up): the error settles at the friction dead band"))
+
+    # Fig. 7: close-up with the compensator: the paper's window and ours.
+    t_stick = _last_stick(w)
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+    m = _window(w, 4.5, 4.9)
+    mk = _window(kw, 4.5, 4.9)
+    for j in range(2):
+        axes[0].plot(w.t[m], w.q[m, j], color=f"C{j}", label=f"q{j + 1} (event)")
+        axes[0].plot(kw.t[mk], kw.q[mk, j], "--", color=f"C{j}", alpha=0.7,
+                     label=f"q{j + 1} (Karnopp)")
+    axes[0].set(xlabel="t [s]", ylabel="q [rad]", title="4.5-4.9 s (the paper's window)")
+    m = _window(w, t_stick - 0.05, t_stick + 0.05)
+    mk = _window(kw, t_stick - 0.05, t_stick + 0.05)
+    for j in range(2):
+        axes[1].plot(w.t[m], w.q[m, j], color=f"C{j}", label=f"q{j + 1} (event)")
+        axes[1].plot(kw.t[mk], kw.q[mk, j], "--", color=f"C{j}", alpha=0.7,
+                     label=f"q{j + 1} (Karnopp)")
+        axes[1].axhspan(-q_max[j], q_max[j], color=f"C{j}", alpha=0.12)
+    axes[1].set_yscale("symlog", linthresh=1e-8)
+    axes[1].set(xlabel="t [s]", ylabel="q [rad] (symlog)",
+                title=f"around our arrival, t = {t_stick:.3f} s (bands: ±q_max)")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    names.append(_save(fig, out, "fig07", "Fig. 7: joint positions with the nonlinear "
+                       "compensator (close-up)"))
+
+    # Figs. 8-9: velocity and position of each link with the compensator.
+    for j, name in ((0, "fig08"), (1, "fig09")):
+        fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+        axes[0].plot(w.t, w.q[:, j], color=EXACT, label="event (exact)")
+        axes[0].plot(kw.t, kw.q[:, j], "--", color=KARNOPP, label="Karnopp RK4")
+        axes[0].set(ylabel=f"q{j + 1} [rad]")
+        axes[1].plot(w.t, w.v[:, j], color=EXACT)
+        axes[1].plot(kw.t, kw.v[:, j], "--", color=KARNOPP)
+        axes[1].set(xlabel="t [s]", ylabel=f"dq{j + 1}/dt [rad/s]")
+        for ax in axes:
+            ax.grid(alpha=0.3)
+        axes[0].legend(fontsize=8)
+        names.append(_save(fig, out, name, f"Fig. {8 + j}: joint velocity and position of "
+                           f"link {j + 1} with the nonlinear compensator"))
+
+    # Figs. 10-13: applied and friction torques, with a zoom on the arrival.
+    for j, (name, what, caption) in enumerate([
+            ("fig10", "tau", "Fig. 10: applied torque on joint 1"),
+            ("fig11", "tau", "Fig. 11: applied torque on joint 2"),
+            ("fig12", "tau_friction", "Fig. 12: joint friction torque of link 1"),
+            ("fig13", "tau_friction", "Fig. 13: joint friction torque of link 2")]):
+        joint = j % 2
+        fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+        for ax, (t0, t1) in zip(axes, ((0.0, float(w.t[-1])), (t_stick - 0.1, t_stick + 0.1)),
+                                strict=True):
+            m, mk = _window(w, t0, t1), _window(kw, t0, t1)
+            ax.plot(w.t[m], getattr(w, what)[m, joint], color=EXACT, label="event (exact)")
+            ax.plot(kw.t[mk], getattr(kw, what)[mk, joint], "--", color=KARNOPP,
+                    label="Karnopp RK4", alpha=0.8)
+            ax.set(xlabel="t [s]", ylabel=f"{'applied' if what == 'tau' else 'friction'} "
+                   f"torque {joint + 1} [N·m]")
+            ax.grid(alpha=0.3)
+        axes[1].set_title("around the arrival", fontsize=9)
+        axes[0].legend(fontsize=8)
+        names.append(_save(fig, out, name, caption + " (with the nonlinear compensator)"))
+    return names
