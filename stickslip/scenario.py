@@ -102,7 +102,7 @@ class Scenario:
             section = "friction"
             friction = _build_friction(data.get("friction", {}), robot)
             section = "controller"
-            controller = _build_controller(data.get("controller", {}), robot, base)
+            controller = _build_controller(data.get("controller", {}), robot, base, friction)
             section = "reference"
             reference = _build_reference(data.get("reference", {}), robot)
             section = "initial"
@@ -184,7 +184,7 @@ def _build_friction(table: dict, robot: Robot) -> Friction:
     return make_friction(model, robot, **params)
 
 
-def _build_controller(table: dict, robot: Robot, base: Path) -> Controller:
+def _build_controller(table: dict, robot: Robot, base: Path, friction: Friction) -> Controller:
     params = dict(table)
     kind = params.pop("type", "pd_gravity")
     if not isinstance(kind, str):
@@ -192,6 +192,9 @@ def _build_controller(table: dict, robot: Robot, base: Path) -> Controller:
     if kind not in CONTROLLERS:
         raise UnknownNameError("controller type", kind, CONTROLLERS)
     model_keys = {k: params.pop(k) for k in CONTROLLER_MODEL_KEYS if k in params}
+    if params.get("friction") == "plant" and any(
+            p.name == "friction" for p in CONTROLLERS[kind].params):
+        params["friction"] = friction  # the controller believes the plant's own model
     controller = make_controller(kind, **params)
     controller.bind(robot, model=nominal_model(robot, model_keys, base))
     return controller

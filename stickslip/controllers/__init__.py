@@ -8,12 +8,17 @@ from __future__ import annotations
 from typing import Any
 
 from ..exceptions import UnknownNameError
+from .bang_bang import BangBang
+from .computed_torque import ComputedTorque
 from .controller import Controller
+from .friction_feedforward import FrictionFeedforward
 from .pd import PD, PDGravity
+from .pid import PID
 from .regulator import CaiSongRegulator, q_max
 
 CONTROLLERS: dict[str, type[Controller]] = {
-    cls.name: cls for cls in (PD, PDGravity, CaiSongRegulator)
+    cls.name: cls for cls in (PD, PDGravity, PID, ComputedTorque, BangBang, FrictionFeedforward,
+                              CaiSongRegulator)
 }
 
 
@@ -26,6 +31,6 @@ def make_controller(kind: str, **params: Any) -> Controller:
 
 
 __all__ = [
-    "CONTROLLERS", "PD", "CaiSongRegulator", "Controller", "PDGravity", "make_controller",
-    "q_max",
+    "BangBang", "CONTROLLERS", "CaiSongRegulator", "ComputedTorque", "Controller",
+    "FrictionFeedforward", "PD", "PDGravity", "PID", "make_controller", "q_max",
 ]

@@ -31,6 +31,7 @@ class PDGravity(PD):
     """
 
     name = "pd_gravity"
+    uses_gravity = True
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: RefSample, terms: Terms,
                 state: np.ndarray | None = None) -> np.ndarray:

@@ -31,6 +31,7 @@ class CaiSongRegulator(Controller):
     """
 
     name = "cai_song_regulator"
+    uses_gravity = True
     params = (
         Param("kp", minimum=0.0, strict=True, doc="proportional gain Kp [N·m/rad], > 0"),
         Param("kv", minimum=0.0, strict=True, doc="derivative gain Kv [N·m·s/rad], > 0"),

@@ -36,6 +36,12 @@ def simulate(loop: ClosedLoop, q0: Sequence[float] | np.ndarray, v0: Sequence[fl
     """
     opts = options or SimulationOptions()
     robot = loop.robot
+    if opts.method == "event" and opts.control_dt is None and not loop.controller.continuous:
+        raise SimulationError(
+            f"controller '{loop.controller.name}' switches discontinuously: under continuous "
+            "control the event method would crawl at its switching surface (where stick/slip "
+            "events accumulate); use method 'timestep' or 'karnopp', or sample the controller "
+            "with control_dt")
     q0 = joint_vector("initial", "q", q0, robot.nv, robot.joint_names)
     v0 = joint_vector("initial", "v", v0, robot.nv, robot.joint_names)
     recorder = Recorder(robot.joint_names, tuple(observers))
