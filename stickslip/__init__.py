@@ -9,6 +9,7 @@ experiment from a TOML file.
 
 __version__ = "0.1.0"
 
+from .breakaway import Breakaway, measure_breakaway
 from .controllers import CONTROLLERS, Controller, make_controller
 from .exceptions import (
     DivergenceError,
@@ -22,6 +23,7 @@ from .exceptions import (
     URDFNotFoundError,
 )
 from .friction import FRICTION_MODELS, Friction, make_friction
+from .gravity_estimation import GravityEstimate, GravityRegressor, estimate_gravity
 from .reference import REFERENCES, Reference, RefSample, SetPoint
 from .robot import Robot, Terms
 from .runner import run_to_dir
@@ -31,10 +33,11 @@ from .summary import summarize
 from .trajectory import Event, Trajectory
 
 __all__ = [
-    "CONTROLLERS", "ClosedLoop", "Controller", "DivergenceError", "Event", "FRICTION_MODELS",
-    "Friction", "OptionalDependencyError", "ParameterError", "REFERENCES", "RefSample",
-    "Reference", "Robot", "Scenario", "ScenarioError", "SetPoint", "SimulationError",
-    "SimulationOptions", "StickslipError", "Terms", "Trajectory", "URDFError",
-    "URDFNotFoundError", "UnknownNameError", "__version__", "make_controller", "make_friction",
-    "run_to_dir", "simulate", "summarize",
+    "Breakaway", "CONTROLLERS", "ClosedLoop", "Controller", "DivergenceError", "Event",
+    "FRICTION_MODELS", "Friction", "GravityEstimate", "GravityRegressor",
+    "OptionalDependencyError", "ParameterError", "REFERENCES", "RefSample", "Reference",
+    "Robot", "Scenario", "ScenarioError", "SetPoint", "SimulationError", "SimulationOptions",
+    "StickslipError", "Terms", "Trajectory", "URDFError", "URDFNotFoundError",
+    "UnknownNameError", "__version__", "estimate_gravity", "make_controller", "make_friction",
+    "measure_breakaway", "run_to_dir", "simulate", "summarize",
 ]

@@ -33,5 +33,8 @@ def run_to_dir(scenario: Scenario, out_dir: str | os.PathLike,
         "package_dirs": [str(p) for p in source.package_dirs] if source else [],
     }
     summary["scenario"] = str(Path(scenario.source).resolve()) if scenario.source else None
+    estimate = scenario.controller.gravity_model
+    if hasattr(estimate, "summary"):  # Appendix A's estimate (gravity = "estimated")
+        summary["gravity_estimate"] = estimate.summary(scenario.robot)
     write_json(out / "summary.json", summary)
     return traj, summary

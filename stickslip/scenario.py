@@ -3,6 +3,7 @@
     [robot]       urdf = "arm.urdf" | name = "ur5";  gravity = [0, 0, -9.81]
     [friction]    model = "coulomb_viscous";  a = 0.5;  b = [0.1, 0.2]; ...
     [controller]  type = "pd_gravity";  kp = 40;  kv = 30;  nominal_masses = [...]
+                  gravity = "estimated";  gravity_estimation = { resolution = 1e-4 }
     [reference]   type = "setpoint";  q = [0, 0]
     [initial]     q = [1.0, 0.65];  v = [0, 0]
     [simulation]  duration = 5;  method = "event";  dt = 1e-3; ...
@@ -43,6 +44,7 @@ FIXED_TABLES = {
 }
 TABLES = ("robot", "friction", "controller", "reference", "initial", "simulation")
 CONTROLLER_MODEL_KEYS = ("nominal_robot", "nominal_masses")
+GRAVITY_SOURCES = ("model", "estimated")
 
 
 @dataclass
@@ -192,12 +194,38 @@ def _build_controller(table: dict, robot: Robot, base: Path, friction: Friction)
     if kind not in CONTROLLERS:
         raise UnknownNameError("controller type", kind, CONTROLLERS)
     model_keys = {k: params.pop(k) for k in CONTROLLER_MODEL_KEYS if k in params}
+    gravity = params.pop("gravity", "model")
+    estimation = params.pop("gravity_estimation", None)
     if params.get("friction") == "plant" and any(
             p.name == "friction" for p in CONTROLLERS[kind].params):
         params["friction"] = friction  # the controller believes the plant's own model
     controller = make_controller(kind, **params)
     controller.bind(robot, model=nominal_model(robot, model_keys, base))
+    _set_gravity(controller, gravity, estimation, robot, friction)
     return controller
+
+
+def _set_gravity(controller: Controller, gravity: Any, estimation: Any, robot: Robot,
+                 friction: Friction) -> None:
+    """``gravity = "estimated"``: the controller compensates Appendix A's estimate."""
+    if gravity not in GRAVITY_SOURCES:
+        raise UnknownNameError("'gravity' source", gravity, GRAVITY_SOURCES)
+    if estimation is not None and gravity != "estimated":
+        raise ScenarioError("'gravity_estimation' is given but 'gravity' is not \"estimated\"")
+    if gravity == "model":
+        return
+    if not controller.uses_gravity:
+        users = sorted(k for k, c in CONTROLLERS.items() if c.uses_gravity)
+        raise ScenarioError(f"controller '{controller.name}' has no gravity term, so 'gravity' "
+                            f"does not apply; it does to {', '.join(users)}")
+    if estimation is None:
+        estimation = {}
+    if not isinstance(estimation, dict):
+        raise ScenarioError(f"'gravity_estimation' must be a table, got {estimation!r}")
+    from .gravity_estimation import estimate_gravity
+
+    controller.gravity_model = estimate_gravity(robot, friction, model=controller.model,
+                                                **estimation)
 
 
 def nominal_model(robot: Robot, keys: Mapping[str, Any], base: Path | None = None) -> Robot | None:
