@@ -31,7 +31,12 @@ def test_case1_meets_theorem_1_and_the_dead_band(tmp_path):
     assert on_disk["runs"]["karnopp_with_compensator"]["method"] == "karnopp"
 
 
-def test_paper_command_without_figures(tmp_path, capsys):
+def test_paper_command_without_figures(tmp_path, capsys, monkeypatch):
+    import stickslip.paper as paper
+
+    # The command's plumbing, with cheaper Karnopp runs than the bars above need.
+    monkeypatch.setitem(paper.CASES, "case1",
+                        lambda out, **kw: run_case1(out, karnopp_dt=1e-3, **kw))
     assert main(["paper", "case1", "--out", str(tmp_path), "--no-figures", "--workers", "1"]) == 0
     assert "with_compensator" in capsys.readouterr().out
     assert not list(tmp_path.glob("fig*.png"))
