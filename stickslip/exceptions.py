@@ -44,6 +44,10 @@ class URDFNotFoundError(StickslipError, FileNotFoundError):
     """A URDF file does not exist."""
 
 
+class RunNotFoundError(StickslipError, FileNotFoundError):
+    """A run folder (``stickslip run --out DIR``) is missing or incomplete."""
+
+
 class SimulationError(StickslipError, RuntimeError):
     """The simulation could not proceed (for example an inconsistent stick/slip mode)."""
 
@@ -54,6 +58,10 @@ class DivergenceError(SimulationError):
     def __init__(self, message: str, t: float) -> None:
         super().__init__(message)
         self.t = t
+
+
+class ViewerError(StickslipError, RuntimeError):
+    """The MeshCat viewer could not start, or stopped answering."""
 
 
 class OptionalDependencyError(StickslipError, ImportError):

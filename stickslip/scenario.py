@@ -14,6 +14,7 @@ choice, per-joint lists must have the robot's ``nv`` values, numbers must be fin
 from __future__ import annotations
 
 import copy
+import json
 import os
 import sys
 from collections.abc import Mapping, Sequence
@@ -245,8 +246,8 @@ def dumps_toml(data: Mapping[str, Any]) -> str:
 def _toml_value(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, str):  # JSON's escapes (\n, \", \uXXXX) are valid TOML; DEL is not
+        return json.dumps(value, ensure_ascii=False).replace("\x7f", "\\u007f")
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     if isinstance(value, dict):

@@ -1,0 +1,97 @@
+"""Reading back a run folder written by :func:`stickslip.runner.run_to_dir`.
+
+The robot is rebuilt from the absolute URDF path and package folders recorded in
+``summary.json`` (the copy ``scenario.toml`` keeps relative paths relative to the
+original file, which may be elsewhere); a robot given by name is looked up again if
+that file has gone.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .catalog import RobotSource
+from .exceptions import RunNotFoundError, StickslipError, URDFNotFoundError
+from .robot import Robot
+from .scenario import tomllib
+from .trajectory import Trajectory
+
+
+@dataclass
+class RunRecord:
+    """A finished run read back from its folder.
+
+    Attributes:
+        path: the folder.
+        robot: the robot that ran (kinematics and visuals; gravity is not restored).
+        trajectory: its trajectory.
+        summary: ``summary.json``.
+        title: the scenario's ``title``, else the folder's name.
+    """
+
+    path: Path
+    robot: Robot
+    trajectory: Trajectory
+    summary: dict[str, Any]
+    title: str
+
+
+def read_run(directory: str | os.PathLike) -> RunRecord:
+    """Read ``DIR/summary.json``, ``DIR/trajectory.npz`` and ``DIR/scenario.toml``.
+
+    Raises:
+        RunNotFoundError: the folder or one of its files is missing or unreadable.
+    """
+    path = Path(directory)
+    summary_file, traj_file = path / "summary.json", path / "trajectory.npz"
+    if not path.is_dir():
+        raise RunNotFoundError(f"run folder not found: {path}")
+    if not summary_file.is_file():
+        raise RunNotFoundError(f"{path}: no summary.json, so not a finished run folder "
+                               "(written by `stickslip run SCENARIO --out DIR`)")
+    if not traj_file.is_file():
+        raise RunNotFoundError(f"{path}: no trajectory.npz")
+    try:
+        summary = json.loads(summary_file.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise RunNotFoundError(f"{summary_file}: cannot read: {exc}") from None
+    try:
+        traj = Trajectory.load(traj_file)
+    except (OSError, ValueError, KeyError) as exc:
+        raise RunNotFoundError(f"{traj_file}: cannot read: {exc}") from None
+    scenario = _scenario_tables(path / "scenario.toml")
+    robot = _robot(summary, scenario, path)
+    if robot.nv != traj.nv:
+        raise RunNotFoundError(f"{path}: the trajectory has nv = {traj.nv} but the robot "
+                               f"{robot.name} ({robot.source.urdf if robot.source else '?'}) "
+                               f"has nv = {robot.nv}")
+    title = scenario.get("title") if isinstance(scenario.get("title"), str) else path.name
+    return RunRecord(path, robot, traj, summary, title)
+
+
+def _scenario_tables(file: Path) -> dict[str, Any]:
+    try:
+        return tomllib.loads(file.read_text(encoding="utf-8"))
+    except (OSError, tomllib.TOMLDecodeError):
+        return {}
+
+
+def _robot(summary: dict, scenario: dict, path: Path) -> Robot:
+    info = summary.get("robot") or {}
+    urdf = info.get("urdf")
+    if urdf and Path(urdf).is_file():
+        source = RobotSource(info.get("name") or Path(urdf).stem, Path(urdf),
+                             tuple(Path(p) for p in info.get("package_dirs", [])), "path")
+        return Robot.from_urdf(urdf, name=source.name, source=source)
+    name = (scenario.get("robot") or {}).get("name")
+    if isinstance(name, str):
+        try:
+            return Robot.load(name)
+        except StickslipError:
+            pass
+    raise URDFNotFoundError(f"{path}: the run's URDF {urdf!r} (summary.json robot.urdf) no "
+                            "longer exists and the scenario names no robot to load instead")

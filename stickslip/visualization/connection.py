@@ -1,0 +1,273 @@
+"""Where MeshCat commands go: a server process on loopback, a link to it, or a recording.
+
+A *window* (MeshCat's word) is anything with ``send(command)``; ``meshcat.Visualizer``
+only ever calls that. :class:`Connection` sends over ZeroMQ to a running server with
+timeouts, so a dead or missing server raises :class:`~stickslip.exceptions.ViewerError`
+instead of hanging the simulation. :class:`Recording` keeps the commands in memory, for
+a self-contained HTML file that needs no server. :class:`MeshcatServer` starts MeshCat's
+own server (``meshcat.servers.zmqserver``) as a child process bound to 127.0.0.1 on
+ports it chooses itself, and stops it again.
+"""
+
+from __future__ import annotations
+
+import atexit
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import OptionalDependencyError, ViewerError
+
+DEFAULT_TIMEOUT = 10.0  # [s] for the server to start and for each reply
+
+
+def require_meshcat(purpose: str = "the MeshCat viewer") -> Any:
+    """Import and return the ``meshcat`` module, or raise with the install hint."""
+    try:
+        import meshcat
+        import meshcat.animation  # noqa: F401
+        import meshcat.geometry  # noqa: F401
+        import pinocchio.visualize  # noqa: F401  (imports its MeshCat visualizer, if it can)
+        import umsgpack  # noqa: F401
+        import yourdfpy  # noqa: F401
+    except ImportError:
+        raise OptionalDependencyError("meshcat", "meshcat", purpose) from None
+    return meshcat
+
+
+def pack(command: Any) -> bytes:
+    """A MeshCat command as the msgpack bytes its viewer decodes."""
+    import umsgpack
+
+    return umsgpack.packb(command.lower())
+
+
+class Recording:
+    """A window that keeps every command, in order, instead of sending it."""
+
+    web_url = None
+
+    def __init__(self) -> None:
+        self.messages: list[bytes] = []
+
+    def send(self, command: Any) -> None:
+        self.messages.append(pack(command))
+
+
+class Connection:
+    """A ZeroMQ link to a running MeshCat server: pipelined, with timeouts.
+
+    MeshCat's server answers each command with ``ok``. Commands are sent without
+    waiting for their answers (a DEALER socket in front of the server's REP socket);
+    answers are collected as they come, and the sender waits only when more than
+    ``window`` are outstanding, or on :meth:`flush`. So a frame costs what packing it
+    costs, not a round trip per body.
+
+    Args:
+        zmq_url: the server's ZeroMQ address, e.g. ``"tcp://127.0.0.1:6000"``.
+        timeout: how long to wait for any answer [s].
+        window: how many answers may be outstanding.
+
+    Raises:
+        ViewerError: no server answered within ``timeout``, or it refused a command.
+    """
+
+    def __init__(self, zmq_url: str, timeout: float = DEFAULT_TIMEOUT,
+                 window: int = 256) -> None:
+        import zmq
+
+        self.zmq_url = zmq_url
+        self.timeout = float(timeout)
+        self.window = int(window)
+        self._zmq = zmq
+        self._socket = zmq.Context.instance().socket(zmq.DEALER)
+        self._socket.setsockopt(zmq.SNDTIMEO, self._ms(self.timeout))
+        self._socket.setsockopt(zmq.LINGER, 0)
+        self._socket.connect(zmq_url)
+        self._pending = 0
+        self.web_url = self._request(b"url").decode("utf-8")
+
+    @staticmethod
+    def _ms(seconds: float) -> int:
+        return -1 if seconds < 0 else max(1, int(seconds * 1000))
+
+    def _post(self, *frames: bytes) -> None:
+        if self._socket is None:
+            raise ViewerError(f"MeshCat connection to {self.zmq_url} is closed")
+        try:
+            self._socket.send_multipart([b"", *frames])
+        except self._zmq.ZMQError as exc:
+            self._broken(f"could not send ({exc})")
+        self._pending += 1
+
+    def _answer(self, wait: float) -> bytes | None:
+        """The next answer, waiting up to ``wait`` [s] (-1: forever); None if none came."""
+        if self._socket.poll(self._ms(wait) if wait != 0 else 0) == 0:
+            return None
+        frames = self._socket.recv_multipart()
+        self._pending -= 1
+        return frames[-1]
+
+    def _collect(self, keep: int, wait: float) -> None:
+        """Take answers until at most ``keep`` are outstanding (``wait`` [s] for each)."""
+        while self._pending > keep:
+            reply = self._answer(wait)
+            if reply is None:
+                if wait == 0:
+                    return
+                self._broken(f"did not answer within {wait:g} s")
+            if reply != b"ok":
+                raise ViewerError(f"MeshCat server at {self.zmq_url} refused a command: "
+                                  f"{reply!r}")
+
+    def _broken(self, why: str) -> None:
+        self.close()
+        raise ViewerError(f"MeshCat server at {self.zmq_url} {why}") from None
+
+    def _request(self, *frames: bytes, wait: float | None = None) -> bytes:
+        """Send ``frames`` after all pending commands; return the answer to them."""
+        wait = self.timeout if wait is None else wait
+        self.flush()
+        self._post(*frames)
+        reply = self._answer(wait)
+        if reply is None:
+            self._broken(f"did not answer within {wait:g} s" if wait >= 0 else "closed")
+        return reply
+
+    def send(self, command: Any) -> None:
+        """Send one command (``SetObject``, ``SetTransform``, ...); do not wait for it."""
+        import umsgpack
+
+        data = command.lower()
+        self._post(data["type"].encode("utf-8"), data["path"].encode("utf-8"),
+                   umsgpack.packb(data))
+        self._collect(self.window, self.timeout)  # block only if too many are outstanding
+        self._collect(0, 0)  # take what has already come, without waiting
+
+    def flush(self) -> None:
+        """Wait until the server has taken every command sent so far."""
+        if self._socket is None:
+            raise ViewerError(f"MeshCat connection to {self.zmq_url} is closed")
+        self._collect(0, self.timeout)
+
+    def wait_for_browser(self) -> None:
+        """Block until a browser has the page open (MeshCat's ``wait``; Ctrl-C ends it)."""
+        self._request(b"wait", wait=-1)
+
+    def scene_html(self) -> str:
+        """The server's scene as MeshCat's own static HTML page."""
+        return self._request(b"get_scene").decode("utf-8")
+
+    def close(self) -> None:
+        if self._socket is not None:
+            self._socket.close(linger=0)
+            self._socket = None
+
+    @property
+    def closed(self) -> bool:
+        return self._socket is None
+
+
+class MeshcatServer:
+    """MeshCat's server, run as a child process on 127.0.0.1 (ports chosen by MeshCat).
+
+    Use as a context manager, or call :meth:`close`; it is also stopped when this
+    Python process exits, and (on Linux) when the process that started it dies.
+
+    Args:
+        timeout: how long to wait for the server to report its addresses [s].
+
+    Attributes:
+        zmq_url: where commands go, e.g. ``"tcp://127.0.0.1:6000"``.
+        web_url: the page to open in a browser, e.g. ``"http://127.0.0.1:7000/static/"``.
+
+    Raises:
+        ViewerError: the server exited or said nothing within ``timeout``.
+    """
+
+    def __init__(self, timeout: float = DEFAULT_TIMEOUT) -> None:
+        require_meshcat()
+        self._log = tempfile.NamedTemporaryFile(prefix="stickslip-meshcat-", suffix=".log",
+                                                delete=False)
+        self._log_path = Path(self._log.name)
+        self.process = subprocess.Popen(
+            [sys.executable, "-u", "-m", "meshcat.servers.zmqserver"],
+            stdin=subprocess.DEVNULL, stdout=self._log, stderr=subprocess.STDOUT,
+            preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
+        )
+        atexit.register(self.close)
+        try:
+            self.zmq_url, self.web_url = self._read_addresses(timeout)
+        except ViewerError:
+            self.close()
+            raise
+
+    def _read_addresses(self, timeout: float) -> tuple[str, str]:
+        deadline = time.monotonic() + timeout
+        while True:
+            found = _addresses(self._log_path.read_text(errors="replace"))
+            if found is not None:
+                return found
+            if self.process.poll() is not None:
+                raise ViewerError(f"the MeshCat server exited with code {self.process.returncode}:"
+                                  f" {self._tail()}")
+            if time.monotonic() > deadline:
+                raise ViewerError(f"the MeshCat server did not start within {timeout:g} s: "
+                                  f"{self._tail()}")
+            time.sleep(0.05)
+
+    def _tail(self) -> str:
+        text = self._log_path.read_text(errors="replace").strip()
+        return text[-500:] if text else "(no output)"
+
+    def connect(self, timeout: float = DEFAULT_TIMEOUT) -> Connection:
+        return Connection(self.zmq_url, timeout)
+
+    @property
+    def running(self) -> bool:
+        return self.process.poll() is None
+
+    def close(self) -> None:
+        """Stop the server (idempotent)."""
+        proc = getattr(self, "process", None)
+        if proc is not None and proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=3)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        if not self._log.closed:
+            self._log.close()
+        self._log_path.unlink(missing_ok=True)
+        atexit.unregister(self.close)
+
+    def __enter__(self) -> MeshcatServer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _addresses(text: str) -> tuple[str, str] | None:
+    zmq_url = web_url = None
+    for line in text.splitlines():
+        if line.startswith("zmq_url="):
+            zmq_url = line.partition("=")[2].strip()
+        elif line.startswith("web_url="):
+            web_url = line.partition("=")[2].strip()
+    return (zmq_url, web_url) if zmq_url and web_url else None
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child
+    """Linux: let the kernel send SIGTERM to the server if its parent dies."""
+    import ctypes
+
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass

@@ -1,0 +1,91 @@
+"""One self-contained HTML file: MeshCat's viewer script, the meshes and the animation.
+
+The scene is recorded command by command (no server is started) and replayed by the
+page in the same order, from base64 strings embedded in it; the file needs no network
+and no other file, so it can be mailed or opened offline.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import os
+from pathlib import Path
+
+from ..io import write_text
+from ..robot import Robot
+from ..trajectory import Trajectory
+from .animation import build_animation, frames_of, send_animation
+from .connection import Recording, require_meshcat
+from .scene import RobotScene
+
+_PAGE = """<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<title>{title}</title>
+<style>html, body {{ margin: 0; height: 100%; overflow: hidden; }}
+#stickslip-viewer {{ width: 100vw; height: 100vh; }}</style>
+</head>
+<body>
+<div id="stickslip-viewer"></div>
+<script>
+{viewer_js}
+</script>
+<script>
+(function () {{
+  var viewer = new MeshCat.Viewer(document.getElementById("stickslip-viewer"));
+  var commands = {commands};
+  commands.forEach(function (text) {{
+    var raw = atob(text), bytes = new Uint8Array(raw.length);
+    for (var i = 0; i < raw.length; i++) {{ bytes[i] = raw.charCodeAt(i); }}
+    viewer.handle_command_bytearray(bytes);
+  }});
+  window.stickslipViewer = viewer;
+}})();
+</script>
+</body>
+</html>
+"""
+
+
+def record_playback(robot: Robot, traj: Trajectory, *, fps: float = 30.0, markers: bool = True,
+                    loop: bool = True) -> Recording:
+    """The commands that draw ``robot`` and animate ``traj``, recorded in order."""
+    meshcat = require_meshcat("exporting a run to HTML")
+    recording = Recording()
+    vis = meshcat.Visualizer(window=recording)
+    frames = frames_of(traj, fps)
+    scene = RobotScene(robot, markers=markers)
+    scene.load(vis, frames.q[0])
+    send_animation(vis, build_animation(scene, frames, vis, fps), loop=loop)
+    return recording
+
+
+def html_document(recording: Recording, title: str = "stickslip") -> str:
+    """A complete HTML page that replays ``recording`` in MeshCat's viewer."""
+    meshcat = require_meshcat("exporting a run to HTML")
+    script = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+    viewer_js = script.read_text(encoding="utf-8").replace("</script", "<\\/script")
+    commands = json.dumps([base64.b64encode(m).decode("ascii") for m in recording.messages])
+    return _PAGE.format(title=html.escape(title), viewer_js=viewer_js, commands=commands)
+
+
+def export_html(robot: Robot, traj: Trajectory, path: str | os.PathLike, *, fps: float = 30.0,
+                markers: bool = True, loop: bool = True, title: str | None = None) -> Path:
+    """Write ``traj`` of ``robot`` as one self-contained HTML file; return its path.
+
+    Args:
+        robot: the robot that ran (its URDF and mesh folders are read).
+        traj: the run.
+        path: the file to write (atomically).
+        fps: animation frames per simulated second.
+        markers: mark joints while they are stuck.
+        loop: replay forever rather than once.
+        title: the page's title (default: the robot's name).
+    """
+    recording = record_playback(robot, traj, fps=fps, markers=markers, loop=loop)
+    out = write_text(Path(path), html_document(recording, title or f"stickslip: {robot.name}"))
+    out.chmod(0o644)  # a temporary file is private; this one is meant to be shared
+    return out

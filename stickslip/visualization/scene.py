@@ -1,0 +1,164 @@
+"""The robot as a MeshCat scene: one node per moving body, its visuals, stuck markers.
+
+Layout under ``/meshcat/stickslip``::
+
+    robot/<body>            world placement of a joint frame (oMi), set every frame
+    robot/<body>/<visual>   the URDF's visuals (meshes or shapes), fixed in that frame
+    robot/<body>/stuck      a red sphere at the joint, visible while the joint is stuck
+
+The URDF's visuals are read by :mod:`.visuals` and Pinocchio's MeshCat visualizer turns
+each into a MeshCat object (meshes embedded, materials and textures kept); bodies
+with no visual get shapes drawn from the kinematics (:mod:`.shapes`). One transform
+per moving body per frame is all a frame costs.
+"""
+
+from __future__ import annotations
+
+import re
+import warnings
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import ViewerError
+from ..robot import Robot
+from .connection import require_meshcat
+from .shapes import add_link_shapes
+from .visuals import visual_model
+
+ROOT = "stickslip"
+STUCK_COLOR = 0xD62728
+STUCK_OPACITY = 0.6
+VIEW_DIRECTION = np.array([1.0, -1.6, 0.8])  # from the target towards the camera, world frame
+
+
+class RobotScene:
+    """What to draw for one robot, and where its parts are at a configuration.
+
+    Args:
+        robot: the robot (its ``source`` names the URDF and mesh folders).
+        markers: draw a marker on each joint while it is stuck.
+        marker_radius: radius of the markers [m]; default scales with the robot's reach.
+
+    Attributes:
+        visual_model: Pinocchio's visual geometry (URDF visuals, plus shapes for bodies
+            that have none).
+        body_paths: MeshCat path of each joint's body, in joint-id order (1..njoints-1).
+        marker_paths: MeshCat path of each joint's stuck marker, in velocity order (nv,).
+    """
+
+    def __init__(self, robot: Robot, *, markers: bool = True,
+                 marker_radius: float | None = None) -> None:
+        require_meshcat("drawing a robot in MeshCat")
+        self.robot = robot
+        self.model = robot.model
+        self.data = self.model.createData()
+        self.visual_model = visual_model(robot)
+        add_link_shapes(self.model, self.visual_model, self.reach)
+        names = [_node_name(self.model.names[j]) for j in range(self.model.njoints)]
+        self._body_node = {j: f"{ROOT}/robot/{names[j]}" for j in range(self.model.njoints)}
+        self.body_paths = [self._body_node[j] for j in range(1, self.model.njoints)]
+        jid_of_v = {self.model.joints[j].idx_v: j for j in range(1, self.model.njoints)}
+        self.marker_paths = [f"{self._body_node[jid_of_v[i]]}/stuck" for i in range(robot.nv)]
+        self.markers = markers
+        self.marker_radius = marker_radius if marker_radius is not None else 0.09 * self.reach
+
+    # -------------------------------------------------------------- geometry
+    @cached_property
+    def reach(self) -> float:
+        """Distance from the base to the farthest joint, frame or mass at q = 0 [m] (>= 0.2)."""
+        return max(0.2, float(np.max(np.linalg.norm(self._key_points(self.robot.neutral()),
+                                                    axis=1))))
+
+    def _key_points(self, q: np.ndarray) -> np.ndarray:
+        pin.framesForwardKinematics(self.model, self.data, q)
+        points = [m.translation for m in self.data.oMi]
+        points += [m.translation for m in self.data.oMf]
+        points += [self.data.oMi[j].act(self.model.inertias[j].lever)
+                   for j in range(1, self.model.njoints)]
+        return np.array(points)
+
+    def body_transforms(self, q: np.ndarray) -> list[np.ndarray]:
+        """World placement of each moving body at ``q``, 4x4, in :attr:`body_paths` order."""
+        pin.forwardKinematics(self.model, self.data, q)
+        return [self.data.oMi[j].homogeneous for j in range(1, self.model.njoints)]
+
+    # ----------------------------------------------------------------- load
+    def load(self, vis: Any, q: np.ndarray | None = None) -> None:
+        """Create the scene in a ``meshcat.Visualizer`` and pose it at ``q`` (default 0).
+
+        Raises:
+            ViewerError: a visual could not be turned into a MeshCat object.
+        """
+        import meshcat.geometry as mg
+
+        q = self.robot.neutral() if q is None else np.asarray(q, dtype=float)
+        loader = _loader(self.model, self.visual_model, vis, self._visual_paths())
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            for geom in self.visual_model.geometryObjects:
+                loader.loadViewerGeometryObject(geom, pin.GeometryType.VISUAL)
+        if caught:
+            raise ViewerError(f"{self.robot.name}: MeshCat could not draw a visual: "
+                              f"{caught[0].message}")
+        for geom, path in zip(self.visual_model.geometryObjects, self._visual_paths().values(),
+                              strict=True):
+            scale = np.diag(np.append(np.asarray(geom.meshScale, dtype=float), 1.0))
+            vis[path].set_transform(geom.placement.homogeneous @ scale)
+        vis[self._body_node[0]].set_transform(np.eye(4))
+        if self.markers:
+            material = mg.MeshPhongMaterial(color=STUCK_COLOR, transparent=True,
+                                            opacity=STUCK_OPACITY)
+            for path in self.marker_paths:
+                vis[path].set_object(mg.Sphere(self.marker_radius), material)
+                vis[path].set_property("visible", False)
+        self.set_camera(vis, q)
+        for path, T in zip(self.body_paths, self.body_transforms(q), strict=True):
+            vis[path].set_transform(T)
+
+    def set_camera(self, vis: Any, q: np.ndarray) -> None:
+        """Aim MeshCat's camera at the robot's middle, from the front and above."""
+        points = self._key_points(q)
+        target = 0.5 * (points.min(axis=0) + points.max(axis=0))
+        offset = VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION) * 2.2 * self.reach
+        vis["/Cameras/default"].set_transform(_translation(target))
+        # The camera's own node is y-up: world (x, y, z) is (x, z, -y) there.
+        vis["/Cameras/default/rotated/<object>"].set_property(
+            "position", [float(offset[0]), float(offset[2]), float(-offset[1])])
+
+    def _visual_paths(self) -> dict[str, str]:
+        paths: dict[str, str] = {}
+        for geom in self.visual_model.geometryObjects:
+            base = f"{self._body_node[geom.parentJoint]}/{_node_name(geom.name)}"
+            path, k = base, 1
+            while path in paths.values():
+                path, k = f"{base}_{k}", k + 1
+            paths[geom.name] = path
+        return paths
+
+
+def _loader(model: pin.Model, visual_model: pin.GeometryModel, vis: Any,
+            paths: dict[str, str]) -> Any:
+    """Pinocchio's MeshCat visualizer, putting each visual at our path for it."""
+    from pinocchio.visualize import MeshcatVisualizer
+
+    class Loader(MeshcatVisualizer):
+        def getViewerNodeName(self, geometry_object, geometry_type):  # noqa: N802 (Pinocchio's)
+            return paths[geometry_object.name]
+
+    loader = Loader(model, None, visual_model)
+    loader.viewer = vis
+    return loader
+
+
+def _node_name(name: str) -> str:
+    """A MeshCat path element (no slashes)."""
+    return re.sub(r"[/\s]+", "_", name) or "_"
+
+
+def _translation(p: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = p
+    return T

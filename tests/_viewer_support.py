@@ -1,0 +1,115 @@
+"""Helpers for the viewer tests: headless Chromium screenshots and a websocket listener.
+
+The listener connects to a MeshCat server the way its web page does and decodes every
+message the server forwards, so a test sees exactly what a browser would receive.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import shutil
+import subprocess
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--use-angle=swiftshader",
+                  "--enable-unsafe-swiftshader", "--hide-scrollbars", "--mute-audio")
+
+
+def chromium() -> str:
+    """Chromium's executable; fails (not skips) the test when it is missing."""
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        path = shutil.which(name)
+        if path:
+            return path
+    pytest.fail("browser tests need headless Chromium: install chromium "
+                "(apt-get install -y chromium; .ci/run does this)")
+
+
+def screenshot(html: Path, size: tuple[int, int] = (800, 600), timeout: float = 120.0,
+               budget_ms: int | None = None) -> np.ndarray:
+    """Open ``html`` (a file) in headless Chromium; return its screenshot, (H, W, 3) uint8."""
+    from PIL import Image
+
+    with tempfile.TemporaryDirectory(prefix="stickslip-chromium-") as tmp:
+        png = Path(tmp) / "shot.png"
+        cmd = [chromium(), *CHROMIUM_FLAGS, f"--user-data-dir={tmp}/profile",
+               f"--window-size={size[0]},{size[1]}", f"--screenshot={png}"]
+        if budget_ms is not None:
+            cmd.append(f"--virtual-time-budget={budget_ms}")
+        cmd.append(Path(html).resolve().as_uri())
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        if not png.is_file():
+            pytest.fail(f"Chromium wrote no screenshot (exit {proc.returncode}): "
+                        f"{proc.stderr[-800:]}")
+        with Image.open(png) as img:
+            return np.asarray(img.convert("RGB"))
+
+
+def differing_pixels(image: np.ndarray, reference: np.ndarray, tol: int = 40) -> np.ndarray:
+    """Mask of pixels whose colour differs from ``reference`` by more than ``tol`` (0-255)."""
+    if image.shape != reference.shape:
+        raise ValueError(f"screenshots differ in size: {image.shape} vs {reference.shape}")
+    diff = np.abs(image.astype(int) - reference.astype(int)).max(axis=2)
+    return diff > tol
+
+
+class WebSocketListener:
+    """A MeshCat page stand-in: receives and decodes what the server sends to browsers."""
+
+    def __init__(self, web_url: str, timeout: float = 20.0) -> None:
+        self.url = web_url.replace("http://", "ws://").split("/static")[0] + "/"
+        self.messages: list[dict] = []
+        self._lock = threading.Lock()
+        self._connected = threading.Event()
+        self._error: BaseException | None = None
+        self._loop = asyncio.new_event_loop()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+        if not self._connected.wait(timeout):
+            self.close()
+            raise TimeoutError(f"could not open a websocket to {self.url}: {self._error}")
+
+    def _run(self) -> None:
+        asyncio.set_event_loop(self._loop)
+        self._loop.run_until_complete(self._listen())
+
+    async def _listen(self) -> None:
+        import umsgpack
+        from tornado.websocket import websocket_connect
+
+        try:
+            self._ws = await websocket_connect(self.url)
+        except Exception as exc:  # reported by the constructor
+            self._error = exc
+            return
+        self._connected.set()
+        while True:
+            data = await self._ws.read_message()
+            if data is None:
+                return
+            with self._lock:
+                self.messages.append(umsgpack.unpackb(data))
+
+    def of_type(self, kind: str) -> list[dict]:
+        with self._lock:
+            return [m for m in self.messages if m.get("type") == kind]
+
+    def wait_for(self, predicate, timeout: float = 20.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate(self):
+                return True
+            time.sleep(0.05)
+        return predicate(self)
+
+    def close(self) -> None:
+        ws = getattr(self, "_ws", None)
+        if ws is not None:
+            self._loop.call_soon_threadsafe(ws.close)
+        self._thread.join(5)
