@@ -32,8 +32,11 @@ def chromium() -> str:
 
 
 def screenshot(html: Path, size: tuple[int, int] = (800, 600), timeout: float = 120.0,
-               budget_ms: int | None = None) -> np.ndarray:
-    """Open ``html`` (a file) in headless Chromium; return its screenshot, (H, W, 3) uint8."""
+               budget_ms: int | None = None, offline: bool = True) -> np.ndarray:
+    """Open ``html`` (a file) in headless Chromium; return its screenshot, (H, W, 3) uint8.
+
+    ``offline``: no host name resolves, so a page that needed the network would break.
+    """
     from PIL import Image
 
     with tempfile.TemporaryDirectory(prefix="stickslip-chromium-") as tmp:
@@ -42,6 +45,8 @@ def screenshot(html: Path, size: tuple[int, int] = (800, 600), timeout: float = 
                f"--window-size={size[0]},{size[1]}", f"--screenshot={png}"]
         if budget_ms is not None:
             cmd.append(f"--virtual-time-budget={budget_ms}")
+        if offline:
+            cmd.append("--host-resolver-rules=MAP * ~NOTFOUND")
         cmd.append(Path(html).resolve().as_uri())
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
         if not png.is_file():
@@ -49,6 +54,16 @@ def screenshot(html: Path, size: tuple[int, int] = (800, 600), timeout: float = 
                         f"{proc.stderr[-800:]}")
         with Image.open(png) as img:
             return np.asarray(img.convert("RGB"))
+
+
+def screenshots(pages: dict[str, Path], size: tuple[int, int] = (800, 600),
+                workers: int = 2) -> dict[str, np.ndarray]:
+    """:func:`screenshot` of several pages, ``workers`` Chromiums at a time."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        futures = {name: pool.submit(screenshot, page, size) for name, page in pages.items()}
+        return {name: f.result() for name, f in futures.items()}
 
 
 def differing_pixels(image: np.ndarray, reference: np.ndarray, tol: int = 40) -> np.ndarray:

@@ -95,6 +95,9 @@ def test_meshless_urdf_is_drawn_from_its_links(tmp_path):
     assert link1.geometry.halfLength == pytest.approx(0.25)
     np.testing.assert_allclose(link1.placement.translation, [0.25, 0, 0], atol=1e-12)
     np.testing.assert_allclose(link1.placement.rotation @ [0, 0, 1], [1, 0, 0], atol=1e-12)
+    link2 = shapes["joint2_shape_link0"]  # the last link: out to its point mass at 0.35 m
+    assert link2.parentJoint == 2 and link2.geometry.halfLength == pytest.approx(0.175)
+    np.testing.assert_allclose(link2.placement.translation, [0.175, 0, 0], atol=1e-12)
     np.testing.assert_allclose(shapes["joint1_shape_mass"].placement.translation, [0.5, 0, 0])
     np.testing.assert_allclose(shapes["joint2_shape_mass"].placement.translation, [0.35, 0, 0])
     assert "universe_shape_base" in shapes

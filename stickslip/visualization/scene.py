@@ -31,7 +31,8 @@ from .visuals import visual_model
 ROOT = "stickslip"
 STUCK_COLOR = 0xD62728
 STUCK_OPACITY = 0.6
-VIEW_DIRECTION = np.array([1.0, -1.6, 0.8])  # from the target towards the camera, world frame
+VIEW_DIRECTION = np.array([1.0, -1.6, 0.8])  # from the base towards the camera, world frame
+CAMERA_DISTANCE = 1.6  # [reaches]
 
 
 class RobotScene:
@@ -118,12 +119,13 @@ class RobotScene:
         for path, T in zip(self.body_paths, self.body_transforms(q), strict=True):
             vis[path].set_transform(T)
 
-    def set_camera(self, vis: Any, q: np.ndarray) -> None:
-        """Aim MeshCat's camera at the robot's middle, from the front and above."""
-        points = self._key_points(q)
-        target = 0.5 * (points.min(axis=0) + points.max(axis=0))
-        offset = VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION) * 2.2 * self.reach
-        vis["/Cameras/default"].set_transform(_translation(target))
+    def set_camera(self, vis: Any, q: np.ndarray | None = None) -> None:
+        """Put MeshCat's camera in front of the robot, above it, the whole reach in view.
+
+        MeshCat's camera orbits the world origin (the robot's base); it is placed at
+        1.6 reaches from it, so that a sphere of one reach fits the 75-degree view.
+        """
+        offset = VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION) * CAMERA_DISTANCE * self.reach
         # The camera's own node is y-up: world (x, y, z) is (x, z, -y) there.
         vis["/Cameras/default/rotated/<object>"].set_property(
             "position", [float(offset[0]), float(offset[2]), float(-offset[1])])
@@ -158,7 +160,3 @@ def _node_name(name: str) -> str:
     return re.sub(r"[/\s]+", "_", name) or "_"
 
 
-def _translation(p: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, 3] = p
-    return T

@@ -1,8 +1,8 @@
 """Simple shapes for links that a URDF gives no ``<visual>``: drawn from the kinematics.
 
 A body with no visual geometry gets a cylinder from its joint to each child joint (and
-to each fixed frame hanging off it, such as a tool flange) and a sphere at its centre of
-mass, sized by its mass. So a meshless, visual-less URDF such as a bare two-link arm
+to each fixed frame hanging off it, such as a tool flange; a last link with neither, to
+its centre of mass) and a sphere at its centre of mass, sized by its mass. So a meshless, visual-less URDF such as a bare two-link arm
 with point masses still draws as links and masses.
 """
 
@@ -66,6 +66,8 @@ def _segment_ends(model: pin.Model, jid: int) -> list[np.ndarray]:
             for c in range(1, model.njoints) if model.parents[c] == jid]
     ends += [f.placement.translation.copy() for f in model.frames
              if f.parentJoint == jid and f.type == pin.FrameType.FIXED_JOINT]
+    if not ends and jid:  # a last link: draw it out to its centre of mass
+        ends.append(model.inertias[jid].lever.copy())
     return ends
 
 

@@ -1,0 +1,182 @@
+"""Streaming to a real MeshCat server on 127.0.0.1, listened to as a browser would.
+
+Every server here is started by the test (ports chosen by MeshCat) and stopped by it.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from stickslip import Scenario
+from stickslip.cli import main
+from stickslip.exceptions import ViewerError
+from stickslip.visualization import MeshcatServer, MeshcatViewer, ViewerWarning
+
+from _viewer_support import WebSocketListener
+
+ROOT = Path(__file__).resolve().parent.parent
+UR5 = ROOT / "examples" / "ur5_stick_slip.toml"
+TWO_LINK = ROOT / "examples" / "two_link_pd_gravity.toml"
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _transforms(listener, path: str) -> list[np.ndarray]:
+    return [np.array(m["matrix"]).reshape(4, 4).T for m in listener.of_type("set_transform")
+            if m["path"] == "/meshcat/" + path]
+
+
+@pytest.fixture
+def ur5_scenario() -> Scenario:
+    return Scenario.from_toml(UR5).with_values({"simulation.duration": 1.0})
+
+
+def test_streamed_frames_reach_the_browser(ur5_scenario):
+    plain = ur5_scenario.run()
+    with MeshcatViewer(fps=20, rate=0, timeout=30) as viewer:
+        listener = WebSocketListener(viewer.url)
+        try:
+            traj = ur5_scenario.run(observers=[viewer])
+            assert listener.wait_for(lambda ls: ls.of_type("set_animation"))
+        finally:
+            listener.close()
+        assert viewer.error is None
+        scene = viewer._scene
+    # the viewer only watched: the simulation is the same
+    np.testing.assert_array_equal(traj.q, plain.q)
+    np.testing.assert_array_equal(traj.stuck, plain.stuck)
+    assert viewer.stats["frames"] == 21  # t = 0, 0.05, ..., 1.0
+    model, data = scene.model, scene.model.createData()
+    for jid, path in enumerate(scene.body_paths, start=1):
+        got = _transforms(listener, path)
+        assert len(got) == 1 + 21  # the pose drawn at start, then one per frame
+        for q, T in ((traj.q[0], got[1]), (traj.q[-1], got[-1])):
+            pin.forwardKinematics(model, data, q)
+            np.testing.assert_allclose(T, data.oMi[jid].homogeneous, atol=1e-12)
+    shown = {m["path"]: m["value"] for m in listener.of_type("set_property")
+             if m["property"] == "visible" and m["path"].endswith("/stuck")}
+    assert [shown["/meshcat/" + p] for p in scene.marker_paths] == traj.stuck[-1].tolist()
+    assert traj.stuck[-1].any() and not traj.stuck[0].all()  # something to show
+    (anim,) = listener.of_type("set_animation")
+    assert {a["path"] for a in anim["animations"]} >= {"/meshcat/" + p for p in scene.body_paths}
+    assert not viewer.server.running  # closed with the viewer
+
+
+def test_pacing_holds_the_stream_to_the_given_rate():
+    scenario = Scenario.from_toml(TWO_LINK).with_values({"simulation.duration": 0.4})
+    with MeshcatViewer(fps=25, rate=1.0, replay=False, timeout=30) as viewer:
+        viewer.show(scenario.robot, scenario.q0)
+        start = time.perf_counter()
+        scenario.run(observers=[viewer])
+        real_time = time.perf_counter() - start
+        assert viewer.stats["sleep_time_s"] > 0
+        viewer.rate = 4.0
+        start = time.perf_counter()
+        scenario.run(observers=[viewer])
+        fast = time.perf_counter() - start
+        viewer.rate = 0.0
+        scenario.run(observers=[viewer])
+        assert viewer.stats["sleep_time_s"] == 0
+    assert real_time >= 0.4 * 0.95  # simulated 0.4 s shown over at least 0.4 s of wall time
+    assert fast >= 0.1 * 0.95
+
+
+def test_a_viewer_that_dies_mid_run_leaves_the_run_alone():
+    scenario = Scenario.from_toml(TWO_LINK).with_values({"simulation.duration": 0.5})
+    plain = scenario.run()
+
+    class Killer:  # takes the server down a fifth of the way in
+        def __init__(self, viewer):
+            self.viewer = viewer
+
+        def on_sample(self, t, q, v, stuck):
+            if t >= 0.1 and self.viewer.server.running:
+                self.viewer.server.process.kill()
+                self.viewer.server.process.wait()
+
+    with MeshcatViewer(fps=50, rate=0, timeout=2) as viewer:
+        with pytest.warns(ViewerWarning, match="MeshCat server exited"):
+            traj = scenario.run(observers=[viewer, Killer(viewer)])
+    assert traj.success
+    np.testing.assert_array_equal(traj.q, plain.q)
+    assert "exited" in viewer.error
+    assert 5 <= viewer.stats["frames"] <= 7
+
+
+def test_no_server_at_the_address_fails_within_the_timeout():
+    start = time.perf_counter()
+    with pytest.raises(ViewerError, match="did not answer within 0.5 s"):
+        MeshcatViewer(f"tcp://127.0.0.1:{_free_port()}", timeout=0.5)
+    assert time.perf_counter() - start < 5
+
+
+def test_cli_run_without_a_viewer_still_completes(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr("stickslip.cli.VIEWER_TIMEOUT", 0.5)
+    out = tmp_path / "run"
+    assert main(["run", str(TWO_LINK), "--out", str(out), "--set", "simulation.duration=0.2",
+                 "--zmq-url", f"tcp://127.0.0.1:{_free_port()}"]) == 0
+    err = capsys.readouterr().err
+    assert "MeshCat viewer could not start" in err and "running without it" in err
+    assert (out / "summary.json").is_file()
+
+
+def test_cli_streams_to_a_given_server_then_view_replays_there(tmp_path, capsys):
+    out = tmp_path / "run"
+    with MeshcatServer(timeout=30) as server:
+        listener = WebSocketListener(server.web_url)
+        try:
+            assert main(["run", str(TWO_LINK), "--out", str(out), "--zmq-url", server.zmq_url,
+                         "--rate", "0", "--fps", "10", "--set", "simulation.duration=0.3"]) == 0
+            printed = capsys.readouterr().out
+            assert server.web_url in printed and "4 frames streamed" in printed
+            assert listener.wait_for(lambda ls: len(ls.of_type("set_animation")) == 1)
+            assert main(["view", str(out), "--zmq-url", server.zmq_url, "--once"]) == 0
+            assert listener.wait_for(lambda ls: len(ls.of_type("set_animation")) == 2)
+        finally:
+            listener.close()
+        anim = listener.of_type("set_animation")[-1]
+        assert anim["options"]["repetitions"] == 1
+        assert server.running  # not ours to stop: the CLI left it running
+    assert not server.running
+
+
+def test_cli_view_serves_until_terminated(tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", str(TWO_LINK), "--out", str(out), "--quiet",
+                 "--set", "simulation.duration=0.2"]) == 0
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
+    proc = subprocess.Popen([sys.executable, "-m", "stickslip", "view", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        line = proc.stdout.readline()  # "MeshCat: http://127.0.0.1:PORT/static/ (...)"
+        assert line.startswith("MeshCat: http://127.0.0.1:"), line + proc.stderr.read()
+        url = line.split()[1]
+        listener = WebSocketListener(url)
+        try:  # the scene, animation included, is sent to a page when it connects
+            assert listener.wait_for(lambda ls: ls.of_type("set_animation"))
+        finally:
+            listener.close()
+        proc.terminate()
+        assert proc.wait(timeout=20) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    with pytest.raises((urllib.error.URLError, ConnectionError)):
+        urllib.request.urlopen(url, timeout=5)  # the server went with it
