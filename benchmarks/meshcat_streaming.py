@@ -13,6 +13,9 @@ MeshCat server started on 127.0.0.1. Reports medians of:
 - ``overhead_ratio = (stream_s - sim_s) / sim_s`` (the bar: < 1, streaming costs less
   than the simulation);
 - ``send_s``: time the viewer itself spent sending frames (its own clock);
+- ``cpu_overhead_ratio``: the same ratio in this process's CPU time (less sensitive to
+  other load on the machine), and ``server_cpu_s``: CPU time the MeshCat server process
+  spent per streamed run (Linux: from /proc), which runs beside the simulation;
 - ``setup_s``: drawing the robot once (meshes sent) before the run, and
   ``server_start_s``: starting the MeshCat server; both paid once per viewer, reported
   apart and also as ``with_setup_ratio = (stream_s - sim_s + setup_s) / sim_s``.
@@ -65,13 +68,18 @@ def main(argv: list[str] | None = None) -> int:
         viewer.show(scenario.robot, scenario.q0)
         setup = time.perf_counter() - start
         sim, stream, send, frames = [], [], [], []
+        cpu_sim, cpu_stream, server_cpu = [], [], []
         for _ in range(args.repeats):
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             scenario.run(**overrides)
             sim.append(time.perf_counter() - start)
-            start = time.perf_counter()
+            cpu_sim.append(time.process_time() - cpu)
+            server = _cpu_seconds(viewer.server.process.pid)
+            start, cpu = time.perf_counter(), time.process_time()
             scenario.run(observers=[viewer], **overrides)
             stream.append(time.perf_counter() - start)
+            cpu_stream.append(time.process_time() - cpu)
+            server_cpu.append(_cpu_seconds(viewer.server.process.pid) - server)
             send.append(viewer.stats["send_time_s"])
             frames.append(viewer.stats["frames"])
             if viewer.error:
@@ -92,16 +100,32 @@ def main(argv: list[str] | None = None) -> int:
         "overhead_ratio": (stream_s - sim_s) / sim_s,
         "send_s": statistics.median(send), "setup_s": setup, "server_start_s": server_start,
         "with_setup_ratio": (stream_s - sim_s + setup) / sim_s,
+        "cpu_sim_s": statistics.median(cpu_sim), "cpu_stream_s": statistics.median(cpu_stream),
+        "cpu_overhead_ratio": (statistics.median(cpu_stream) - statistics.median(cpu_sim))
+        / statistics.median(cpu_sim),
+        "server_cpu_s": statistics.median(server_cpu),
         "sim_all_s": sim, "stream_all_s": stream,
     }
     for key in ("robot", "method", "duration_s", "fps", "frames", "browser", "sim_s",
                 "stream_s", "overhead_ratio", "send_s", "setup_s", "server_start_s",
-                "with_setup_ratio"):
+                "with_setup_ratio", "cpu_sim_s", "cpu_stream_s", "cpu_overhead_ratio",
+                "server_cpu_s"):
         value = result[key]
         print(f"{key:>17}: {value:.3f}" if isinstance(value, float) else f"{key:>17}: {value}")
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     return 0 if result["overhead_ratio"] < 1.0 else 1
+
+
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process [s] (Linux /proc; NaN elsewhere)."""
+    import os
+
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return float("nan")
 
 
 def _open_browser(url: str) -> subprocess.Popen:

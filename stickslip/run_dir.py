@@ -69,7 +69,8 @@ def read_run(directory: str | os.PathLike) -> RunRecord:
         raise RunNotFoundError(f"{path}: the trajectory has nv = {traj.nv} but the robot "
                                f"{robot.name} ({robot.source.urdf if robot.source else '?'}) "
                                f"has nv = {robot.nv}")
-    title = scenario.get("title") if isinstance(scenario.get("title"), str) else path.name
+    title = scenario.get("title")
+    title = title if isinstance(title, str) else path.name
     return RunRecord(path, robot, traj, summary, title)
 
 

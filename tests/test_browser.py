@@ -16,14 +16,13 @@ from pathlib import Path
 import meshcat
 import numpy as np
 import pytest
+from _viewer_support import differing_pixels, screenshots
 from meshcat.commands import SetProperty
 
 from stickslip import Robot, Trajectory
 from stickslip.cli import main
 from stickslip.run_dir import read_run
 from stickslip.visualization import html_document, record_playback
-
-from _viewer_support import differing_pixels, screenshots
 
 pytestmark = pytest.mark.browser
 

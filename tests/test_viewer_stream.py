@@ -17,13 +17,12 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from _viewer_support import WebSocketListener
 
 from stickslip import Scenario
 from stickslip.cli import main
 from stickslip.exceptions import ViewerError
 from stickslip.visualization import MeshcatServer, MeshcatViewer, ViewerWarning
-
-from _viewer_support import WebSocketListener
 
 ROOT = Path(__file__).resolve().parent.parent
 UR5 = ROOT / "examples" / "ur5_stick_slip.toml"

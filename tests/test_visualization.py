@@ -14,14 +14,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import ROBOT_NAMES, load_robot
 
 import stickslip.visualization as viz
 from stickslip import OptionalDependencyError, Robot, Scenario, Trajectory
 from stickslip.cli import main
 from stickslip.exceptions import RunNotFoundError, ViewerError
 from stickslip.run_dir import read_run
-
-from conftest import ROBOT_NAMES, load_robot
 
 ROBOTS_DIR = Path(__file__).resolve().parent.parent / "robots"
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -74,6 +73,32 @@ def test_missing_mesh_is_named(tmp_path):
     urdf.write_text(text)
     with pytest.raises(ViewerError, match="nowhere/arm.stl"):
         viz.visual_model(Robot.load(urdf))
+
+
+def test_other_mesh_formats_go_through_trimesh(tmp_path):
+    """A .ply mesh (which Pinocchio's MeshCat visualizer does not read) still draws."""
+    import meshcat
+    import trimesh
+
+    (tmp_path / "meshes").mkdir()
+    trimesh.creation.box(extents=(0.1, 0.2, 0.3)).export(tmp_path / "meshes" / "box.ply")
+    text = (ROBOTS_DIR / "pendulum_1dof.urdf").read_text()
+    text = re.sub(r"<geometry>.*?</geometry>",
+                  '<geometry><mesh filename="package://meshes/box.ply" scale="2 2 2"/>'
+                  "</geometry>", text, count=1, flags=re.S)
+    (tmp_path / "arm.urdf").write_text(text)
+    robot = Robot.load(tmp_path / "arm.urdf")
+    (obj,) = [g for g in viz.visual_model(robot).geometryObjects if g.meshPath.endswith(".ply")]
+    assert obj.geometry.num_tris == 12 and obj.geometry.num_vertices == 8
+    np.testing.assert_allclose(obj.meshScale, [2, 2, 2])
+    rec = viz.Recording()
+    viz.RobotScene(robot).load(meshcat.Visualizer(window=rec))  # raises if a visual fails
+    import umsgpack
+
+    meshes = [m for m in map(umsgpack.unpackb, rec.messages) if m["type"] == "set_object"
+              and m["object"]["geometries"]
+              and m["object"]["geometries"][0]["type"] == "BufferGeometry"]
+    assert len(meshes) == 1
 
 
 def _meshless(tmp_path: Path) -> Robot:

@@ -18,7 +18,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from ..exceptions import OptionalDependencyError, ViewerError
 
@@ -84,7 +84,7 @@ class Connection:
         self.timeout = float(timeout)
         self.window = int(window)
         self._zmq = zmq
-        self._socket = zmq.Context.instance().socket(zmq.DEALER)
+        self._socket: Any = zmq.Context.instance().socket(zmq.DEALER)
         self._socket.setsockopt(zmq.SNDTIMEO, self._ms(self.timeout))
         self._socket.setsockopt(zmq.LINGER, 0)
         self._socket.connect(zmq_url)
@@ -124,7 +124,7 @@ class Connection:
                 raise ViewerError(f"MeshCat server at {self.zmq_url} refused a command: "
                                   f"{reply!r}")
 
-    def _broken(self, why: str) -> None:
+    def _broken(self, why: str) -> NoReturn:
         self.close()
         raise ViewerError(f"MeshCat server at {self.zmq_url} {why}") from None
 

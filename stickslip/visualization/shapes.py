@@ -2,8 +2,9 @@
 
 A body with no visual geometry gets a cylinder from its joint to each child joint (and
 to each fixed frame hanging off it, such as a tool flange; a last link with neither, to
-its centre of mass) and a sphere at its centre of mass, sized by its mass. So a meshless, visual-less URDF such as a bare two-link arm
-with point masses still draws as links and masses.
+its centre of mass) and a sphere at its centre of mass, sized by its mass. So a URDF
+with no visuals at all, such as a bare two-link arm with point masses, still draws as
+links and masses.
 """
 
 from __future__ import annotations

@@ -75,10 +75,12 @@ class MeshcatViewer:
             raise ParameterError(f"rate must be >= 0 (0 = as fast as possible), got {rate!r}")
         self.rate = rate if 0 < rate < float("inf") else 0.0
         self.markers, self.replay = markers, replay
-        self.server = MeshcatServer(timeout) if zmq_url is None else None
+        self.server: MeshcatServer | None = None
+        if zmq_url is None:
+            self.server = MeshcatServer(timeout)
+            zmq_url = self.server.zmq_url
         try:
-            url = zmq_url if zmq_url is not None else self.server.zmq_url
-            self.connection = Connection(url, timeout)
+            self.connection = Connection(zmq_url, timeout)
         except ViewerError:
             self.close()
             raise
@@ -115,14 +117,15 @@ class MeshcatViewer:
         """
         fps = self.fps if fps is None else check_fps(fps)
         frames = frames_of(traj, fps)
-        if robot is not None or self._scene is None:
+        scene = self._scene
+        if robot is not None or scene is None:
             if robot is None:
                 raise ViewerError("play(): give the robot that ran (nothing was shown yet)")
-            self.show(robot, frames.q[0])
-        if self._scene.robot.nv != traj.nv:
+            scene = self.show(robot, frames.q[0])
+        if scene.robot.nv != traj.nv:
             raise ViewerError(f"play(): the trajectory has nv = {traj.nv}, the robot shown "
-                              f"({self._scene.robot.name}) has nv = {self._scene.robot.nv}")
-        send_animation(self.vis, build_animation(self._scene, frames, self.vis, fps), loop=loop)
+                              f"({scene.robot.name}) has nv = {scene.robot.nv}")
+        send_animation(self.vis, build_animation(scene, frames, self.vis, fps), loop=loop)
         self._animated = True
 
     # ------------------------------------------------------- the observer
@@ -179,6 +182,8 @@ class MeshcatViewer:
         from meshcat.commands import SetProperty, SetTransform
 
         scene, window = self._scene, self.connection
+        if scene is None:
+            return
         start = time.perf_counter()
         try:
             if self.server is not None and not self.server.running:

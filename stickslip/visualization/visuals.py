@@ -13,6 +13,7 @@ package folders (and the URDF's own folder).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -123,7 +124,7 @@ def _triangles(path: Path):
         from ..exceptions import OptionalDependencyError
 
         raise OptionalDependencyError("trimesh", "meshcat", f"drawing the mesh {path}") from None
-    mesh = trimesh.load(str(path), force="mesh")
+    mesh: Any = trimesh.load(str(path), force="mesh")
     bvh = coal.BVHModelOBBRSS()
     bvh.beginModel(len(mesh.faces), len(mesh.vertices))
     bvh.addVertices(np.asarray(mesh.vertices, dtype=float))
