@@ -176,7 +176,9 @@ class MeshcatServer:
     """MeshCat's server, run as a child process on 127.0.0.1 (ports chosen by MeshCat).
 
     Use as a context manager, or call :meth:`close`; it is also stopped when this
-    Python process exits, and (on Linux) when the process that started it dies.
+    Python process exits, and (on Linux) when the thread that started it ends or the
+    process dies, so that no server outlives its owner (start it from a thread that
+    lives as long as you need it, e.g. the main thread).
 
     Args:
         timeout: how long to wait for the server to report its addresses [s].

@@ -98,12 +98,13 @@ class RobotScene:
         q = self.robot.neutral() if q is None else np.asarray(q, dtype=float)
         loader = _loader(self.model, self.visual_model, vis, self._visual_paths())
         with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
+            warnings.simplefilter("always", UserWarning)  # how Pinocchio reports a failure
             for geom in self.visual_model.geometryObjects:
                 loader.loadViewerGeometryObject(geom, pin.GeometryType.VISUAL)
-        if caught:
+        failed = [w for w in caught if issubclass(w.category, UserWarning)]
+        if failed:
             raise ViewerError(f"{self.robot.name}: MeshCat could not draw a visual: "
-                              f"{caught[0].message}")
+                              f"{failed[0].message}")
         for geom, path in zip(self.visual_model.geometryObjects, self._visual_paths().values(),
                               strict=True):
             scale = np.diag(np.append(np.asarray(geom.meshScale, dtype=float), 1.0))
