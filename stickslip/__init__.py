@@ -14,16 +14,19 @@ from .exceptions import (
     DivergenceError,
     OptionalDependencyError,
     ParameterError,
+    RunNotFoundError,
     ScenarioError,
     SimulationError,
     StickslipError,
     UnknownNameError,
     URDFError,
     URDFNotFoundError,
+    ViewerError,
 )
 from .friction import FRICTION_MODELS, Friction, make_friction
 from .reference import REFERENCES, Reference, RefSample, SetPoint
 from .robot import Robot, Terms
+from .run_dir import RunRecord, read_run
 from .runner import run_to_dir
 from .scenario import Scenario
 from .simulation import ClosedLoop, SimulationOptions, simulate
@@ -33,8 +36,8 @@ from .trajectory import Event, Trajectory
 __all__ = [
     "CONTROLLERS", "ClosedLoop", "Controller", "DivergenceError", "Event", "FRICTION_MODELS",
     "Friction", "OptionalDependencyError", "ParameterError", "REFERENCES", "RefSample",
-    "Reference", "Robot", "Scenario", "ScenarioError", "SetPoint", "SimulationError",
-    "SimulationOptions", "StickslipError", "Terms", "Trajectory", "URDFError",
-    "URDFNotFoundError", "UnknownNameError", "__version__", "make_controller", "make_friction",
-    "run_to_dir", "simulate", "summarize",
+    "Reference", "Robot", "RunNotFoundError", "RunRecord", "Scenario", "ScenarioError",
+    "SetPoint", "SimulationError", "SimulationOptions", "StickslipError", "Terms", "Trajectory",
+    "URDFError", "URDFNotFoundError", "UnknownNameError", "ViewerError", "__version__",
+    "make_controller", "make_friction", "read_run", "run_to_dir", "simulate", "summarize",
 ]
