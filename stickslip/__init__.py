@@ -15,17 +15,20 @@ from .exceptions import (
     DivergenceError,
     OptionalDependencyError,
     ParameterError,
+    RunNotFoundError,
     ScenarioError,
     SimulationError,
     StickslipError,
     UnknownNameError,
     URDFError,
     URDFNotFoundError,
+    ViewerError,
 )
 from .friction import FRICTION_MODELS, Friction, make_friction
 from .gravity_estimation import GravityEstimate, GravityRegressor, estimate_gravity
 from .reference import REFERENCES, Reference, RefSample, SetPoint
 from .robot import Robot, Terms
+from .run_dir import RunRecord, read_run
 from .runner import run_to_dir
 from .scenario import Scenario
 from .simulation import ClosedLoop, SimulationOptions, simulate
@@ -36,8 +39,9 @@ __all__ = [
     "Breakaway", "CONTROLLERS", "ClosedLoop", "Controller", "DivergenceError", "Event",
     "FRICTION_MODELS", "Friction", "GravityEstimate", "GravityRegressor",
     "OptionalDependencyError", "ParameterError", "REFERENCES", "RefSample", "Reference",
-    "Robot", "Scenario", "ScenarioError", "SetPoint", "SimulationError", "SimulationOptions",
-    "StickslipError", "Terms", "Trajectory", "URDFError", "URDFNotFoundError",
-    "UnknownNameError", "__version__", "estimate_gravity", "make_controller", "make_friction",
-    "measure_breakaway", "run_to_dir", "simulate", "summarize",
+    "Robot", "RunNotFoundError", "RunRecord", "Scenario", "ScenarioError", "SetPoint",
+    "SimulationError", "SimulationOptions", "StickslipError", "Terms", "Trajectory",
+    "URDFError", "URDFNotFoundError", "UnknownNameError", "ViewerError", "__version__",
+    "estimate_gravity", "make_controller", "make_friction", "measure_breakaway", "read_run",
+    "run_to_dir", "simulate", "summarize",
 ]
