@@ -25,7 +25,7 @@ def run_to_dir(scenario: Scenario, out_dir: str | os.PathLike,
     traj = scenario.run(observers=observers)
     traj.save(out / "trajectory.npz")
     write_text(out / "scenario.toml", scenario.to_toml())
-    summary = summarize(traj)
+    summary = summarize(traj, scenario.controller, scenario.robot)
     source = scenario.robot.source
     summary["robot"] = {
         "name": scenario.robot.name,

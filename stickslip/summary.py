@@ -7,17 +7,23 @@ from typing import Any
 
 import numpy as np
 
+from .metrics import controller_metrics, run_metrics
 from .trajectory import Trajectory
 
 
-def summarize(traj: Trajectory) -> dict[str, Any]:
-    """Final state and error, sticking, and how the run was computed.
+def summarize(traj: Trajectory, controller: Any = None, robot: Any = None) -> dict[str, Any]:
+    """Final state and error, sticking, the run's metrics, and how it was computed.
 
     Keys: ``success``, ``message``, ``failed_at`` (time of the last sample of a run that
     stopped early, else None), ``method``, ``control``, ``joint_names``, ``duration``,
     ``final_q``, ``final_v``, ``final_error`` (``q - q_ref`` at the end), ``stuck_at_end``,
     ``stick_time`` (per joint: when it stuck for good, or None), ``events`` (counts by
-    kind), ``steps``, ``wall_time_s`` and the method's other counters.
+    kind), ``steps``, ``wall_time_s`` and the method's other counters; the metrics of
+    :func:`~stickslip.metrics.run_metrics` (``rms_error``, ``settling_time``,
+    ``max_torque_rate``, ``torque_total_variation``, ``chattering_count``,
+    ``control_effort``, ``event_counts``) and, given the ``controller`` and the plant
+    ``robot``, those of :func:`~stickslip.metrics.controller_metrics` (``regulator``,
+    ``sliding``).
     """
     last = -1
     summary: dict[str, Any] = {
@@ -36,5 +42,8 @@ def summarize(traj: Trajectory) -> dict[str, Any]:
         "stick_time": traj.stick_times(),
         "events": dict(Counter(e.kind for e in traj.events)),
     }
+    summary.update(run_metrics(traj))
+    if controller is not None and robot is not None:
+        summary.update(controller_metrics(traj, controller, robot))
     summary.update({k: v for k, v in traj.stats.items()})
     return summary
