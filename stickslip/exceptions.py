@@ -72,3 +72,11 @@ def unknown_message(what: str, name: object, choices: Iterable[str]) -> str:
     close = difflib.get_close_matches(str(name), choices, n=1, cutoff=0.6)
     hint = f" (did you mean '{close[0]}'?)" if close else ""
     return f"unknown {what} {name!r}{hint}; valid: {', '.join(choices)}"
+
+
+class StickslipWarning(UserWarning):
+    """Base class of the warnings stickslip issues."""
+
+
+class SamplingWarning(StickslipWarning):
+    """A sampled (zero-order-hold) controller is too slow for a gain or band it uses."""

@@ -38,6 +38,10 @@ def simulate(loop: ClosedLoop, q0: Sequence[float] | np.ndarray, v0: Sequence[fl
     robot = loop.robot
     q0 = joint_vector("initial", "q", q0, robot.nv, robot.joint_names)
     v0 = joint_vector("initial", "v", v0, robot.nv, robot.joint_names)
+    period = opts.dt if opts.method == "timestep" else opts.control_dt
+    check_sampling = getattr(loop.controller, "check_sampling", None)
+    if period is not None and check_sampling is not None:
+        check_sampling(period)  # warns if a sampled controller cannot resolve its gains
     recorder = Recorder(robot.joint_names, tuple(observers))
     sim = SIMULATORS[opts.method](loop, opts, recorder)
     recorder.start(robot, opts)
