@@ -9,20 +9,23 @@ experiment from a TOML file.
 
 __version__ = "0.1.0"
 
-from .controllers import CONTROLLERS, Controller, make_controller
+from . import metrics
+from .controllers import CONTROLLERS, CaiSongRegulator, CaiSongTracking, Controller, make_controller
 from .exceptions import (
     DivergenceError,
     OptionalDependencyError,
     ParameterError,
+    SamplingWarning,
     ScenarioError,
     SimulationError,
     StickslipError,
+    StickslipWarning,
     UnknownNameError,
     URDFError,
     URDFNotFoundError,
 )
 from .friction import FRICTION_MODELS, Friction, make_friction
-from .reference import REFERENCES, Reference, RefSample, SetPoint
+from .reference import REFERENCES, Quintic, Reference, RefSample, SetPoint, Sinusoid
 from .robot import Robot, Terms
 from .runner import run_to_dir
 from .scenario import Scenario
@@ -31,10 +34,11 @@ from .summary import summarize
 from .trajectory import Event, Trajectory
 
 __all__ = [
-    "CONTROLLERS", "ClosedLoop", "Controller", "DivergenceError", "Event", "FRICTION_MODELS",
-    "Friction", "OptionalDependencyError", "ParameterError", "REFERENCES", "RefSample",
-    "Reference", "Robot", "Scenario", "ScenarioError", "SetPoint", "SimulationError",
-    "SimulationOptions", "StickslipError", "Terms", "Trajectory", "URDFError",
-    "URDFNotFoundError", "UnknownNameError", "__version__", "make_controller", "make_friction",
-    "run_to_dir", "simulate", "summarize",
+    "CONTROLLERS", "CaiSongRegulator", "CaiSongTracking", "ClosedLoop", "Controller",
+    "DivergenceError", "Event", "FRICTION_MODELS", "Friction", "OptionalDependencyError",
+    "ParameterError", "Quintic", "REFERENCES", "RefSample", "Reference", "Robot",
+    "SamplingWarning", "Scenario", "ScenarioError", "SetPoint", "SimulationError",
+    "SimulationOptions", "Sinusoid", "StickslipError", "StickslipWarning", "Terms", "Trajectory",
+    "URDFError", "URDFNotFoundError", "UnknownNameError", "__version__", "make_controller",
+    "make_friction", "metrics", "run_to_dir", "simulate", "summarize",
 ]

@@ -10,10 +10,21 @@ from typing import Any
 from ..exceptions import UnknownNameError
 from .controller import Controller
 from .pd import PD, PDGravity
-from .regulator import CaiSongRegulator, q_max
+from .regulator import (
+    CaiSongRegulator,
+    alpha_for,
+    design_regulator,
+    eps_for,
+    q_max,
+    sampled_alpha_limit,
+)
+from .sliding import Sliding, SlidingController
+from .switching import BoundaryLayer, SlidingMode
+from .tracking import CaiSongTracking, CaiSongTrackingPractical
 
 CONTROLLERS: dict[str, type[Controller]] = {
-    cls.name: cls for cls in (PD, PDGravity, CaiSongRegulator)
+    cls.name: cls for cls in (PD, PDGravity, CaiSongRegulator, CaiSongTracking,
+                              CaiSongTrackingPractical, SlidingMode, BoundaryLayer)
 }
 
 
@@ -26,6 +37,8 @@ def make_controller(kind: str, **params: Any) -> Controller:
 
 
 __all__ = [
-    "CONTROLLERS", "PD", "CaiSongRegulator", "Controller", "PDGravity", "make_controller",
-    "q_max",
+    "BoundaryLayer", "CONTROLLERS", "CaiSongRegulator", "CaiSongTracking",
+    "CaiSongTrackingPractical", "Controller", "PD", "PDGravity", "Sliding",
+    "SlidingController", "SlidingMode", "alpha_for", "design_regulator", "eps_for",
+    "make_controller", "q_max", "sampled_alpha_limit",
 ]

@@ -1,0 +1,83 @@
+"""summary.json: the metrics and the controller-specific analysis, from scenario files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stickslip import ParameterError, Scenario, UnknownNameError, run_to_dir
+from stickslip.cli import main
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def test_regulator_summary_has_q_max_and_the_lyapunov_trace(tmp_path):
+    scenario = Scenario.from_toml(EXAMPLES / "cai_song_case1_regulator.toml")
+    traj, summary = run_to_dir(scenario, tmp_path / "run")
+    on_disk = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert on_disk["regulator"] == summary["regulator"]
+    reg = summary["regulator"]
+    np.testing.assert_allclose(reg["q_max"], scenario.controller.q_max())
+    assert reg["within_q_max"] == [True, True]
+    assert reg["lyapunov_max_rise"] <= 1e-12 * reg["lyapunov_initial"]
+    assert reg["lyapunov_final"] < 1e-6
+    assert summary["stuck_at_end"] == [True, True]
+    assert summary["event_counts"]["stick"][0] >= 1
+    assert "sliding" not in summary
+
+
+def test_tracking_summary_has_the_sliding_variable(tmp_path):
+    scenario = Scenario.from_toml(EXAMPLES / "cai_song_case2_tracking.toml").with_values(
+        {"simulation.duration": 0.5})
+    assert scenario.controller.model.joint_masses.tolist() == [6.0, 3.0]  # nominal_masses
+    assert scenario.robot.joint_masses.tolist() == [4.0, 2.0]
+    _, summary = run_to_dir(scenario, tmp_path)
+    sliding = summary["sliding"]
+    assert set(sliding) == {"final", "rms", "max_late"}
+    assert all(abs(x) < 0.02 for x in sliding["final"])
+    assert "regulator" not in summary
+
+
+def test_cli_runs_the_regulator_with_overrides(tmp_path):
+    code = main(["run", str(EXAMPLES / "cai_song_case1_regulator.toml"), "--out", str(tmp_path),
+                 "--set", "controller.alpha=1e4", "--set", "simulation.duration=0.5",
+                 "--quiet"])
+    assert code == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["regulator"]["q_max"][0] == pytest.approx(np.log1p(2 / 0.04) / 2e4)
+
+
+def test_quintic_reference_from_a_table():
+    data = {"robot": {"name": "slider_1dof"},
+            "controller": {"type": "pd", "kp": 10.0, "kv": 5.0},
+            "reference": {"type": "quintic", "q_goal": 0.5, "move_time": 1.0, "amplitude": 1.0}}
+    with pytest.raises(UnknownNameError, match="amplitude"):
+        Scenario.from_dict(data)
+    del data["reference"]["amplitude"]
+    traj = Scenario.from_dict(data).run()
+    assert traj.q_ref[-1, 0] == pytest.approx(0.5)  # t = move_time: at the goal
+
+
+@pytest.mark.parametrize("table, error, match", [
+    ({"type": "cai_song_tracking", "lam": 1.0, "kd": 1.0, "beta1": 1.0, "beta2": 1.0,
+      "a": 1.0, "b": 1.0}, ParameterError, "beta3"),
+    ({"type": "boundary_layer", "lam": 1.0, "kd": 1.0, "beta1": 1.0, "beta2": 1.0,
+      "beta3": 1.0, "phi": 0.0}, ParameterError, "phi"),
+    ({"type": "sliding_mode", "lam": 1.0, "kd": 1.0, "beta1": [1.0, 2.0], "beta2": 1.0,
+      "beta3": 1.0}, ParameterError, "beta1"),
+    ({"type": "cai_song_tracking_practica"}, UnknownNameError, "cai_song_tracking_practical"),
+])
+def test_bad_controller_tables_name_the_key(table, error, match):
+    data = {"robot": {"name": "cai_song_2link"}, "controller": table}
+    with pytest.raises(error, match=match):
+        Scenario.from_dict(data)
+
+
+def test_unknown_reference_type_lists_the_choices():
+    data = {"robot": {"name": "slider_1dof"}, "controller": {"type": "pd", "kp": 1.0, "kv": 1.0},
+            "reference": {"type": "spline"}}
+    with pytest.raises(UnknownNameError, match="quintic, setpoint, sinusoid"):
+        Scenario.from_dict(data)
