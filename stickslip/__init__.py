@@ -9,16 +9,19 @@ experiment from a TOML file.
 
 __version__ = "0.1.0"
 
+from . import metrics
 from .breakaway import Breakaway, measure_breakaway
-from .controllers import CONTROLLERS, Controller, make_controller
+from .controllers import CONTROLLERS, CaiSongRegulator, CaiSongTracking, Controller, make_controller
 from .exceptions import (
     DivergenceError,
     OptionalDependencyError,
     ParameterError,
     RunNotFoundError,
+    SamplingWarning,
     ScenarioError,
     SimulationError,
     StickslipError,
+    StickslipWarning,
     UnknownNameError,
     URDFError,
     URDFNotFoundError,
@@ -26,7 +29,7 @@ from .exceptions import (
 )
 from .friction import FRICTION_MODELS, Friction, make_friction
 from .gravity_estimation import GravityEstimate, GravityRegressor, estimate_gravity
-from .reference import REFERENCES, Reference, RefSample, SetPoint
+from .reference import REFERENCES, Quintic, Reference, RefSample, SetPoint, Sinusoid
 from .robot import Robot, Terms
 from .run_dir import RunRecord, read_run
 from .runner import run_to_dir
@@ -36,12 +39,13 @@ from .summary import summarize
 from .trajectory import Event, Trajectory
 
 __all__ = [
-    "Breakaway", "CONTROLLERS", "ClosedLoop", "Controller", "DivergenceError", "Event",
-    "FRICTION_MODELS", "Friction", "GravityEstimate", "GravityRegressor",
-    "OptionalDependencyError", "ParameterError", "REFERENCES", "RefSample", "Reference",
-    "Robot", "RunNotFoundError", "RunRecord", "Scenario", "ScenarioError", "SetPoint",
-    "SimulationError", "SimulationOptions", "StickslipError", "Terms", "Trajectory",
-    "URDFError", "URDFNotFoundError", "UnknownNameError", "ViewerError", "__version__",
-    "estimate_gravity", "make_controller", "make_friction", "measure_breakaway", "read_run",
+    "Breakaway", "CONTROLLERS", "CaiSongRegulator", "CaiSongTracking", "ClosedLoop",
+    "Controller", "DivergenceError", "Event", "FRICTION_MODELS", "Friction", "GravityEstimate",
+    "GravityRegressor", "OptionalDependencyError", "ParameterError", "Quintic", "REFERENCES",
+    "RefSample", "Reference", "Robot", "RunNotFoundError", "RunRecord", "SamplingWarning",
+    "Scenario", "ScenarioError", "SetPoint", "SimulationError", "SimulationOptions", "Sinusoid",
+    "StickslipError", "StickslipWarning", "Terms", "Trajectory", "URDFError",
+    "URDFNotFoundError", "UnknownNameError", "ViewerError", "__version__", "estimate_gravity",
+    "make_controller", "make_friction", "measure_breakaway", "metrics", "read_run",
     "run_to_dir", "simulate", "summarize",
 ]
