@@ -28,3 +28,19 @@ def robot(request) -> Robot:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261213)
+
+
+# Hypothesis profiles: "default" keeps the suite fast; HYPOTHESIS_PROFILE=ci runs ten
+# times the examples (see README, "Errors and guards").
+try:
+    import os
+
+    from hypothesis import HealthCheck, settings
+
+    settings.register_profile("default", max_examples=40, deadline=None,
+                              suppress_health_check=[HealthCheck.too_slow])
+    settings.register_profile("ci", max_examples=400, deadline=None,
+                              suppress_health_check=[HealthCheck.too_slow])
+    settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
+except ImportError:  # hypothesis is a test extra; its tests skip without it
+    pass

@@ -78,8 +78,7 @@ class GazSigmoid(Friction):
 
     def _sigmoid_torque(self, v: np.ndarray) -> np.ndarray:
         p = self.p
-        return p.phi1 / (1.0 + np.exp(-p.phi2 * (v + p.phi3))) - p.phi1 / (
-            1.0 + np.exp(-p.phi2 * p.phi3))
+        return p.phi1 * (_logistic(p.phi2 * (v + p.phi3)) - _logistic(p.phi2 * p.phi3))
 
     def slip_torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         return -self._sigmoid_torque(v)
@@ -89,3 +88,8 @@ class GazSigmoid(Friction):
 
     def tau_max(self, q: np.ndarray) -> np.ndarray:
         return np.zeros(np.shape(q))
+
+
+def _logistic(x: np.ndarray) -> np.ndarray:
+    """``1 / (1 + exp(-x))``, written with tanh so that large ``|x|`` cannot overflow."""
+    return 0.5 * (1.0 + np.tanh(0.5 * x))

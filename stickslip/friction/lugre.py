@@ -24,7 +24,8 @@ class LuGre(StatefulFriction):
 
     name = "lugre"
     params = (
-        Param("a", doc="Coulomb level Fc [N·m]"),
+        # g(v) >= a divides the bristle rate, so it must stay positive (Canudas de Wit 1995)
+        Param("a", minimum=0.0, strict=True, doc="Coulomb level Fc [N·m], > 0"),
         Param("tau_max", doc="static level Fs [N·m], >= a"),
         Param("qdot_s", default=1e-3, minimum=0.0, strict=True, doc="Stribeck velocity [rad/s]"),
         Param("sigma0", default=1e5, minimum=0.0, strict=True, doc="bristle stiffness [N·m/rad]"),
