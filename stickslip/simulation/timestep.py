@@ -10,7 +10,8 @@ controller is sampled at ``dt``, as on a digital controller):
 3. Otherwise the joints at rest or crossing zero get a friction torque in their box
    ``|f_i| <= tau_max_i``, solved exactly (:func:`~.stiction.solve_box_lcp`) so that
    every joint the box can hold ends the step with ``v = 0`` exactly; those that
-   break away slide on with their slip friction (the box is re-solved for the rest).
+   break away slide on with their slip friction (their box shrinks to the slip level
+   and the whole box is solved again).
 4. ``q_{k+1} = q_k + dt v_{k+1}`` (semi-implicit Euler).
 
 LuGre's bristle state is advanced implicitly with the velocity (its stiff damping
@@ -62,31 +63,33 @@ class TimestepSimulator:
             box |= crossed
 
     def _box_solve(self, Minv, v_free, f_slip, box, bound, slip):
-        """Friction of the boxed joints (exact box solve, then slip level for breakaways)."""
+        """Friction of the boxed joints: an exact box solve, bounds lowered on breakaway.
+
+        The boxed joints first get the box ``|f_i| <= tau_max_i``. A joint that ends at
+        its bound breaks away and slides, so its friction drops to the slip level at rest
+        (``<= tau_max``): its box shrinks to that level and the whole box is solved again,
+        until no further joint breaks away (at most once per joint). Every solve is a
+        complete box problem, so the result keeps box, complementarity and dissipation
+        (``f_i v_i <= 0``) for all boxed joints together, including the inertial coupling
+        between a joint that breaks away and the ones still held.
+        """
         dt, nv = self.opts.dt, self.loop.nv
         f = f_slip.copy()
         active = np.flatnonzero(box)
-        c = v_free - dt * Minv[:, active] @ f[active]
-        f[active] = 0.0
+        c = v_free - dt * Minv[:, active] @ f[active]  # without the boxed joints' friction
+        level = np.minimum(slip[active], bound[active])
+        limit = bound[active].astype(float)
+        W = dt * Minv[np.ix_(active, active)]
         while True:
-            W = dt * Minv[np.ix_(active, active)]
-            fa, wa, held_a = solve_box_lcp(W, c[active], bound[active])
-            sliding = active[~held_a]
-            level = np.minimum(slip[sliding], bound[sliding])
-            if sliding.size == 0 or np.all(level >= bound[sliding]):
-                f[active] = fa
-                held_idx = active[held_a]
+            fa, _, held_a = solve_box_lcp(W, c[active], limit)
+            broke = ~held_a & (limit > level)
+            if not broke.any():
                 break
-            # Broke away: these joints slide on with their slip friction; re-solve the rest.
-            fs = -np.sign(wa[~held_a]) * level
-            f[sliding] = fs
-            c += dt * Minv[:, sliding] @ fs
-            active = held_idx = active[held_a]
-            if active.size == 0:
-                break
-        v_next = c + dt * Minv[:, active] @ f[active]
+            limit[broke] = level[broke]
+        f[active] = fa
+        v_next = c + dt * Minv[:, active] @ fa
         held = np.zeros(nv, bool)
-        held[held_idx] = True
+        held[active[held_a]] = True
         v_next[held] = 0.0
         return v_next, f, held
 
