@@ -50,12 +50,13 @@ def shipped_robots() -> list[str]:
 
 
 def erd_robots() -> list[str]:
-    """Robot names known to example-robot-data's loaders (empty if it is not installed)."""
+    """Robot names of example-robot-data's loaders that have a URDF file (empty if it is
+    not installed); robots described only in SDF (``cassie``) are left out."""
     try:
         from example_robot_data.robots_loader import ROBOTS
     except ImportError:
         return []
-    return sorted(ROBOTS)
+    return sorted(name for name, loader in ROBOTS.items() if loader.urdf_filename)
 
 
 def locate(spec: str | os.PathLike, base_dir: Path | None = None) -> RobotSource:
@@ -66,6 +67,8 @@ def locate(spec: str | os.PathLike, base_dir: Path | None = None) -> RobotSource
         path = base_dir / path
     if path.is_file():
         return RobotSource(path.stem, path.resolve(), (path.resolve().parent,), "path")
+    if path.is_dir():
+        raise URDFNotFoundError(f"URDF path is a folder, not a file: {path}")
     if text.endswith(".urdf") or os.sep in text or "/" in text:
         raise URDFNotFoundError(f"URDF file not found: {path}")
     shipped = robots_dir() / f"{text}.urdf"

@@ -10,6 +10,7 @@ bound to one (:func:`check_joint_shape`).
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -61,14 +62,32 @@ def resolve_params(owner: str, specs: Sequence[Param], values: Mapping[str, Any]
             raise UnknownNameError(f"parameter of {owner}", key, by_name)
     out: dict[str, Any] = {}
     for p in specs:
-        if p.name in values:
+        if p.name in values and not (values[p.name] is None and p.default is REQUIRED):
             raw = values[p.name]
         elif p.default is REQUIRED:
             raise ParameterError(f"{owner}: missing required parameter '{p.name}' ({p.doc})")
         else:
             raw = p.default
         out[p.name] = None if raw is None else _convert(owner, p, raw)
+    _check_broadcast(owner, specs, out)
     return out
+
+
+def _check_broadcast(owner: str, specs: Sequence[Param], values: Mapping[str, Any]) -> None:
+    """Per-joint values must have compatible lengths before models combine them."""
+    arrays = {p.name: values[p.name] for p in specs
+              if p.kind == "joint" and values.get(p.name) is not None}
+    for name, arr in arrays.items():
+        if arr.size == 0:
+            raise ParameterError(f"{owner}: '{name}' is an empty list; give one number or one "
+                                 "per joint")
+    try:
+        np.broadcast_shapes(*(arr.shape for arr in arrays.values()))
+    except ValueError:
+        shapes = ", ".join(f"'{k}' {len(v) if v.ndim == 1 else v.shape}"
+                           for k, v in arrays.items() if v.ndim)
+        raise ParameterError(f"{owner}: per-joint values of different lengths: {shapes}") \
+            from None
 
 
 def _convert(owner: str, p: Param, raw: Any) -> Any:
@@ -82,7 +101,7 @@ def _convert(owner: str, p: Param, raw: Any) -> Any:
         return bool(raw)
     if p.kind == "any":
         return raw
-    arr = _as_float_array(owner, p.name, raw)
+    arr = as_float_array(owner, p.name, raw)
     if p.kind == "scalar" and arr.ndim != 0:
         raise ParameterError(f"{owner}: '{p.name}' must be a single number, got {raw!r}")
     _check_sign(owner, p, arr)
@@ -90,24 +109,62 @@ def _convert(owner: str, p: Param, raw: Any) -> Any:
     return arr
 
 
-def _as_float_array(owner: str, name: str, raw: Any) -> np.ndarray:
-    if isinstance(raw, (bool, np.bool_, str)):
+def as_float_array(owner: str, name: str, raw: Any) -> np.ndarray:
+    bad = _first_non_number(raw)
+    if bad is not _NUMERIC:
+        what = "" if bad is raw else f" ({_describe(bad)} is not a number)"
         raise ParameterError(
-            f"{owner}: '{name}' must be a number or a list of numbers, got {raw!r}")
+            f"{owner}: '{name}' must be a number or a list of numbers, got {raw!r}{what}")
     try:
         arr = np.array(raw, dtype=float)
-    except (TypeError, ValueError):
+    except OverflowError:
+        raise ParameterError(f"{owner}: '{name}' is too large for a float: {raw!r}") from None
+    except (TypeError, ValueError):  # ragged lists
         raise ParameterError(
-            f"{owner}: '{name}' must be a number or a list of numbers, got {raw!r}"
+            f"{owner}: '{name}' must be a number or a list of numbers of equal lengths, "
+            f"got {raw!r}"
         ) from None
     if arr.ndim > 2:
         raise ParameterError(
             f"{owner}: '{name}' has shape {arr.shape}; expected (), (nv,) or (B, nv)")
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        where = "" if arr.ndim == 0 else f" at index {int(np.argwhere(bad)[0][-1])}"
+    bad_mask = ~np.isfinite(arr)
+    if bad_mask.any():
+        where = "" if arr.ndim == 0 else f" at index {int(np.argwhere(bad_mask)[0][-1])}"
         raise ParameterError(f"{owner}: '{name}' must be finite, got {raw!r}{where}")
     return arr
+
+
+_NUMERIC = object()
+
+
+def _first_non_number(raw: Any) -> Any:
+    """The first element of ``raw`` (nested lists) that is not a real number, else ``_NUMERIC``.
+
+    Booleans and strings count as non-numbers (NumPy would turn ``True`` into 1 and
+    ``"0.5"`` into 0.5).
+    """
+    if isinstance(raw, np.ndarray):
+        if raw.dtype.kind in "iuf":
+            return _NUMERIC
+        if raw.dtype.kind != "O":
+            return raw
+        raw = raw.tolist()
+    if isinstance(raw, (list, tuple)):
+        for item in raw:
+            bad = _first_non_number(item)
+            if bad is not _NUMERIC:
+                return bad
+        return _NUMERIC
+    if isinstance(raw, (bool, np.bool_)) or not isinstance(raw, numbers.Real):
+        return raw
+    return _NUMERIC
+
+
+def _describe(value: Any) -> str:
+    kinds = {bool: "the boolean", str: "the string", dict: "the table"}
+    kind = next((k for t, k in kinds.items() if isinstance(value, t)),
+                f"the {type(value).__name__}")
+    return f"{kind} {value!r}"
 
 
 def _check_sign(owner: str, p: Param, arr: np.ndarray) -> None:
@@ -139,12 +196,13 @@ def check_joint_shape(owner: str, params: Mapping[str, Any], specs: Sequence[Par
 def joint_vector(owner: str, name: str, raw: Any, nv: int,
                  joint_names: Sequence[str]) -> np.ndarray:
     """A finite float vector of length ``nv`` (a scalar broadcasts), for states and set-points."""
-    arr = _as_float_array(owner, name, raw)
+    arr = as_float_array(owner, name, raw)
     if arr.ndim == 0:
         return np.full(nv, float(arr))
     if arr.shape != (nv,):
+        got = f"{arr.size} values" if arr.ndim == 1 else f"shape {arr.shape} (a nested list)"
         raise ParameterError(
-            f"{owner}: '{name}' has {arr.size} values but the robot has nv = {nv} joints "
-            f"({', '.join(joint_names)})"
+            f"{owner}: '{name}' has {got} but the robot has nv = {nv} joints "
+            f"({', '.join(joint_names)}); give one number or {nv}"
         )
     return arr.copy()

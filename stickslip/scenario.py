@@ -21,10 +21,12 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .controllers import CONTROLLERS, Controller, make_controller
-from .exceptions import ScenarioError, StickslipError, UnknownNameError
+from .exceptions import ParameterError, ScenarioError, StickslipError, UnknownNameError
 from .friction import FRICTION_MODELS, Friction, make_friction
-from .params import joint_vector
+from .params import Param, joint_vector
 from .reference import REFERENCES, Reference
 from .robot import Robot
 from .simulation import ClosedLoop, SimulationOptions, simulate
@@ -75,7 +77,7 @@ class Scenario:
         """Read and validate a scenario file."""
         path = Path(path)
         try:
-            text = path.read_text(encoding="utf-8")
+            text = path.read_text(encoding="utf-8-sig")  # a BOM from Windows editors is fine
         except FileNotFoundError:
             raise ScenarioError(f"scenario file not found: {path}") from None
         except (OSError, UnicodeDecodeError) as exc:
@@ -93,6 +95,9 @@ class Scenario:
                   source: Path | None = None) -> Scenario:
         """Validate and build a scenario from its tables (``base_dir`` anchors relative paths)."""
         where = str(source) if source is not None else "scenario"
+        if not isinstance(data, Mapping):
+            raise ScenarioError(f"{where}: a scenario is a table of tables ([robot], "
+                                f"[friction], ...), got {type(data).__name__} {data!r:.80}")
         data = copy.deepcopy(dict(data))
         base = Path(base_dir) if base_dir is not None else Path.cwd()
         _check_layout(data, where)
@@ -181,7 +186,11 @@ def _build_friction(table: dict, robot: Robot) -> Friction:
         raise ScenarioError(f"'model' must be a string, got {model!r}")
     if model not in FRICTION_MODELS:
         raise UnknownNameError("friction model", model, FRICTION_MODELS)
-    return make_friction(model, robot, **params)
+    _check_keys(f"key in [friction] of model '{model}':", params,
+                FRICTION_MODELS[model].params, ("model",))
+    friction = make_friction(model, robot, **params)
+    _check_not_batched(f"friction '{model}'", friction.values)
+    return friction
 
 
 def _build_controller(table: dict, robot: Robot, base: Path) -> Controller:
@@ -191,10 +200,31 @@ def _build_controller(table: dict, robot: Robot, base: Path) -> Controller:
         raise ScenarioError(f"'type' must be a string, got {kind!r}")
     if kind not in CONTROLLERS:
         raise UnknownNameError("controller type", kind, CONTROLLERS)
+    _check_keys(f"key in [controller] of type '{kind}':", params, CONTROLLERS[kind].params,
+                ("type",) + CONTROLLER_MODEL_KEYS)
     model_keys = {k: params.pop(k) for k in CONTROLLER_MODEL_KEYS if k in params}
     controller = make_controller(kind, **params)
+    _check_not_batched(f"controller '{kind}'", controller.values)
     controller.bind(robot, model=nominal_model(robot, model_keys, base))
     return controller
+
+
+def _check_keys(what: str, params: Mapping[str, Any], specs: Sequence[Param],
+                table_keys: Sequence[str]) -> None:
+    """Every key is one of the model's parameters or one of the table's own keys."""
+    valid = [p.name for p in specs] + list(table_keys)
+    for key in params:
+        if key not in valid:
+            raise UnknownNameError(what, key, valid)
+
+
+def _check_not_batched(owner: str, values: Mapping[str, Any]) -> None:
+    """A scenario runs one arm: per-joint values are a number or a flat list, never nested."""
+    for name, value in values.items():
+        if isinstance(value, np.ndarray) and value.ndim > 1:
+            raise ParameterError(
+                f"{owner}: '{name}' must be one number or a list with one number per joint, "
+                f"got a nested list of shape {value.shape}")
 
 
 def nominal_model(robot: Robot, keys: Mapping[str, Any], base: Path | None = None) -> Robot | None:
@@ -223,6 +253,7 @@ def _build_reference(table: dict, robot: Robot) -> Reference:
     cls = REFERENCES.get(kind) if isinstance(kind, str) else None
     if cls is None:
         raise UnknownNameError("reference type", kind, REFERENCES)
+    _check_keys(f"key in [reference] of type '{kind}':", params, cls.params, ("type",))
     return cls(robot.nv, robot.joint_names, **params)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
@@ -47,6 +48,10 @@ class SimulationOptions:
     max_velocity: float = 1e4
 
     def __post_init__(self) -> None:
+        for name in ("method", "integrator"):
+            if not isinstance(getattr(self, name), str):
+                raise ParameterError(f"simulation: '{name}' must be a string, got "
+                                     f"{getattr(self, name)!r}")
         if self.method not in METHODS:
             raise UnknownNameError("simulation method", self.method, METHODS)
         if self.integrator not in INTEGRATORS:
@@ -55,8 +60,12 @@ class SimulationOptions:
             value = getattr(self, f.name)
             if f.name in ("method", "integrator") or value is None:
                 continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise ParameterError(f"simulation: '{f.name}' must be a number, got {value!r}")
+            try:
+                value = float(value)
+            except OverflowError:
+                raise ParameterError(f"simulation: '{f.name}' is too large: {value!r}") from None
             if math.isnan(value) or value <= 0 or (math.isinf(value) and f.name != "max_step"):
                 raise ParameterError(f"simulation: '{f.name}' must be a positive finite number, "
                                      f"got {value!r}")
@@ -78,4 +87,9 @@ class SimulationOptions:
         return max(1, round(self.sample_dt / self.dt))
 
     def with_(self, **changes: Any) -> SimulationOptions:
+        """A copy with some options changed (unknown names are an error naming them)."""
+        names = [f.name for f in fields(self)]
+        for key in changes:
+            if key not in names:
+                raise UnknownNameError("simulation option", key, names)
         return replace(self, **changes)
