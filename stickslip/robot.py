@@ -16,7 +16,6 @@ joints are loaded as unbounded revolute joints, so that ``q`` is always an angle
 from __future__ import annotations
 
 import os
-import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from functools import cached_property
 from pathlib import Path
@@ -26,8 +25,7 @@ import pinocchio as pin
 
 from .catalog import RobotSource, locate
 from .exceptions import ParameterError, URDFError
-
-_ONE_DOF = ("revolute", "continuous", "prismatic")
+from .urdf import build_model, prepared_urdf
 
 
 class Robot:
@@ -80,21 +78,42 @@ class Robot:
         path = Path(path)
         if source is None:
             source = locate(path)
-        xml = _prepared_urdf(path)
-        try:
-            model = pin.buildModelFromXML(xml)
-        except Exception as exc:  # Pinocchio raises ValueError or RuntimeError
-            raise URDFError(f"{path}: Pinocchio could not build a model: {exc}") from None
+        model = build_model(prepared_urdf(path), path)
         robot = cls(model, name or path.stem, source)
+        robot.check_inertia(where=str(path))
         if gravity is not None:
             robot.set_gravity(gravity)
         return robot
 
+    def check_inertia(self, q: np.ndarray | None = None, where: str | None = None) -> None:
+        """Raise :class:`URDFError` if ``M(q)`` (default: q = 0) is not positive definite,
+        naming the joints that move no mass or inertia."""
+        q = self.neutral() if q is None else q
+        M = self.M(q)
+        try:
+            if not np.all(np.isfinite(M)):
+                raise np.linalg.LinAlgError
+            np.linalg.cholesky(M)
+        except np.linalg.LinAlgError:
+            diag = np.diag(M)
+            weak = [self.joint_names[i] for i in np.flatnonzero(
+                ~(diag > 1e-12 * max(1.0, float(np.nanmax(np.abs(diag))))))]
+            culprit = (f"joint(s) {', '.join(repr(j) for j in weak)} move no mass or inertia; "
+                       if weak else "")
+            raise URDFError(
+                f"{where or self.name}: the inertia matrix M(q) is not positive definite at "
+                f"q = {np.round(q, 6).tolist()}: {culprit}check the <inertial> elements "
+                "(mass and inertia) of the links"
+            ) from None
+
     def set_gravity(self, gravity: Sequence[float]) -> None:
         """Set the gravity vector [m/s^2] in the world frame, shape (3,)."""
-        g = np.asarray(gravity, dtype=float)
-        if g.shape != (3,) or not np.all(np.isfinite(g)):
-            raise ParameterError(f"robot: 'gravity' must be 3 finite numbers, got {gravity!r}")
+        from .params import as_float_array
+
+        g = as_float_array("robot", "gravity", gravity)
+        if g.shape != (3,):
+            raise ParameterError(f"robot: 'gravity' must be 3 numbers (x, y, z) [m/s^2], "
+                                 f"got {gravity!r}")
         self.model.gravity.linear = g
 
     def copy(self) -> Robot:
@@ -248,33 +267,3 @@ class Terms:
     def for_robot(self, robot: Robot) -> Terms:
         """These terms if ``robot`` is this robot, else fresh terms of ``robot`` (nominal)."""
         return self if robot is self.robot else Terms(robot, self.q, self.v)
-
-
-def _prepared_urdf(path: Path) -> str:
-    """Read and check a URDF; make continuous joints unbounded revolute ones."""
-    if not path.is_file():
-        from .exceptions import URDFNotFoundError
-
-        raise URDFNotFoundError(f"URDF file not found: {path}")
-    try:
-        tree = ET.parse(path)
-    except ET.ParseError as exc:
-        raise URDFError(f"{path}: not valid XML: {exc}") from None
-    root = tree.getroot()
-    if root.tag != "robot":
-        raise URDFError(f"{path}: the root element is <{root.tag}>, a URDF needs <robot>")
-    for joint in root.findall("joint"):
-        kind = joint.get("type")
-        if kind == "continuous":
-            joint.set("type", "revolute")
-            limit = joint.find("limit")
-            if limit is None:
-                limit = ET.SubElement(joint, "limit", effort="1e6", velocity="1e6")
-            limit.set("lower", "-1e6")
-            limit.set("upper", "1e6")
-        elif kind not in _ONE_DOF + ("fixed",):
-            raise URDFError(
-                f"{path}: joint '{joint.get('name')}' has type '{kind}'; stickslip simulates "
-                "fixed-base arms with revolute, continuous or prismatic joints"
-            )
-    return ET.tostring(root, encoding="unicode")
