@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from collections.abc import Sequence
 
 from . import __version__
-from .exceptions import StickslipError
+from .exceptions import StickslipError, StickslipWarning
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -20,16 +21,34 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not hasattr(args, "func"):
         parser.print_help()
         return 2
-    try:
-        return int(args.func(args) or 0)
-    except StickslipError as exc:
-        if args.debug:
-            raise
-        print(f"stickslip: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("stickslip: interrupted", file=sys.stderr)
-        return 130
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", StickslipWarning)
+        warnings.showwarning = _show_warning
+        try:
+            return int(args.func(args) or 0)
+        except StickslipError as exc:
+            if args.debug:
+                raise
+            print(f"stickslip: error: {one_line(exc)}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            if args.debug:
+                raise
+            print("stickslip: interrupted (no summary.json written)", file=sys.stderr)
+            return 130
+
+
+def one_line(message: object) -> str:
+    """``message`` with every run of whitespace (newlines included) made one space."""
+    return " ".join(str(message).split())
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Numerical guards as one line on stderr; other warnings as Python shows them."""
+    if issubclass(category, StickslipWarning):
+        print(f"stickslip: warning: {one_line(message)}", file=sys.stderr)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -63,8 +82,8 @@ def _cmd_run(args) -> int:
         scenario = scenario.with_values(parse_assignments(args.set))
     traj, summary = run_to_dir(scenario, args.out)
     if not traj.success:
-        print(f"stickslip: run failed: {traj.message} (partial trajectory kept in {args.out})",
-              file=sys.stderr)
+        print(f"stickslip: run failed: {one_line(traj.message)} (partial trajectory kept in "
+              f"{args.out})", file=sys.stderr)
         return 1
     if not args.quiet:
         err = summary["max_abs_final_error"]

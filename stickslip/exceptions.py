@@ -56,6 +56,10 @@ class DivergenceError(SimulationError):
         self.t = t
 
 
+class OutputError(StickslipError, OSError):
+    """An output file or folder cannot be written (``--out`` is a file, no permission)."""
+
+
 class OptionalDependencyError(StickslipError, ImportError):
     """An optional part was used without its extra installed."""
 
@@ -64,6 +68,15 @@ class OptionalDependencyError(StickslipError, ImportError):
             f"{purpose} needs the optional package '{package}': "
             f'pip install "stickslip[{extra}]"'
         )
+
+
+class StickslipWarning(UserWarning):
+    """A run can go ahead but its numbers deserve suspicion (a step too large for the
+    gains, a near-singular inertia matrix, a tanh band below the step's resolution).
+
+    Issued once per run, before it starts, with the numbers that triggered it; the CLI
+    prints each as one line on stderr.
+    """
 
 
 def unknown_message(what: str, name: object, choices: Iterable[str]) -> str:

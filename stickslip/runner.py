@@ -11,6 +11,7 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
+from .exceptions import OutputError
 from .io import write_json, write_text
 from .scenario import Scenario
 from .summary import summarize
@@ -19,19 +20,36 @@ from .trajectory import Trajectory
 
 def run_to_dir(scenario: Scenario, out_dir: str | os.PathLike,
                observers: Sequence = ()) -> tuple[Trajectory, dict]:
-    """Simulate ``scenario`` and write its outputs to ``out_dir``; return both."""
+    """Simulate ``scenario`` and write its outputs to ``out_dir``; return both.
+
+    A ``summary.json`` left by an earlier run in the folder is removed first, so that
+    an interrupted run (Ctrl-C, a crash) never leaves a folder whose summary belongs to
+    other files.
+
+    Raises:
+        OutputError: the folder or a file in it cannot be written.
+    """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "summary.json").unlink(missing_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot write the output folder {out}: {exc.strerror or exc}") \
+            from None
     traj = scenario.run(observers=observers)
-    traj.save(out / "trajectory.npz")
-    write_text(out / "scenario.toml", scenario.to_toml())
-    summary = summarize(traj)
-    source = scenario.robot.source
-    summary["robot"] = {
-        "name": scenario.robot.name,
-        "urdf": str(source.urdf) if source else None,
-        "package_dirs": [str(p) for p in source.package_dirs] if source else [],
-    }
-    summary["scenario"] = str(Path(scenario.source).resolve()) if scenario.source else None
-    write_json(out / "summary.json", summary)
+    try:
+        traj.save(out / "trajectory.npz")
+        write_text(out / "scenario.toml", scenario.to_toml())
+        summary = summarize(traj)
+        source = scenario.robot.source
+        summary["robot"] = {
+            "name": scenario.robot.name,
+            "urdf": str(source.urdf) if source else None,
+            "package_dirs": [str(p) for p in source.package_dirs] if source else [],
+        }
+        summary["scenario"] = str(Path(scenario.source).resolve()) if scenario.source else None
+        write_json(out / "summary.json", summary)
+    except OSError as exc:
+        raise OutputError(f"cannot write to {out}: {exc.strerror or exc} "
+                          f"({getattr(exc, 'filename', None) or out})") from None
     return traj, summary

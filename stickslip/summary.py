@@ -13,8 +13,9 @@ from .trajectory import Trajectory
 def summarize(traj: Trajectory) -> dict[str, Any]:
     """Final state and error, sticking, and how the run was computed.
 
-    Keys: ``success``, ``message``, ``failed_at`` (time of the last sample of a run that
-    stopped early, else None), ``method``, ``control``, ``joint_names``, ``duration``,
+    Keys: ``success``, ``message``, ``failed_at`` (when a run that stopped early failed:
+    the divergence time, else its last sample; None for a run that finished), ``method``,
+    ``control``, ``joint_names``, ``duration``,
     ``final_q``, ``final_v``, ``final_error`` (``q - q_ref`` at the end), ``stuck_at_end``,
     ``stick_time`` (per joint: when it stuck for good, or None), ``events`` (counts by
     kind), ``steps``, ``wall_time_s`` and the method's other counters.
@@ -23,7 +24,7 @@ def summarize(traj: Trajectory) -> dict[str, Any]:
     summary: dict[str, Any] = {
         "success": traj.success,
         "message": traj.message,
-        "failed_at": None if traj.success else float(traj.t[last]),
+        "failed_at": None if traj.success else float(traj.stats.get("failed_at", traj.t[last])),
         "method": traj.method,
         "control": traj.control,
         "joint_names": list(traj.joint_names),

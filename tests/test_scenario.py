@@ -118,12 +118,18 @@ BROKEN = {
     "both urdf and name": (SPRING.replace('name = "slider_1dof"',
                                           'name = "slider_1dof"\nurdf = "x.urdf"'),
                            "exactly one of 'urdf'"),
+    "broken urdf": (SPRING.replace('name = "slider_1dof"', 'urdf = "bad.urdf"'),
+                    "bad.urdf: not valid XML"),
+    "unknown controller": (SPRING.replace('type = "pd"', 'type = "pid"'),
+                           "unknown controller type 'pid' (did you mean 'pd'?); valid: "),
 }
+BROKEN_URDF = "<robot name='x'><link name='a'>"
 
 
 @pytest.mark.parametrize("case", sorted(BROKEN))
 def test_broken_scenarios_fail_clearly(tmp_path, case, capsys):
     text, message = BROKEN[case]
+    write(tmp_path, BROKEN_URDF, "bad.urdf")
     path = write(tmp_path, text)
     with pytest.raises(StickslipError) as info:
         Scenario.from_toml(path)
@@ -136,7 +142,7 @@ def test_broken_scenarios_fail_clearly(tmp_path, case, capsys):
 
 
 def test_broken_urdf_reports_the_parser(tmp_path):
-    write(tmp_path, "<robot name='x'><link name='a'>", "bad.urdf")
+    write(tmp_path, BROKEN_URDF, "bad.urdf")
     path = write(tmp_path, SPRING.replace('name = "slider_1dof"', 'urdf = "bad.urdf"'))
     with pytest.raises(StickslipError, match="bad.urdf: not valid XML"):
         Scenario.from_toml(path)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..controllers.controller import Controller
+from ..exceptions import SimulationError
 from ..friction.friction import Friction, StatefulFriction
 from ..reference import Reference, RefSample
 from ..robot import Robot, Terms
@@ -58,8 +59,13 @@ class ClosedLoop:
                 xc: np.ndarray) -> tuple[np.ndarray, RefSample]:
         """Controller torque [N·m] and the reference at ``t``."""
         ref = self.reference.sample(t)
-        tau = self.controller.compute(t, q, v, ref, terms, xc if self.nc else None)
-        return np.asarray(tau, dtype=float), ref
+        tau = np.asarray(self.controller.compute(t, q, v, ref, terms, xc if self.nc else None),
+                         dtype=float)
+        if tau.shape != (self.nv,):
+            raise SimulationError(
+                f"controller '{self.controller.name}' returned torques of shape {tau.shape}, "
+                f"expected ({self.nv},) (batched parameters need one simulation per copy)")
+        return tau, ref
 
     def controller_rate(self, t: float, q: np.ndarray, v: np.ndarray, ref: RefSample,
                         xc: np.ndarray) -> np.ndarray:

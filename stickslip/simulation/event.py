@@ -88,7 +88,8 @@ class EventSimulator:
         xdot = np.concatenate([np.where(mode.stuck, 0.0, v), a, zdot,
                                loop.controller_rate(t, q, v, ref, xc)])
         if not np.all(np.isfinite(xdot)):
-            raise DivergenceError(f"non-finite state derivative at t = {t:.6g} s", t)
+            raise DivergenceError(f"diverged at t = {t:.6g} s: the state derivative is not "
+                                  "finite", t)
         result = _Eval(tau, ref, a, f, xdot)
         self._memo = (t, key, self.mode_id, result)
         return result
@@ -159,29 +160,26 @@ class EventSimulator:
                              * opts.control_dt) if sampled else []
         t = 0.0
         mode = Mode(np.zeros(nv, bool), np.sign(v0).astype(float))
-        try:
-            if sampled:
+        if sampled:
+            self.hold_control(t, x)
+        if loop.set_valued and np.any(v0 == 0):
+            mode = self.resolve(t, x, Mode(v0 == 0, np.sign(v0).astype(float)))
+        self.record(t, x, mode)
+        zeno = 0
+        while t < T:
+            t_bound = min([T] + [c for c in control_times if c > t + 1e-15])
+            t_new, x, fired = self.integrate(t, x, mode, t_bound)
+            zeno = zeno + 1 if fired and t_new <= t + 1e-12 else 0
+            if zeno > _ZENO_LIMIT:
+                raise SimulationError(f"stick/slip events do not advance time at t = {t:.9g} s "
+                                      "(a Zeno or inconsistent stick/slip mode)")
+            t = t_new
+            if fired:
+                mode = self.handle_events(t, x, mode, fired)
+            if sampled and control_times and t >= control_times[0] - 1e-15:
+                while control_times and t >= control_times[0] - 1e-15:
+                    control_times.pop(0)
                 self.hold_control(t, x)
-            if loop.set_valued and np.any(v0 == 0):
-                mode = self.resolve(t, x, Mode(v0 == 0, np.sign(v0).astype(float)))
-            self.record(t, x, mode)
-            zeno = 0
-            while t < T:
-                t_bound = min([T] + [c for c in control_times if c > t + 1e-15])
-                t_new, x, fired = self.integrate(t, x, mode, t_bound)
-                zeno = zeno + 1 if fired and t_new <= t + 1e-12 else 0
-                if zeno > _ZENO_LIMIT:
-                    raise SimulationError(f"stick/slip events do not advance time at t = {t:.9g} s "
-                                          "(a Zeno or inconsistent stick/slip mode)")
-                t = t_new
-                if fired:
-                    mode = self.handle_events(t, x, mode, fired)
-                if sampled and control_times and t >= control_times[0] - 1e-15:
-                    while control_times and t >= control_times[0] - 1e-15:
-                        control_times.pop(0)
-                    self.hold_control(t, x)
-        except DivergenceError as exc:
-            return False, str(exc)
         return True, ""
 
     def integrate(self, t0: float, x0: np.ndarray, mode: Mode,
@@ -239,9 +237,10 @@ class EventSimulator:
         nv = self.nv
         if ("diverged", -1) in fired:
             v = x[nv:2 * nv]
+            self.record(t, x, mode)  # the last state, at the bound
             raise DivergenceError(
-                f"joint velocity {np.max(np.abs(v)):.3g} exceeds max_velocity = "
-                f"{self.opts.max_velocity:g} at t = {t:.6g} s", t)
+                f"diverged at t = {t:.6g} s: joint velocity {np.max(np.abs(v)):.3g} exceeds "
+                f"max_velocity = {self.opts.max_velocity:g}", t)
         candidates = mode.stuck.copy()
         release = np.zeros(nv, bool)
         stopped = np.zeros(nv, bool)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..exceptions import DivergenceError
 from .closed_loop import ClosedLoop
 from .options import SimulationOptions
 from .recorder import Recorder
@@ -81,9 +82,12 @@ class KarnoppSimulator:
             x_next = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             v_next = x_next[nv:2 * nv]
             if not (np.all(np.isfinite(x_next)) and np.max(np.abs(v_next)) <= opts.max_velocity):
-                return False, (f"diverged at t = {t + dt:.6g} s: joint velocity "
-                               f"{np.max(np.abs(v_next)):.3g} exceeds max_velocity = "
-                               f"{opts.max_velocity:g} or is not finite")
+                if k % opts.record_every:  # keep the last finite state
+                    self.rec.sample(t, x[:nv], x[nv:2 * nv], tau, f, stuck, ref.q, ref.v)
+                raise DivergenceError(
+                    f"diverged at t = {t + dt:.6g} s: joint velocity "
+                    f"{np.max(np.abs(v_next)):.3g} exceeds max_velocity = "
+                    f"{opts.max_velocity:g} or is not finite", t + dt)
             x = x_next
             self.stats["steps"] += 1
         return True, ""

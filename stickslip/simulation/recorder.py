@@ -53,6 +53,11 @@ class Recorder:
         self.events.append(Event(float(t), int(joint), kind))
 
     @property
+    def last_time(self) -> float | None:
+        """Time of the last recorded sample [s], None before the first."""
+        return float(self.rows["t"][-1]) if self.rows["t"] else None
+
+    @property
     def n_samples(self) -> int:
         return len(self.rows["t"])
 

@@ -7,11 +7,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..exceptions import SimulationError
+from ..exceptions import SimulationError, StickslipError
 from ..params import joint_vector
 from ..trajectory import Trajectory
 from .closed_loop import ClosedLoop
 from .event import EventSimulator
+from .guards import check_run
 from .karnopp import KarnoppSimulator
 from .options import SimulationOptions
 from .recorder import Recorder
@@ -31,22 +32,45 @@ def simulate(loop: ClosedLoop, q0: Sequence[float] | np.ndarray, v0: Sequence[fl
         observers: objects notified of each recorded sample (e.g. a viewer).
 
     Returns:
-        The trajectory. A run that diverges stops there: ``success`` is False, the
-        ``message`` says when, and the samples computed so far are kept.
+        The trajectory. A run that diverges (or whose numbers cannot be computed: a
+        singular matrix, an overflow) stops there: ``success`` is False, the ``message``
+        says why and when, ``stats["failed_at"]`` holds the time, and the samples
+        computed so far are kept.
+
+    Raises:
+        SimulationError: ``M(q0)`` is not positive definite, or the run failed before
+            its first sample.
+
+    Warns:
+        StickslipWarning: once per run, before it starts, if a numerical guard fires
+            (:mod:`stickslip.simulation.guards`).
     """
     opts = options or SimulationOptions()
     robot = loop.robot
     q0 = joint_vector("initial", "q", q0, robot.nv, robot.joint_names)
     v0 = joint_vector("initial", "v", v0, robot.nv, robot.joint_names)
+    check_run(loop, q0, v0, opts)
     recorder = Recorder(robot.joint_names, tuple(observers))
     sim = SIMULATORS[opts.method](loop, opts, recorder)
     recorder.start(robot, opts)
     start = time.perf_counter()
+    failed_at = None
     try:
         success, message = sim.run(q0, v0)
     except SimulationError as exc:
         success, message = False, str(exc)
+        failed_at = getattr(exc, "t", None)
+    except StickslipError:
+        raise
+    except _NUMERICAL_FAILURES as exc:  # raised deep inside Pinocchio, NumPy or SciPy
+        last = recorder.last_time
+        where = "before the first sample" if last is None else f"after t = {last:.6g} s"
+        detail = _library_message(exc)
+        success = False
+        message = f"numerical failure {where}: {type(exc).__name__}: {detail}"
     stats = dict(sim.stats, wall_time_s=time.perf_counter() - start)
+    if not success:
+        stats["failed_at"] = failed_at if failed_at is not None else recorder.last_time
     if opts.method == "timestep" or opts.control_dt is not None:
         control = "sampled"
     else:
@@ -54,3 +78,16 @@ def simulate(loop: ClosedLoop, q0: Sequence[float] | np.ndarray, v0: Sequence[fl
     if not success and recorder.n_samples == 0:
         raise SimulationError(message)
     return recorder.finish(opts.method, control, success, message, stats)
+
+
+def _library_message(exc: BaseException) -> str:
+    """One line from a library's exception; Pinocchio's own part of its long messages."""
+    text = " ".join(str(exc).split()) or "no message"
+    if "message:" in text:  # Pinocchio: "From file: ... in function: ... message: ..."
+        text = text.split("message:", 1)[1].strip()
+    return text
+
+
+# Errors of the numerical libraries that mean "this state cannot be computed" (a singular
+# matrix, an overflow, Pinocchio refusing its input, a SciPy solver giving up).
+_NUMERICAL_FAILURES = (np.linalg.LinAlgError, ArithmeticError, RuntimeError, ValueError)

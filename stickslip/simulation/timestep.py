@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..exceptions import DivergenceError
 from .closed_loop import ClosedLoop
 from .options import SimulationOptions
 from .recorder import Recorder
@@ -110,6 +111,8 @@ class TimestepSimulator:
         q, v = q0.astype(float).copy(), v0.astype(float).copy()
         z, xc = loop.initial_extra()
         held_prev = None
+        last_step = None  # torques of the step that led to the current state
+        recorded = 0  # index of the last recorded step
         for k in range(n_steps):
             t = k * dt
             terms = loop.robot.terms(q, v)
@@ -129,14 +132,19 @@ class TimestepSimulator:
                 self._transitions(t, held_prev, held, v, v_next)
             held_prev = held
             if not (np.all(np.isfinite(v_next)) and np.max(np.abs(v_next)) <= opts.max_velocity):
-                return False, (f"diverged at t = {t + dt:.6g} s: joint velocity "
-                               f"{np.max(np.abs(v_next)):.3g} exceeds max_velocity = "
-                               f"{opts.max_velocity:g} or is not finite")
+                if last_step is not None and recorded < k:  # keep the last finite state
+                    rec.sample(t, q, v, *last_step, ref.q, ref.v)
+                raise DivergenceError(
+                    f"diverged at t = {t + dt:.6g} s: joint velocity "
+                    f"{np.max(np.abs(v_next)):.3g} exceeds max_velocity = "
+                    f"{opts.max_velocity:g} or is not finite", t + dt)
             xc = xc + dt * loop.controller_rate(t, q, v, ref, xc)
             q = q + dt * v_next
             v, z = v_next, z_next
             self.stats["steps"] += 1
+            last_step = (tau, f, held)
             if (k + 1) % every == 0 or k + 1 == n_steps:
+                recorded = k + 1
                 ref_next = loop.reference.sample(t + dt)
                 rec.sample(t + dt, q, v, tau, f, held, ref_next.q, ref_next.v)
         return True, ""

@@ -1,0 +1,249 @@
+"""Numerical guards: checks made once, before a run, that warn when its numbers are suspect.
+
+Each check looks at the initial state and the options and issues at most one
+:class:`~stickslip.exceptions.StickslipWarning`, with the numbers behind it:
+
+- **Inertia**: ``M(q0)`` not positive definite is an error; a condition number above
+  :data:`COND_LIMIT` is a warning (every solve with ``M`` loses that many digits).
+- **Step size**: the controller's linear part (``tau = -K e - D v``, from ``kp, kv`` or
+  ``lam, kd``) with ``M(q0)`` gives a linear closed loop; for the fixed-step methods
+  (and ``event`` with ``control_dt``) the one-step map of that loop is built and the
+  largest step whose growth over the run stays below 2 is found by bisection. A step
+  beyond it warns with that estimate (``~2/sqrt(kp/m)`` for an undamped joint and the
+  semi-implicit Euler of ``timestep``).
+- **tanh band**: a controller with a ``tanh(alpha e)`` term of amplitude ``tau_ms``
+  (Eq. 7) switches across ``1/alpha`` rad; sampled at a period ``h``, the arm moves
+  ``~ tau_ms/M h^2`` per period. A band below that cannot be resolved: expect a limit
+  cycle of up to about that size rather than Eq. (8)'s ``q_max`` (DESIGN.md). Measured
+  on Case 1 (alpha = 1e8, 10 s): ``event`` with ``control_dt = 1e-3`` never sticks
+  (10,627 reversals, final errors 1e-7 to 4e-7 rad, against q_max = 1.4e-8); ``timestep``
+  at ``dt = 1e-3`` chatters (54 stick/slip events) until its exact stiction happens to
+  catch both joints inside the band. A controller
+  that defines ``check_sampling(period)`` checks its own zero-order hold instead (it
+  knows its law best); the guard then calls it with the control period.
+- **Karnopp band**: ``karnopp`` catches a stop only if a step lands inside
+  ``|v| <= DV``; with the friction deceleration ``tau_max/M`` a step changes ``v`` by
+  ``tau_max/M dt``, and a band far below that is mostly stepped over.
+
+Only the linear part of the controller is seen; friction, gravity and Coriolis terms
+are left out, so the estimates are indications, not guarantees.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import SimulationError, StickslipWarning
+from .closed_loop import ClosedLoop
+from .options import SimulationOptions
+
+COND_LIMIT = 1e8  # condition number of M(q0) that warns
+_GROWTH = math.log(2.0)  # tolerated growth of the linear loop over the whole run
+
+
+def check_run(loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
+              options: SimulationOptions) -> list[str]:
+    """Run every guard; raise on a singular ``M(q0)``; return the warning messages issued."""
+    M = inertia_at(loop, q0)
+    Minv = np.linalg.inv(M)
+    messages = [m for m in (_inertia_message(M), _step_message(loop, Minv, options),
+                            _tanh_message(loop, Minv, options),
+                            _karnopp_message(loop, q0, Minv, options)) if m]
+    for message in messages:
+        warnings.warn(message, StickslipWarning, stacklevel=3)
+    return messages
+
+
+def inertia_at(loop: ClosedLoop, q0: np.ndarray) -> np.ndarray:
+    """``M(q0)``, checked to be finite and positive definite."""
+    M = loop.robot.M(q0)
+    try:
+        if not np.all(np.isfinite(M)):
+            raise np.linalg.LinAlgError
+        np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        raise SimulationError(
+            f"the inertia matrix M(q0) of '{loop.robot.name}' is not positive definite at "
+            f"q0 = {np.round(q0, 6).tolist()} (check the masses and inertias of its links)"
+        ) from None
+    return M
+
+
+def _inertia_message(M: np.ndarray) -> str | None:
+    cond = float(np.linalg.cond(M))
+    if cond <= COND_LIMIT:
+        return None
+    return (f"M(q0) has condition number {cond:.3g} (> {COND_LIMIT:.0e}): near singular, "
+            f"solves with it lose ~{math.log10(cond):.0f} digits (a joint with almost no "
+            "mass or inertia?)")
+
+
+# ------------------------------------------------------------------ step size
+def linear_gains(controller: Any, nv: int) -> tuple[np.ndarray, np.ndarray, str] | None:
+    """Stiffness ``K`` and damping ``D`` of the controller's linear part, shape (nv,), and
+    the name of the stiffness (``"kp"``, ``"kd*lam"``, ``"K"``).
+
+    A controller may define ``linear_gains() -> (K, D)``; otherwise the paper's names
+    are read: ``kp, kv`` (PD, Eq. 6) or ``lam, kd`` (Eq. 9's ``kd (v - v_d + lam e)``:
+    ``K = kd lam``, ``D = kd``). Batched parameters give their largest values.
+    """
+    own = getattr(controller, "linear_gains", None)
+    values = getattr(controller, "values", {})
+    if callable(own):
+        K, D = own()
+        stiffness = "K"
+    elif values.get("kp") is not None and values.get("kv") is not None:
+        K, D, stiffness = values["kp"], values["kv"], "kp"
+    elif values.get("lam") is not None and values.get("kd") is not None:
+        K, D, stiffness = values["kd"] * values["lam"], values["kd"], "kd*lam"
+    else:
+        return None
+    return _per_joint(K, nv), _per_joint(D, nv), stiffness
+
+
+def _per_joint(value: Any, nv: int) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim > 1:
+        arr = arr.max(axis=tuple(range(arr.ndim - 1)))
+    return np.broadcast_to(arr, (nv,)).astype(float)
+
+
+def step_map(scheme: str, Minv: np.ndarray, K: np.ndarray, D: np.ndarray,
+             h: float) -> np.ndarray:
+    """One-step map of ``M qdd = -K q - D v`` for a step ``h``, state ``(q, v)``, (2nv, 2nv).
+
+    ``scheme``: ``"semi_implicit_euler"`` (``timestep``: ``v+ = v + h M^-1 u``,
+    ``q+ = q + h v+``), ``"rk4"`` (``karnopp``) or ``"zoh"`` (exact plant, control held
+    over ``h``: ``event`` with ``control_dt``).
+    """
+    n = len(K)
+    eye, Z = np.eye(n), np.zeros((n, n))
+    MK, MD = Minv * K, Minv * D  # M^-1 diag(K), M^-1 diag(D)
+    if scheme == "semi_implicit_euler":
+        v_row = np.hstack([-h * MK, eye - h * MD])
+        return np.vstack([np.hstack([eye, Z]) + h * v_row, v_row])
+    if scheme == "zoh":
+        u_q, u_v = -MK, -MD  # acceleration from q and from v, held over the step
+        return np.vstack([np.hstack([eye + h * h / 2 * u_q, h * eye + h * h / 2 * u_v]),
+                          np.hstack([h * u_q, eye + h * u_v])])
+    if scheme == "rk4":
+        A = np.vstack([np.hstack([Z, eye]), np.hstack([-MK, -MD])])
+        hA = h * A
+        out, term = np.eye(2 * n), np.eye(2 * n)
+        for k in range(1, 5):
+            term = term @ hA / k
+            out = out + term
+        return out
+    raise ValueError(f"unknown scheme {scheme!r}")
+
+
+def growth(scheme: str, Minv: np.ndarray, K: np.ndarray, D: np.ndarray, h: float,
+           duration: float) -> float:
+    """Log of the linear loop's amplification over ``duration`` with step ``h``."""
+    rho = float(np.max(np.abs(np.linalg.eigvals(step_map(scheme, Minv, K, D, h)))))
+    return math.ceil(duration / h) * math.log(max(rho, 1e-300))
+
+
+def stable_step(scheme: str, Minv: np.ndarray, K: np.ndarray, D: np.ndarray, h: float,
+                duration: float) -> float | None:
+    """Largest step ``<= h`` whose growth over ``duration`` stays below 2 (bisection), or
+    ``None`` if ``h`` itself is fine or no small step is (the linear loop is unstable)."""
+    if growth(scheme, Minv, K, D, h, duration) <= _GROWTH:
+        return None
+    lo, hi = h * 1e-6, h
+    if growth(scheme, Minv, K, D, lo, duration) > _GROWTH:
+        return None
+    for _ in range(60):
+        mid = math.sqrt(lo * hi)
+        if growth(scheme, Minv, K, D, mid, duration) <= _GROWTH:
+            lo = mid
+        else:
+            hi = mid
+        if hi / lo < 1.001:
+            break
+    return lo
+
+
+def _sampling(options: SimulationOptions) -> tuple[str, float, str] | None:
+    """How the controller meets the plant: (scheme, step, description), None if continuous."""
+    if options.method == "timestep":
+        return "semi_implicit_euler", options.dt, "dt"
+    if options.method == "karnopp":
+        return "rk4", options.dt, "dt"
+    if options.control_dt is not None:
+        return "zoh", options.control_dt, "control_dt"
+    return None
+
+
+def _step_message(loop: ClosedLoop, Minv: np.ndarray, options: SimulationOptions) -> str | None:
+    sampling = _sampling(options)
+    gains = linear_gains(loop.controller, loop.nv)
+    if sampling is None or gains is None:
+        return None
+    scheme, h, key = sampling
+    K, D, k = gains
+    h_max = stable_step(scheme, Minv, K, D, h, options.duration)
+    if h_max is None:
+        return None
+    omega = float(np.sqrt(np.max(np.abs(np.linalg.eigvals(Minv * K)))))
+    return (f"{key} = {h:.3g} s exceeds the stable step ~{h_max:.2g} s of the "
+            f"{options.method} method estimated from the controller's gains and M(q0) "
+            f"(fastest mode sqrt({k}/m) = {omega:.3g} rad/s; 2/sqrt({k}/m) = {2 / omega:.2g} s "
+            "without damping): expect the run to diverge")
+
+
+# ------------------------------------------------------------------ tanh band
+def _tanh_message(loop: ClosedLoop, Minv: np.ndarray, options: SimulationOptions) -> str | None:
+    sampling = _sampling(options)
+    controller = loop.controller
+    if sampling is None:
+        return None
+    scheme, h, key = sampling
+    own = getattr(controller, "check_sampling", None)
+    if callable(own) and scheme != "rk4":  # the controller checks its own zero-order hold
+        own(h)
+        return None
+    values = getattr(controller, "values", {})
+    amplitude = getattr(controller, "tau_ms", None)
+    if values.get("alpha") is None or amplitude is None:
+        return None
+    alpha = _per_joint(values["alpha"], loop.nv)
+    amplitude = _per_joint(amplitude, loop.nv)
+    resolution = amplitude * np.diag(Minv) * h * h  # [rad] moved in one period
+    band = 1.0 / alpha
+    worst = int(np.argmax(resolution / band))
+    if band[worst] >= resolution[worst]:
+        return None
+    how = "the fixed RK4 step" if options.method == "karnopp" else "control sampled at"
+    q_max = getattr(controller, "q_max", None)
+    bound = ""
+    if callable(q_max):
+        bound = f" instead of Eq. (8)'s q_max = {_per_joint(q_max(), loop.nv)[worst]:.2g} rad"
+    h_ok = 1.0 / math.sqrt(alpha[worst] * amplitude[worst] * np.diag(Minv)[worst])
+    return (f"alpha = {alpha[worst]:.3g} with {how} {key} = {h:.3g} s: the tanh band "
+            f"1/alpha = {band[worst]:.2g} rad is below the ~(tau_max+eps)/M {key}^2 = "
+            f"{resolution[worst]:.2g} rad joint '{loop.robot.joint_names[worst]}' moves in "
+            f"one step (resolved only for {key} < ~{h_ok:.2g} s): expect a limit cycle of up "
+            f"to about that size{bound} (stiction may still catch a joint inside the band "
+            "by chance)")
+
+
+# --------------------------------------------------------------- Karnopp band
+def _karnopp_message(loop: ClosedLoop, q0: np.ndarray, Minv: np.ndarray,
+                     options: SimulationOptions) -> str | None:
+    if options.method != "karnopp" or not loop.set_valued:
+        return None
+    dv = np.diag(Minv) * np.asarray(loop.friction.tau_max(q0), dtype=float) * options.dt
+    worst = int(np.argmax(dv))
+    band = options.zero_velocity_band
+    if dv[worst] <= 10.0 * band:
+        return None
+    return (f"karnopp: zero_velocity_band = {band:.3g} rad/s is far below the velocity change "
+            f"per step ~tau_max/M dt = {dv[worst]:.2g} rad/s of joint "
+            f"'{loop.robot.joint_names[worst]}': a stop is mostly stepped over (stiction "
+            f"missed); use dt < ~{band * options.dt / dv[worst]:.2g} s, a wider band, or "
+            "method = \"event\"")

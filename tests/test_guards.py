@@ -1,0 +1,210 @@
+"""Numerical guards: warnings issued once per run, with the numbers behind them."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stickslip import (
+    ClosedLoop,
+    Robot,
+    Scenario,
+    SetPoint,
+    SimulationError,
+    SimulationOptions,
+    make_controller,
+    make_friction,
+    simulate,
+)
+from stickslip.cli import main
+from stickslip.exceptions import StickslipWarning
+from stickslip.simulation.guards import stable_step
+
+
+def loop_for(robot_name, controller, friction=None, **params):
+    robot = Robot.load(robot_name) if isinstance(robot_name, str) else robot_name
+    friction = make_friction(*(friction or ("coulomb",)), robot, **({"a": 0.1} if friction
+                                                                    is None else {}))
+    ctrl = make_controller(controller, **params)
+    ctrl.bind(robot)
+    return ClosedLoop(robot, friction, ctrl, SetPoint(robot.nv, robot.joint_names, q=0.0))
+
+
+def run_warnings(loop, q0, **options) -> tuple[list[str], object]:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        traj = simulate(loop, q0, np.zeros(len(q0)), SimulationOptions(**options))
+    return [str(w.message) for w in caught if issubclass(w.category, StickslipWarning)], traj
+
+
+# ------------------------------------------------------------ stable step
+@pytest.mark.parametrize("k, c", [(1e4, 0.0), (1e4, 50.0), (400.0, 5.0), (2.5e3, 120.0)])
+def test_stable_step_matches_the_analytic_limits(k, c):
+    """One joint of unit mass, ``u = -k q - c v``: the classical stability limits."""
+    Minv, K, D = np.eye(1), np.array([k]), np.array([c])
+    T = 1e3  # long run: the growth criterion approaches the exact boundary
+    sie = 4.0 / (c + math.sqrt(c * c + 4.0 * k))  # semi-implicit Euler (Jury criterion)
+    assert stable_step("semi_implicit_euler", Minv, K, D, 1.0, T) == pytest.approx(sie, rel=2e-3)
+    if c > 0:  # zero-order hold of an exact double integrator: min(2/c, 2c/k)
+        zoh = min(2.0 / c, 2.0 * c / k)
+        assert stable_step("zoh", Minv, K, D, 1.0, T) == pytest.approx(zoh, rel=2e-3)
+    else:  # RK4 on an undamped oscillator: stable for omega h <= 2 sqrt(2)
+        rk4 = 2.0 * math.sqrt(2.0) / math.sqrt(k)
+        assert stable_step("rk4", Minv, K, D, 1.0, T) == pytest.approx(rk4, rel=2e-3)
+
+
+def test_step_warning_names_dt_and_the_estimate_and_is_right():
+    loop = loop_for("slider_1dof", "pd", kp=5e4, kv=0.0)
+    messages, traj = run_warnings(loop, [0.1], duration=1.0, method="timestep", dt=0.01,
+                                  max_velocity=1e6)
+    assert len(messages) == 1
+    assert messages[0].startswith("dt = 0.01 s exceeds the stable step ~0.0089 s")
+    assert "2/sqrt(kp/m) = 0.0089 s" in messages[0]
+    assert not traj.success  # it did diverge
+    # just below the estimate: no warning, and the run does not diverge
+    messages, traj = run_warnings(loop, [0.1], duration=1.0, method="timestep", dt=0.0088,
+                                  max_velocity=1e6)
+    assert messages == [] and traj.success
+
+
+def test_no_step_warning_for_a_small_step_or_continuous_control():
+    loop = loop_for("slider_1dof", "pd", kp=5e4, kv=10.0)
+    assert run_warnings(loop, [0.1], duration=0.05, method="timestep", dt=1e-4)[0] == []
+    assert run_warnings(loop, [0.1], duration=0.05, method="event")[0] == []
+
+
+def test_step_warning_for_a_sampled_event_controller():
+    loop = loop_for("slider_1dof", "pd", kp=1e4, kv=50.0)
+    messages, _ = run_warnings(loop, [0.1], duration=0.2, method="event", control_dt=0.02)
+    assert len(messages) == 1 and messages[0].startswith("control_dt = 0.02 s exceeds")
+
+
+# --------------------------------------------------------------- tanh band
+REGULATOR = dict(kp=[41.9, 40.1], kv=30.0, eps=0.1, tau_max=[1.0, 0.75])
+
+
+def test_huge_alpha_with_sampled_control_warns_of_a_limit_cycle():
+    loop = loop_for("cai_song_2link", "cai_song_regulator", alpha=1e8, **REGULATOR)
+    messages, _ = run_warnings(loop, [1.0, 0.65], duration=1e-3, method="timestep", dt=1e-3)
+    assert len(messages) == 1
+    text = messages[0]
+    assert text.startswith("alpha = 1e+08 with control sampled at dt = 0.001 s: the tanh band "
+                           "1/alpha = 1e-08 rad is below")
+    assert "expect a limit cycle" in text and "Eq. (8)'s q_max = " in text
+    # the same alpha with an analog controller: no warning
+    messages, _ = run_warnings(loop, [1e-3, 1e-3], duration=1e-4, method="event")
+    assert messages == []
+    # a moderate alpha is resolved at this step
+    loop = loop_for("cai_song_2link", "cai_song_regulator", alpha=10.0, **REGULATOR)
+    assert run_warnings(loop, [1.0, 0.65], duration=1e-3, method="timestep", dt=1e-3)[0] == []
+
+
+def test_huge_alpha_with_control_dt_warns():
+    loop = loop_for("cai_song_2link", "cai_song_regulator", alpha=1e8, **REGULATOR)
+    messages, _ = run_warnings(loop, [1e-3, 1e-3], duration=2e-3, method="event",
+                               control_dt=1e-3)
+    assert any(m.startswith("alpha = 1e+08 with control sampled at control_dt = 0.001 s")
+               for m in messages)
+
+
+# ------------------------------------------------------------ Karnopp band
+def test_karnopp_band_too_narrow_for_the_step():
+    loop = loop_for("slider_1dof", "pd", kp=1.0, kv=0.0)
+    messages, _ = run_warnings(loop, [1.0], duration=0.01, method="karnopp", dt=1e-3)
+    assert len(messages) == 1
+    assert messages[0].startswith("karnopp: zero_velocity_band = 1e-07 rad/s is far below the "
+                                  "velocity change per step ~tau_max/M dt = 0.0001 rad/s")
+    assert run_warnings(loop, [1.0], duration=0.01, method="karnopp", dt=1e-3,
+                        zero_velocity_band=1e-4)[0] == []
+
+
+# ---------------------------------------------------------- inertia matrix
+# A point mass on a prismatic joint, carried by a revolute joint about z: the mass sits
+# 1 + q2 from the revolute axis, so M = diag((1 + q2)^2, 1) is singular at q2 = -1.
+POINT_MASS = """<?xml version="1.0"?>
+<robot name="point_mass">
+  <link name="base"/>
+  <link name="arm"/>
+  <link name="mass">
+    <inertial><mass value="1.0"/>
+      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>
+  </link>
+  <joint name="turn" type="continuous">
+    <parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+  </joint>
+  <joint name="reach" type="prismatic">
+    <parent link="arm"/><child link="mass"/><origin xyz="1 0 0"/><axis xyz="1 0 0"/>
+    <limit lower="-2" upper="2" effort="100" velocity="10"/>
+  </joint>
+</robot>
+"""
+
+
+@pytest.fixture
+def point_mass(tmp_path) -> Path:
+    path = tmp_path / "point_mass.urdf"
+    path.write_text(POINT_MASS)
+    return path
+
+
+def test_near_singular_inertia_warns_with_its_condition_number(point_mass):
+    robot = Robot.load(point_mass)
+    np.testing.assert_allclose(robot.M(np.array([0.0, -0.5])), np.diag([0.25, 1.0]), atol=1e-12)
+    loop = loop_for(robot, "pd", kp=1.0, kv=1.0)
+    messages, _ = run_warnings(loop, [0.0, -1.0 + 1e-5], duration=1e-3, method="event")
+    assert len(messages) == 1
+    assert messages[0].startswith("M(q0) has condition number 1e+10 (> 1e+08): near singular")
+
+
+def test_singular_inertia_at_q0_is_an_error(point_mass, tmp_path, capsys):
+    loop = loop_for(Robot.load(point_mass), "pd", kp=1.0, kv=1.0)
+    with pytest.raises(SimulationError, match=r"M\(q0\) of 'point_mass' is not positive "
+                                              r"definite at q0 = \[0.0, -1.0\]"):
+        simulate(loop, [0.0, -1.0], [0.0, 0.0], SimulationOptions(duration=0.01))
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(f'[robot]\nurdf = "{point_mass.name}"\n[controller]\ntype = "pd"\n'
+                        'kp = 1.0\nkv = 1.0\n[initial]\nq = [0.0, -1.0]\n')
+    assert main(["run", str(scenario), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not positive definite" in err
+    assert not (tmp_path / "out" / "summary.json").exists()
+
+
+# --------------------------------------------------------------------- CLI
+def test_cli_prints_each_warning_as_one_line_once(tmp_path, capsys):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text('[robot]\nname = "slider_1dof"\n[friction]\nmodel = "coulomb"\n'
+                        'a = 0.1\n[controller]\ntype = "pd"\nkp = 5e4\nkv = 0.0\n'
+                        '[initial]\nq = [1e-3]\n[simulation]\nmethod = "karnopp"\n'
+                        'dt = 0.02\nduration = 0.2\nmax_velocity = 1e3\n')
+    code = main(["run", str(scenario), "--out", str(tmp_path / "out"), "--quiet"])
+    err = capsys.readouterr().err.splitlines()
+    warnings_ = [line for line in err if line.startswith("stickslip: warning: ")]
+    assert len(warnings_) == 2, err  # step size and Karnopp band, once each
+    assert any("dt = 0.02 s exceeds the stable step" in w for w in warnings_)
+    assert code == 1 and err[-1].startswith("stickslip: run failed: diverged at t = ")
+    assert Scenario.from_toml(scenario).options.method == "karnopp"
+
+
+def test_a_controller_with_its_own_sampling_check_is_asked_instead():
+    from stickslip.controllers import CaiSongRegulator
+
+    periods = []
+
+    class Checked(CaiSongRegulator):
+        name = "checked_regulator"
+
+        def check_sampling(self, dt):
+            periods.append(dt)
+
+    robot = Robot.load("cai_song_2link")
+    ctrl = Checked(alpha=1e8, **REGULATOR)
+    ctrl.bind(robot)
+    loop = ClosedLoop(robot, make_friction("none", robot), ctrl,
+                      SetPoint(2, robot.joint_names, q=0.0))
+    messages, _ = run_warnings(loop, [1.0, 0.65], duration=2e-3, method="timestep", dt=1e-3)
+    assert periods == [1e-3] and not any(m.startswith("alpha") for m in messages)
