@@ -13,10 +13,12 @@ from .controllers import CONTROLLERS, Controller, make_controller
 from .exceptions import (
     DivergenceError,
     OptionalDependencyError,
+    OutputError,
     ParameterError,
     ScenarioError,
     SimulationError,
     StickslipError,
+    StickslipWarning,
     UnknownNameError,
     URDFError,
     URDFNotFoundError,
@@ -32,9 +34,9 @@ from .trajectory import Event, Trajectory
 
 __all__ = [
     "CONTROLLERS", "ClosedLoop", "Controller", "DivergenceError", "Event", "FRICTION_MODELS",
-    "Friction", "OptionalDependencyError", "ParameterError", "REFERENCES", "RefSample",
-    "Reference", "Robot", "Scenario", "ScenarioError", "SetPoint", "SimulationError",
-    "SimulationOptions", "StickslipError", "Terms", "Trajectory", "URDFError",
-    "URDFNotFoundError", "UnknownNameError", "__version__", "make_controller", "make_friction",
-    "run_to_dir", "simulate", "summarize",
+    "Friction", "OptionalDependencyError", "OutputError", "ParameterError", "REFERENCES",
+    "RefSample", "Reference", "Robot", "Scenario", "ScenarioError", "SetPoint",
+    "SimulationError", "SimulationOptions", "StickslipError", "StickslipWarning", "Terms",
+    "Trajectory", "URDFError", "URDFNotFoundError", "UnknownNameError", "__version__",
+    "make_controller", "make_friction", "run_to_dir", "simulate", "summarize",
 ]

@@ -7,6 +7,7 @@ Exit codes: 0 success, 1 the simulation ran but failed (diverged), 2 bad input
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -44,11 +45,13 @@ def one_line(message: object) -> str:
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    """Numerical guards as one line on stderr; other warnings as Python shows them."""
+    """Every warning as one line on stderr (numerical guards by their message alone)."""
     if issubclass(category, StickslipWarning):
         print(f"stickslip: warning: {one_line(message)}", file=sys.stderr)
     else:
-        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+        where = f"{os.path.basename(filename)}:{lineno}"
+        print(f"stickslip: warning: {category.__name__}: {one_line(message)} ({where})",
+              file=sys.stderr)
 
 
 def build_parser() -> argparse.ArgumentParser:

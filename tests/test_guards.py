@@ -208,3 +208,23 @@ def test_a_controller_with_its_own_sampling_check_is_asked_instead():
                       SetPoint(2, robot.joint_names, q=0.0))
     messages, _ = run_warnings(loop, [1.0, 0.65], duration=2e-3, method="timestep", dt=1e-3)
     assert periods == [1e-3] and not any(m.startswith("alpha") for m in messages)
+
+
+def test_cli_prints_other_warnings_as_one_line_too(tmp_path, capsys, monkeypatch):
+    import stickslip.runner
+
+    original = stickslip.runner.summarize
+
+    def noisy(traj):
+        warnings.warn("overflow encountered\nin multiply", RuntimeWarning, stacklevel=1)
+        return original(traj)
+
+    monkeypatch.setattr(stickslip.runner, "summarize", noisy)
+    scenario = tmp_path / "s.toml"
+    scenario.write_text('[robot]\nname = "slider_1dof"\n[controller]\nkp = 1.0\nkv = 1.0\n'
+                        '[simulation]\nduration = 0.01\n')
+    assert main(["run", str(scenario), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert err.startswith("stickslip: warning: RuntimeWarning: overflow encountered in "
+                          "multiply (test_guards.py:")

@@ -190,10 +190,13 @@ def _step_message(loop: ClosedLoop, Minv: np.ndarray, options: SimulationOptions
     if h_max is None:
         return None
     omega = float(np.sqrt(np.max(np.abs(np.linalg.eigvals(Minv * K)))))
+    hint = {"semi_implicit_euler": f"; 2/sqrt({k}/m) = {2 / omega:.2g} s without damping",
+            "rk4": f"; 2.83/sqrt({k}/m) = {2 * math.sqrt(2) / omega:.2g} s without damping",
+            "zoh": "; a zero-order hold needs damping: h < min(2m/kv, 2kv/kp) for one joint"}
     return (f"{key} = {h:.3g} s exceeds the stable step ~{h_max:.2g} s of the "
             f"{options.method} method estimated from the controller's gains and M(q0) "
-            f"(fastest mode sqrt({k}/m) = {omega:.3g} rad/s; 2/sqrt({k}/m) = {2 / omega:.2g} s "
-            "without damping): expect the run to diverge")
+            f"(fastest mode sqrt({k}/m) = {omega:.3g} rad/s{hint[scheme]}): expect the run "
+            "to diverge")
 
 
 # ------------------------------------------------------------------ tanh band

@@ -131,15 +131,17 @@ class TimestepSimulator:
             else:
                 self._transitions(t, held_prev, held, v, v_next)
             held_prev = held
-            if not (np.all(np.isfinite(v_next)) and np.max(np.abs(v_next)) <= opts.max_velocity):
+            q_next = q + dt * v_next
+            if not (np.all(np.isfinite(v_next)) and np.max(np.abs(v_next)) <= opts.max_velocity
+                    and np.all(np.isfinite(q_next))):
                 if last_step is not None and recorded < k:  # keep the last finite state
                     rec.sample(t, q, v, *last_step, ref.q, ref.v)
                 raise DivergenceError(
                     f"diverged at t = {t + dt:.6g} s: joint velocity "
                     f"{np.max(np.abs(v_next)):.3g} exceeds max_velocity = "
-                    f"{opts.max_velocity:g} or is not finite", t + dt)
+                    f"{opts.max_velocity:g} or the state is not finite", t + dt)
             xc = xc + dt * loop.controller_rate(t, q, v, ref, xc)
-            q = q + dt * v_next
+            q = q_next
             v, z = v_next, z_next
             self.stats["steps"] += 1
             last_step = (tau, f, held)
