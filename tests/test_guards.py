@@ -215,9 +215,9 @@ def test_cli_prints_other_warnings_as_one_line_too(tmp_path, capsys, monkeypatch
 
     original = stickslip.runner.summarize
 
-    def noisy(traj):
+    def noisy(*args, **kwargs):  # the signature may grow (controller metrics)
         warnings.warn("overflow encountered\nin multiply", RuntimeWarning, stacklevel=1)
-        return original(traj)
+        return original(*args, **kwargs)
 
     monkeypatch.setattr(stickslip.runner, "summarize", noisy)
     scenario = tmp_path / "s.toml"
