@@ -15,6 +15,7 @@ from .controllers import CONTROLLERS, CaiSongRegulator, CaiSongTracking, Control
 from .exceptions import (
     DivergenceError,
     OptionalDependencyError,
+    OutputError,
     ParameterError,
     RunNotFoundError,
     SamplingWarning,
@@ -41,11 +42,11 @@ from .trajectory import Event, Trajectory
 __all__ = [
     "Breakaway", "CONTROLLERS", "CaiSongRegulator", "CaiSongTracking", "ClosedLoop",
     "Controller", "DivergenceError", "Event", "FRICTION_MODELS", "Friction", "GravityEstimate",
-    "GravityRegressor", "OptionalDependencyError", "ParameterError", "Quintic", "REFERENCES",
-    "RefSample", "Reference", "Robot", "RunNotFoundError", "RunRecord", "SamplingWarning",
-    "Scenario", "ScenarioError", "SetPoint", "SimulationError", "SimulationOptions", "Sinusoid",
-    "StickslipError", "StickslipWarning", "Terms", "Trajectory", "URDFError",
-    "URDFNotFoundError", "UnknownNameError", "ViewerError", "__version__", "estimate_gravity",
-    "make_controller", "make_friction", "measure_breakaway", "metrics", "read_run",
-    "run_to_dir", "simulate", "summarize",
+    "GravityRegressor", "OptionalDependencyError", "OutputError", "ParameterError", "Quintic",
+    "REFERENCES", "RefSample", "Reference", "Robot", "RunNotFoundError", "RunRecord",
+    "SamplingWarning", "Scenario", "ScenarioError", "SetPoint", "SimulationError",
+    "SimulationOptions", "Sinusoid", "StickslipError", "StickslipWarning", "Terms",
+    "Trajectory", "URDFError", "URDFNotFoundError", "UnknownNameError", "ViewerError",
+    "__version__", "estimate_gravity", "make_controller", "make_friction", "measure_breakaway",
+    "metrics", "read_run", "run_to_dir", "simulate", "summarize",
 ]

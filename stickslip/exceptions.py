@@ -64,6 +64,10 @@ class ViewerError(StickslipError, RuntimeError):
     """The MeshCat viewer could not start, or stopped answering."""
 
 
+class OutputError(StickslipError, OSError):
+    """An output file or folder cannot be written (``--out`` is a file, no permission)."""
+
+
 class OptionalDependencyError(StickslipError, ImportError):
     """An optional part was used without its extra installed."""
 
@@ -74,16 +78,21 @@ class OptionalDependencyError(StickslipError, ImportError):
         )
 
 
+class StickslipWarning(UserWarning):
+    """A run can go ahead but its numbers deserve suspicion (a step too large for the
+    gains, a near-singular inertia matrix, a tanh band below the step's resolution).
+
+    Issued once per run, before it starts, with the numbers that triggered it; the CLI
+    prints each as one line on stderr.
+    """
+
+
 def unknown_message(what: str, name: object, choices: Iterable[str]) -> str:
     """Message for an unknown name: the closest valid choice, then all of them."""
     choices = sorted(choices)
     close = difflib.get_close_matches(str(name), choices, n=1, cutoff=0.6)
     hint = f" (did you mean '{close[0]}'?)" if close else ""
     return f"unknown {what} {name!r}{hint}; valid: {', '.join(choices)}"
-
-
-class StickslipWarning(UserWarning):
-    """Base class of the warnings stickslip issues."""
 
 
 class SamplingWarning(StickslipWarning):
