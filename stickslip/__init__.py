@@ -9,23 +9,30 @@ experiment from a TOML file.
 
 __version__ = "0.1.0"
 
+from . import metrics
 from .breakaway import Breakaway, measure_breakaway
-from .controllers import CONTROLLERS, Controller, make_controller
+from .controllers import CONTROLLERS, CaiSongRegulator, CaiSongTracking, Controller, make_controller
 from .exceptions import (
     DivergenceError,
     OptionalDependencyError,
+    OutputError,
     ParameterError,
+    RunNotFoundError,
+    SamplingWarning,
     ScenarioError,
     SimulationError,
     StickslipError,
+    StickslipWarning,
     UnknownNameError,
     URDFError,
     URDFNotFoundError,
+    ViewerError,
 )
 from .friction import FRICTION_MODELS, Friction, make_friction
 from .gravity_estimation import GravityEstimate, GravityRegressor, estimate_gravity
-from .reference import REFERENCES, Reference, RefSample, SetPoint
+from .reference import REFERENCES, Quintic, Reference, RefSample, SetPoint, Sinusoid
 from .robot import Robot, Terms
+from .run_dir import RunRecord, read_run
 from .runner import run_to_dir
 from .scenario import Scenario
 from .simulation import ClosedLoop, SimulationOptions, simulate
@@ -33,11 +40,13 @@ from .summary import summarize
 from .trajectory import Event, Trajectory
 
 __all__ = [
-    "Breakaway", "CONTROLLERS", "ClosedLoop", "Controller", "DivergenceError", "Event",
-    "FRICTION_MODELS", "Friction", "GravityEstimate", "GravityRegressor",
-    "OptionalDependencyError", "ParameterError", "REFERENCES", "RefSample", "Reference",
-    "Robot", "Scenario", "ScenarioError", "SetPoint", "SimulationError", "SimulationOptions",
-    "StickslipError", "Terms", "Trajectory", "URDFError", "URDFNotFoundError",
-    "UnknownNameError", "__version__", "estimate_gravity", "make_controller", "make_friction",
-    "measure_breakaway", "run_to_dir", "simulate", "summarize",
+    "Breakaway", "CONTROLLERS", "CaiSongRegulator", "CaiSongTracking", "ClosedLoop",
+    "Controller", "DivergenceError", "Event", "FRICTION_MODELS", "Friction", "GravityEstimate",
+    "GravityRegressor", "OptionalDependencyError", "OutputError", "ParameterError", "Quintic",
+    "REFERENCES", "RefSample", "Reference", "Robot", "RunNotFoundError", "RunRecord",
+    "SamplingWarning", "Scenario", "ScenarioError", "SetPoint", "SimulationError",
+    "SimulationOptions", "Sinusoid", "StickslipError", "StickslipWarning", "Terms",
+    "Trajectory", "URDFError", "URDFNotFoundError", "UnknownNameError", "ViewerError",
+    "__version__", "estimate_gravity", "make_controller", "make_friction", "measure_breakaway",
+    "metrics", "read_run", "run_to_dir", "simulate", "summarize",
 ]

@@ -14,11 +14,22 @@ from .controller import Controller
 from .friction_feedforward import FrictionFeedforward
 from .pd import PD, PDGravity
 from .pid import PID
-from .regulator import CaiSongRegulator, q_max
+from .regulator import (
+    CaiSongRegulator,
+    alpha_for,
+    design_regulator,
+    eps_for,
+    q_max,
+    sampled_alpha_limit,
+)
+from .sliding import Sliding, SlidingController
+from .switching import BoundaryLayer, SlidingMode
+from .tracking import CaiSongTracking, CaiSongTrackingPractical
 
 CONTROLLERS: dict[str, type[Controller]] = {
     cls.name: cls for cls in (PD, PDGravity, PID, ComputedTorque, BangBang, FrictionFeedforward,
-                              CaiSongRegulator)
+                              CaiSongRegulator, CaiSongTracking, CaiSongTrackingPractical,
+                              SlidingMode, BoundaryLayer)
 }
 
 
@@ -31,6 +42,8 @@ def make_controller(kind: str, **params: Any) -> Controller:
 
 
 __all__ = [
-    "BangBang", "CONTROLLERS", "CaiSongRegulator", "ComputedTorque", "Controller",
-    "FrictionFeedforward", "PD", "PDGravity", "PID", "make_controller", "q_max",
+    "BangBang", "BoundaryLayer", "CONTROLLERS", "CaiSongRegulator", "CaiSongTracking",
+    "CaiSongTrackingPractical", "ComputedTorque", "Controller", "FrictionFeedforward", "PD",
+    "PDGravity", "PID", "Sliding", "SlidingController", "SlidingMode", "alpha_for",
+    "design_regulator", "eps_for", "make_controller", "q_max", "sampled_alpha_limit",
 ]
