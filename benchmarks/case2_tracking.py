@@ -4,7 +4,7 @@
     PYTHONPATH=. python benchmarks/case2_tracking.py integrators --duration 10 --rk45
     PYTHONPATH=. python benchmarks/case2_tracking.py chattering --duration 1 --dt 1e-5
 
-``integrators``: the scenario ``examples/cai_song_case2_tracking.toml`` (analog control,
+``integrators``: the scenario ``stickslip/paper/case2.toml`` (analog control,
 event method) with each scipy integrator at the default tolerances and at loose ones;
 wall time as a ratio to BDF measured in the same run, and the largest deviation of ``q``
 from the Radau run at default tolerances. ``chattering``: ``cai_song_tracking``,
@@ -21,9 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
+import stickslip.paper
 from stickslip import Scenario, metrics
 
-CASE2 = Path(__file__).resolve().parent.parent / "examples" / "cai_song_case2_tracking.toml"
+CASE2 = Path(stickslip.paper.__file__).resolve().parent / "case2.toml"  # as shipped
 
 
 def integrators(duration: float, rk45: bool) -> None:

@@ -8,14 +8,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import stickslip.paper
 from stickslip import ParameterError, Scenario, UnknownNameError, run_to_dir
 from stickslip.cli import main
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+CASES = Path(stickslip.paper.__file__).resolve().parent  # the shipped case1/case2.toml
 
 
 def test_regulator_summary_has_q_max_and_the_lyapunov_trace(tmp_path):
-    scenario = Scenario.from_toml(EXAMPLES / "cai_song_case1_regulator.toml")
+    scenario = Scenario.from_toml(CASES / "case1.toml")
     traj, summary = run_to_dir(scenario, tmp_path / "run")
     on_disk = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert on_disk["regulator"] == summary["regulator"]
@@ -30,7 +31,7 @@ def test_regulator_summary_has_q_max_and_the_lyapunov_trace(tmp_path):
 
 
 def test_tracking_summary_has_the_sliding_variable(tmp_path):
-    scenario = Scenario.from_toml(EXAMPLES / "cai_song_case2_tracking.toml").with_values(
+    scenario = Scenario.from_toml(CASES / "case2.toml").with_values(
         {"simulation.duration": 0.5})
     assert scenario.controller.model.joint_masses.tolist() == [6.0, 3.0]  # nominal_masses
     assert scenario.robot.joint_masses.tolist() == [4.0, 2.0]
@@ -42,7 +43,7 @@ def test_tracking_summary_has_the_sliding_variable(tmp_path):
 
 
 def test_cli_runs_the_regulator_with_overrides(tmp_path):
-    code = main(["run", str(EXAMPLES / "cai_song_case1_regulator.toml"), "--out", str(tmp_path),
+    code = main(["run", str(CASES / "case1.toml"), "--out", str(tmp_path),
                  "--set", "controller.alpha=1e4", "--set", "simulation.duration=0.5",
                  "--quiet"])
     assert code == 0

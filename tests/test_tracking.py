@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from conftest import load_robot
 
+import stickslip.paper
 from stickslip import (
     ClosedLoop,
     RefSample,
@@ -28,7 +29,7 @@ from stickslip import (
 from stickslip.controllers import CONTROLLERS, CaiSongTracking, CaiSongTrackingPractical
 from stickslip.reference import Sinusoid
 
-CASE2 = Path(__file__).resolve().parent.parent / "examples" / "cai_song_case2_tracking.toml"
+CASE2 = Path(stickslip.paper.__file__).resolve().parent / "case2.toml"  # as shipped
 GAINS = dict(lam=100.0, kd=[30.0, 20.0], beta1=2.0, beta2=2.0, beta3=20.0, xi0=1.3, xi_v=1.1)
 
 

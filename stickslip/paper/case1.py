@@ -17,11 +17,15 @@ import numpy as np
 
 from ..controllers import q_max
 from ..io import write_json, write_text
-from ..summary import summarize
-from .runs import Variant, case_data, case_text, run_variants, save_trajectories
+from .runs import Variant, case_data, case_text, run_summary, run_variants, save_trajectories
 
 #: fixed step of the Karnopp runs [s]; DV = 1e-7 would need ~1e-7 s to be landed in.
 KARNOPP_DT = 1e-4
+#: what summary.json keeps of each run
+RUN_KEYS = ("success", "message", "method", "control", "final_error", "max_abs_final_error",
+            "stuck_at_end", "stick_time", "events", "rms_error", "max_torque_rate",
+            "torque_total_variation", "chattering_count", "control_effort", "regulator",
+            "steps", "wall_time_s")
 
 
 def variants(karnopp_dt: float = KARNOPP_DT) -> list[Variant]:
@@ -46,8 +50,9 @@ def run_case1(out: str | os.PathLike, figures: bool = True, workers: int | None 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     data = case_data("case1")
-    trajectories = run_variants(data, variants(karnopp_dt), workers)
-    save_trajectories(out, trajectories)
+    runs = run_variants(data, variants(karnopp_dt), workers)
+    save_trajectories(out, runs)
+    trajectories = {name: traj for name, (_, traj) in runs.items()}
     write_text(out / "case1.toml", case_text("case1"))
     ctrl, fric = data["controller"], data["friction"]
     bound = q_max(ctrl["tau_max"], ctrl["eps"], ctrl["alpha"])
@@ -56,7 +61,7 @@ def run_case1(out: str | os.PathLike, figures: bool = True, workers: int | None 
         "case": "case1",
         "q_max": bound.tolist(),
         "dead_band": dead_band.tolist(),
-        "runs": {name: _run_summary(traj) for name, traj in trajectories.items()},
+        "runs": {name: run_summary(*run, RUN_KEYS) for name, run in runs.items()},
     }
     with_err = np.abs(trajectories["with_compensator"].error[-1])
     without_err = np.abs(trajectories["without_compensator"].error[-1])
@@ -72,10 +77,3 @@ def run_case1(out: str | os.PathLike, figures: bool = True, workers: int | None 
     summary["wall_time_s"] = time.perf_counter() - start
     write_json(out / "summary.json", summary)
     return summary
-
-
-def _run_summary(traj) -> dict[str, Any]:
-    s = summarize(traj)
-    keep = ("success", "message", "method", "control", "final_error", "max_abs_final_error",
-            "stuck_at_end", "stick_time", "events", "steps", "wall_time_s")
-    return {k: s[k] for k in keep}

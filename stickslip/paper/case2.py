@@ -1,0 +1,99 @@
+"""Case 2 (Section 5.2): positional tracking with the time-varying robust controller.
+
+The shipped ``case2.toml``: nominal masses 6 kg and 3 kg against true 4 kg and 2 kg,
+the friction of Eqs. (47)-(48) (Table IV) unknown to the controller, Eq. (35) with
+a = 100, b = 10, Lambda = diag(100, 100), K_D = diag(30, 20) and Table V's bound, an
+analog controller integrated by the ``event`` method (BDF: the loop is stiff). The
+desired motion exists only as Figs. 14-15; ``case2.toml`` says which one we chose.
+
+Beside it: Remark 3's variant (no ``b t``), the boundary-layer compensator (the
+paper's "continuous type"), and sign-switching sliding mode, which cannot be
+simulated as an analog controller (it switches infinitely often) and so runs with a
+10 kHz zero-order hold; a like-for-like pair (Eq. 35 and sliding mode, both sampled
+at 100 kHz for the first second) closes the comparison.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import metrics
+from ..io import write_json, write_text
+from ..trajectory import Trajectory
+from .runs import Variant, case_data, case_text, run_summary, run_variants, save_trajectories
+
+#: errors and torque smoothness are judged after the start-up transient [s]
+T_SETTLE = 1.0
+RUN_KEYS = ("success", "message", "method", "control", "final_error", "rms_error",
+            "max_torque_rate", "torque_total_variation", "chattering_count", "control_effort",
+            "events", "sliding", "steps", "wall_time_s")
+_NO_TANH = {"controller.a": None, "controller.b": None}
+
+
+def variants() -> list[Variant]:
+    sampled = {"simulation.method": "timestep", "simulation.output_dt": 1e-3}
+    return [
+        Variant("cai_song_tracking", "Eq. (35), analog (event)"),
+        Variant("cai_song_tracking_practical", "Remark 3, no b t (event)",
+                {"controller.type": "cai_song_tracking_practical", "controller.b": None}),
+        Variant("boundary_layer", "boundary layer, phi = 1/a (event)",
+                {**_NO_TANH, "controller.type": "boundary_layer", "controller.phi": 0.01}),
+        Variant("sliding_mode", "sliding mode, sgn(r), sampled 10 kHz",
+                {**_NO_TANH, **sampled, "controller.type": "sliding_mode",
+                 "simulation.dt": 1e-4}),
+        Variant("cai_song_tracking_sampled", "Eq. (35), sampled 100 kHz, first 1 s",
+                {**sampled, "simulation.dt": 1e-5, "simulation.duration": 1.0}),
+        Variant("sliding_mode_sampled", "sliding mode, sampled 100 kHz, first 1 s",
+                {**_NO_TANH, **sampled, "controller.type": "sliding_mode", "simulation.dt": 1e-5,
+                 "simulation.duration": 1.0}),
+    ]
+
+
+def run_case2(out: str | os.PathLike, figures: bool = True,
+              workers: int | None = None) -> dict[str, Any]:
+    """Run Case 2 into ``out``: ``summary.json``, ``trajectory.npz`` (Eq. 35), the other
+    runs as ``<name>.npz``, Figures 14-23."""
+    start = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = run_variants(case_data("case2"), variants(), workers)
+    save_trajectories(out, runs, names={"cai_song_tracking": "trajectory.npz"})
+    write_text(out / "case2.toml", case_text("case2"))
+    summary: dict[str, Any] = {"case": "case2", "settle_time": T_SETTLE, "runs": {}}
+    for name, (scenario, traj) in runs.items():
+        entry = run_summary(scenario, traj, RUN_KEYS)
+        entry.update(late_window(traj))
+        summary["runs"][name] = entry
+    main = summary["runs"]["cai_song_tracking"]
+    summary["max_abs_error_after_1s"] = main["max_abs_error_late"]
+    summary["rms_error"] = main["rms_error"]
+    summary["max_torque_rate_after_1s"] = main["max_torque_rate_late"]
+    summary["checks"] = {
+        "error_after_1s_within_1e-3": [e <= 1e-3 for e in main["max_abs_error_late"]],
+        "torque_rate_after_1s_below_5e3": [r < 5e3 for r in main["max_torque_rate_late"]],
+    }
+    if figures:
+        from .figures import case2_figures
+
+        summary["figures"] = case2_figures(out, {n: t for n, (_, t) in runs.items()})
+    summary["wall_time_s"] = time.perf_counter() - start
+    write_json(out / "summary.json", summary)
+    return summary
+
+
+def late_window(traj: Trajectory) -> dict[str, Any]:
+    """Errors and torque smoothness after the start-up transient: over ``t >= T_SETTLE``,
+    or the last 90 % of a run no longer than that (at the run's own output rate)."""
+    t0 = T_SETTLE if traj.t[-1] > T_SETTLE else 0.1 * traj.t[-1]
+    late = traj.t >= t0
+    rate = np.abs(metrics.torque_rate(traj))[late[1:] & late[:-1]]
+    return {
+        "late_window_s": [float(traj.t[late][0]), float(traj.t[-1])],
+        "max_abs_error_late": np.abs(traj.error[late]).max(axis=0).tolist(),
+        "max_torque_rate_late": rate.max(axis=0).tolist(),
+    }
