@@ -186,13 +186,21 @@ class Robot:
     # ----------------------------------------------------------------- dynamics
     def M(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia matrix (CRBA), symmetric, shape (nv, nv)."""
-        upper = pin.crba(self.model, self.data, q)
-        return np.triu(upper) + np.triu(upper, 1).T
+        return self._symmetric(pin.crba(self.model, self.data, q))
 
     def Minv(self, q: np.ndarray) -> np.ndarray:
         """Inverse of the inertia matrix (Pinocchio's computeMinverse), shape (nv, nv)."""
-        upper = pin.computeMinverse(self.model, self.data, q)
-        return np.triu(upper) + np.triu(upper, 1).T
+        return self._symmetric(pin.computeMinverse(self.model, self.data, q))
+
+    def _symmetric(self, upper: np.ndarray) -> np.ndarray:
+        """A symmetric copy of a matrix of which Pinocchio filled the upper triangle."""
+        full = upper.copy()
+        full[self._lower] = full.T[self._lower]
+        return full
+
+    @cached_property
+    def _lower(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.tril_indices(self.nv, -1)
 
     def C(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Coriolis/centrifugal matrix with ``Mdot - 2C`` skew, shape (nv, nv)."""
