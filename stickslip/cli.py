@@ -283,8 +283,9 @@ def summary_lines(summary: dict) -> list[str]:
     lines = [f"{summary['case']}: {len(summary['runs'])} runs in {summary['wall_time_s']:.1f} s"]
     for name, run in summary["runs"].items():
         err = ", ".join(f"{e:.3g}" for e in run["final_error"])
-        lines.append(f"  {name:32s} {run['method']:8s} final error [{err}] "
-                     f"stuck {run['stuck_at_end']}")
+        rate = ", ".join(f"{r:.3g}" for r in run["max_torque_rate"])
+        lines.append(f"  {name:30s} {run['method']:8s} final error [{err}] rad, "
+                     f"max torque rate [{rate}] N·m/s")
     for key, value in summary.get("checks", {}).items():
         lines.append(f"  check {key}: {value}")
     return lines

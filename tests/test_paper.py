@@ -8,6 +8,7 @@ import numpy as np
 
 from stickslip.cli import main
 from stickslip.paper.case1 import run_case1
+from stickslip.paper.case2 import run_case2
 
 
 def test_case1_meets_theorem_1_and_the_dead_band(tmp_path):
@@ -40,3 +41,20 @@ def test_paper_command_without_figures(tmp_path, capsys, monkeypatch):
     assert main(["paper", "case1", "--out", str(tmp_path), "--no-figures", "--workers", "1"]) == 0
     assert "with_compensator" in capsys.readouterr().out
     assert not list(tmp_path.glob("fig*.png"))
+
+
+def test_case2_tracks_smoothly_while_sliding_mode_chatters(tmp_path):
+    summary = run_case2(tmp_path, figures=True)
+    assert np.all(np.array(summary["max_abs_error_after_1s"]) <= 1e-3)
+    assert np.all(np.array(summary["max_torque_rate_after_1s"]) < 5e3)  # N·m/s at 1 kHz
+    runs = summary["runs"]
+    assert all(run["success"] for run in runs.values())
+    smc = np.array(runs["sliding_mode"]["max_torque_rate_late"])
+    assert np.all(smc > 2e4)  # the sign-switching contrast, ~4e4 and more
+    # like for like (both sampled at 100 kHz): the chattering count shows the difference
+    smooth = np.array(runs["cai_song_tracking_sampled"]["chattering_count"])
+    chatter = np.array(runs["sliding_mode_sampled"]["chattering_count"])
+    assert np.all(chatter > 50 * np.maximum(smooth, 1))
+    assert (tmp_path / "trajectory.npz").is_file() and (tmp_path / "sliding_mode.npz").is_file()
+    for n in range(14, 24):
+        assert (tmp_path / f"fig{n:02d}.png").stat().st_size > 10_000

@@ -132,3 +132,60 @@ def case1_figures(out: Path, runs: Mapping[str, Trajectory], q_max: np.ndarray,
         axes[0].legend(fontsize=8)
         names.append(_save(fig, out, name, caption + " (with the nonlinear compensator)"))
     return names
+
+
+def case2_figures(out: Path, runs: Mapping[str, Trajectory]) -> list[str]:
+    """Figures 14-23 of Case 2; returns the file names written into ``out``."""
+    plt = _plt()
+    main, smc = runs["cai_song_tracking"], runs["sliding_mode"]
+    names = []
+    for name, what, caption, unit in (
+            ("fig14", "q_ref", "Fig. 14: desired joint displacements", "rad"),
+            ("fig15", "v_ref", "Fig. 15: desired joint velocities", "rad/s")):
+        fig, ax = plt.subplots(figsize=(7, 3.6))
+        ax.plot(main.t, getattr(main, what)[:, 0], "-", color="k", label="joint 1")
+        ax.plot(main.t, getattr(main, what)[:, 1], "--", color="k", label="joint 2")
+        ax.set(xlabel="t [s]", ylabel=f"{'q_d' if what == 'q_ref' else 'dq_d/dt'} [{unit}]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        names.append(_save(fig, out, name, caption + " (solid joint 1, dashed joint 2; our "
+                           "choice, see the README)"))
+    zoom = (4.9, 5.1)
+    for j, (name, what, caption, unit) in enumerate([
+            ("fig16", "e", "Fig. 16: position error of joint 1", "rad"),
+            ("fig17", "e", "Fig. 17: position error of joint 2", "rad"),
+            ("fig18", "edot", "Fig. 18: velocity error of joint 1", "rad/s"),
+            ("fig19", "edot", "Fig. 19: velocity error of joint 2", "rad/s"),
+            ("fig22", "tau_friction", "Fig. 22: friction torque of joint 1", "N·m"),
+            ("fig23", "tau_friction", "Fig. 23: friction torque of joint 2", "N·m")]):
+        joint = j % 2
+        values = {"e": main.error, "edot": main.v - main.v_ref,
+                  "tau_friction": main.tau_friction}[what][:, joint]
+        fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+        for ax, (t0, t1) in zip(axes, ((0.0, float(main.t[-1])), zoom), strict=True):
+            m = _window(main, t0, t1)
+            ax.plot(main.t[m], values[m], color=EXACT, label="Eq. (35), event (analog)")
+            label = {"e": f"e{joint + 1} = q{joint + 1} - q_d{joint + 1}",
+                     "edot": f"de{joint + 1}/dt",
+                     "tau_friction": f"friction torque {joint + 1}"}[what]
+            ax.set(xlabel="t [s]", ylabel=f"{label} [{unit}]")
+            ax.grid(alpha=0.3)
+        axes[1].set_title("close-up at the zero-velocity crossing", fontsize=9)
+        axes[0].legend(fontsize=8)
+        names.append(_save(fig, out, name, caption + " (masses and friction unknown to the "
+                           "controller)"))
+    for joint, name in ((0, "fig20"), (1, "fig21")):
+        fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+        axes[0].plot(main.t, main.tau[:, joint], color=EXACT, label="Eq. (35), event (analog)")
+        m, ms = _window(main, *zoom), _window(smc, *zoom)
+        axes[1].plot(smc.t[ms], smc.tau[ms, joint], color=KARNOPP, lw=0.6, alpha=0.8,
+                     label="sliding mode sgn(r), 10 kHz")
+        axes[1].plot(main.t[m], main.tau[m, joint], color=EXACT, label="Eq. (35)")
+        axes[1].set_title("close-up at the zero-velocity crossing", fontsize=9)
+        for ax in axes:
+            ax.set(xlabel="t [s]", ylabel=f"applied torque {joint + 1} [N·m]")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+        names.append(_save(fig, out, name, f"Fig. {20 + joint}: applied torque on joint "
+                           f"{joint + 1}: smooth, against the chattering of sliding mode"))
+    return sorted(names)
