@@ -46,5 +46,6 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None) -> di
     summary.update(run_metrics(traj))
     if controller is not None and robot is not None:
         summary.update(controller_metrics(traj, controller, robot))
-    summary.update({k: v for k, v in traj.stats.items()})
+    # the method's counters, without shadowing a key above (a stat named "events")
+    summary.update({k: v for k, v in traj.stats.items() if k not in summary})
     return summary
