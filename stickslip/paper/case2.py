@@ -10,7 +10,7 @@ Beside it: Remark 3's variant (no ``b t``), the boundary-layer compensator (the
 paper's "continuous type"), and sign-switching sliding mode, which cannot be
 simulated as an analog controller (it switches infinitely often) and so runs with a
 10 kHz zero-order hold; a like-for-like pair (Eq. 35 and sliding mode, both sampled
-at 100 kHz for the first second) closes the comparison.
+at 100 kHz for the first half second) closes the comparison.
 """
 
 from __future__ import annotations
@@ -46,11 +46,11 @@ def variants() -> list[Variant]:
         Variant("sliding_mode", "sliding mode, sgn(r), sampled 10 kHz",
                 {**_NO_TANH, **sampled, "controller.type": "sliding_mode",
                  "simulation.dt": 1e-4}),
-        Variant("cai_song_tracking_sampled", "Eq. (35), sampled 100 kHz, first 1 s",
-                {**sampled, "simulation.dt": 1e-5, "simulation.duration": 1.0}),
-        Variant("sliding_mode_sampled", "sliding mode, sampled 100 kHz, first 1 s",
+        Variant("cai_song_tracking_sampled", "Eq. (35), sampled 100 kHz, first 0.5 s",
+                {**sampled, "simulation.dt": 1e-5, "simulation.duration": 0.5}),
+        Variant("sliding_mode_sampled", "sliding mode, sampled 100 kHz, first 0.5 s",
                 {**_NO_TANH, **sampled, "controller.type": "sliding_mode", "simulation.dt": 1e-5,
-                 "simulation.duration": 1.0}),
+                 "simulation.duration": 0.5}),
     ]
 
 
