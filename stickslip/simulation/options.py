@@ -9,6 +9,9 @@ from typing import Any
 from ..exceptions import ParameterError, UnknownNameError
 
 METHODS = ("event", "timestep", "karnopp")
+LOOPS = ("auto", "fast", "general")
+FRICTION_SOLVERS = ("exact", "pgs", "admm")
+_STRING_FIELDS = ("method", "integrator", "loop", "friction_solver")
 INTEGRATORS = ("RK45", "DOP853", "LSODA", "Radau", "BDF", "RK23")
 
 
@@ -32,6 +35,16 @@ class SimulationOptions:
         control_dt: ``event`` only: sample the controller with this period (zero-order
             hold, a digital controller) instead of evaluating it continuously.
         max_velocity: a joint faster than this [rad/s or m/s] counts as diverged.
+        loop: ``timestep`` only: ``"auto"`` (the compiled loop when numba is installed
+            and the friction model and controller have kernels, else the general
+            one), ``"fast"`` (the compiled loop, or an error saying why not) or
+            ``"general"`` (the numpy loop). ``stats["loop"]`` says which one ran.
+        friction_solver: ``timestep`` only: the box-constrained friction solve,
+            ``"exact"`` (block principal pivoting, held joints at ``v = 0`` exactly)
+            or Pinocchio's iterative ``"pgs"`` / ``"admm"`` constraint solvers
+            (``JointFrictionConstraintModel``; general loop only).
+        solver_tol: feasibility/complementarity tolerance of ``pgs``/``admm`` [rad/s].
+        solver_max_iter: their iteration limit.
     """
 
     duration: float = 1.0
@@ -45,15 +58,22 @@ class SimulationOptions:
     max_step: float = math.inf
     control_dt: float | None = None
     max_velocity: float = 1e4
+    loop: str = "auto"
+    friction_solver: str = "exact"
+    solver_tol: float = 1e-12
+    solver_max_iter: int = 1000
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise UnknownNameError("simulation method", self.method, METHODS)
         if self.integrator not in INTEGRATORS:
             raise UnknownNameError("integrator", self.integrator, INTEGRATORS)
+        for name, choices in (("loop", LOOPS), ("friction_solver", FRICTION_SOLVERS)):
+            if getattr(self, name) not in choices:
+                raise UnknownNameError(f"simulation {name}", getattr(self, name), choices)
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in ("method", "integrator") or value is None:
+            if f.name in _STRING_FIELDS or value is None:
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ParameterError(f"simulation: '{f.name}' must be a number, got {value!r}")

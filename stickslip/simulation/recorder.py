@@ -31,6 +31,7 @@ class Recorder:
         self.joint_names = joint_names
         self.observers = tuple(o for o in observers if o is not None)
         self.rows: dict[str, list] = {k: [] for k in ARRAYS}
+        self.blocks: dict[str, list] = {k: [] for k in ARRAYS}  # from extend()
         self.events: list[Event] = []
 
     def start(self, robot: Any, options: Any) -> None:
@@ -49,24 +50,37 @@ class Recorder:
             if hasattr(o, "on_sample"):
                 o.on_sample(t, q, v, stuck)
 
+    def extend(self, t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+               tau_friction: np.ndarray, stuck: np.ndarray, q_ref: np.ndarray,
+               v_ref: np.ndarray) -> None:
+        """Add many samples at once: ``t`` (n,), the others (n, nv) (the compiled loop)."""
+        for key, value in (("t", t), ("q", q), ("v", v), ("tau", tau),
+                           ("tau_friction", tau_friction), ("stuck", stuck), ("q_ref", q_ref),
+                           ("v_ref", v_ref)):
+            self.blocks[key].append(np.array(value, copy=True))
+        if self.observers and len(t):
+            for i in range(len(t)):
+                for o in self.observers:
+                    if hasattr(o, "on_sample"):
+                        o.on_sample(float(t[i]), q[i], v[i], stuck[i])
+
     def event(self, t: float, joint: int, kind: str) -> None:
         self.events.append(Event(float(t), int(joint), kind))
 
     @property
     def n_samples(self) -> int:
-        return len(self.rows["t"])
+        return len(self.rows["t"]) + sum(len(b) for b in self.blocks["t"])
 
     def finish(self, method: str, control: str, success: bool, message: str,
                stats: dict) -> Trajectory:
         nv = len(self.joint_names)
         arrays = {}
         for key, rows in self.rows.items():
-            if key == "t":
-                arrays[key] = np.array(rows, dtype=float).reshape(-1)
-            elif key == "stuck":
-                arrays[key] = np.array(rows, dtype=bool).reshape(-1, nv)
-            else:
-                arrays[key] = np.array(rows, dtype=float).reshape(-1, nv)
+            dtype, shape = (bool, (-1, nv)) if key == "stuck" else (
+                float, (-1,) if key == "t" else (-1, nv))
+            parts = [np.array(rows, dtype=dtype).reshape(shape)]
+            parts += [np.asarray(b, dtype=dtype).reshape(shape) for b in self.blocks[key]]
+            arrays[key] = parts[0] if len(parts) == 1 else np.concatenate(parts)
         traj = Trajectory(**arrays, events=sorted(self.events, key=lambda e: e.t),
                           joint_names=self.joint_names, method=method, control=control,
                           success=success, message=message, stats=stats)

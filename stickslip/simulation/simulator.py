@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..exceptions import SimulationError
+from ..exceptions import ParameterError, SimulationError
 from ..params import joint_vector
 from ..trajectory import Trajectory
 from .closed_loop import ClosedLoop
@@ -15,6 +15,7 @@ from .event import EventSimulator
 from .karnopp import KarnoppSimulator
 from .options import SimulationOptions
 from .recorder import Recorder
+from .fast_timestep import FastTimestepSimulator, unsupported_reason
 from .timestep import TimestepSimulator
 
 SIMULATORS = {"event": EventSimulator, "timestep": TimestepSimulator, "karnopp": KarnoppSimulator}
@@ -39,7 +40,7 @@ def simulate(loop: ClosedLoop, q0: Sequence[float] | np.ndarray, v0: Sequence[fl
     q0 = joint_vector("initial", "q", q0, robot.nv, robot.joint_names)
     v0 = joint_vector("initial", "v", v0, robot.nv, robot.joint_names)
     recorder = Recorder(robot.joint_names, tuple(observers))
-    sim = SIMULATORS[opts.method](loop, opts, recorder)
+    sim = _simulator(loop, opts, recorder, tuple(observers))
     recorder.start(robot, opts)
     start = time.perf_counter()
     try:
@@ -54,3 +55,20 @@ def simulate(loop: ClosedLoop, q0: Sequence[float] | np.ndarray, v0: Sequence[fl
     if not success and recorder.n_samples == 0:
         raise SimulationError(message)
     return recorder.finish(opts.method, control, success, message, stats)
+
+
+def _simulator(loop: ClosedLoop, opts: SimulationOptions, recorder: Recorder, observers: tuple):
+    """The method's simulator; for ``timestep`` the compiled loop where it applies."""
+    if opts.method != "timestep":
+        return SIMULATORS[opts.method](loop, opts, recorder)
+    reason = None if opts.loop == "general" else unsupported_reason(loop, opts, observers)
+    if opts.loop == "fast" and reason is not None:
+        raise ParameterError(f"simulation: loop = 'fast' is not available: {reason}; "
+                             "use loop = 'auto' or 'general'")
+    if opts.loop != "general" and reason is None:
+        return FastTimestepSimulator(loop, opts, recorder)
+    sim = TimestepSimulator(loop, opts, recorder)
+    sim.stats["loop"] = "general"
+    if opts.loop == "auto":
+        sim.stats["loop_note"] = f"general loop: {reason}"
+    return sim

@@ -1,0 +1,181 @@
+"""The fast ``timestep`` loop: the same steps as :class:`~.timestep.TimestepSimulator`,
+with the per-step work compiled (:mod:`.step_kernel`) and Pinocchio called only as
+each step needs:
+
+- a step on which every joint slides and none reaches zero velocity: one ``aba``;
+- some joints at rest: ``computeMinverse`` and ``nonLinearEffects`` (the free
+  velocity ``v + dt M^-1 (tau + f - nle)`` and the box solve share ``M^-1``);
+- a sliding joint crossing zero: ``aba``, then ``computeMinverse`` for the box;
+- every joint held: no call at all, when the controller compensates gravity with the
+  plant's own model. Then ``G`` cancels between the controller's torque and the
+  plant, so the dynamics run on a gravity-free copy of the model and the holding
+  torque of a robot at rest is minus the rest of the controller's torque. ``G`` is
+  added to the recorded torque after the loop, for the recorded samples only, in one
+  ``rneaInParallel`` call.
+
+Selected automatically (``[simulation] loop = "auto"``) when numba is installed and
+the friction model, controller and options are ones it supports
+(:func:`unsupported_reason`); the trajectory's ``stats["loop"]`` says which loop ran.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import SimulationError
+from ..robot import Robot
+from . import step_kernel as K
+from .box_kernel import MESSAGES
+from .closed_loop import ClosedLoop
+from .jit import HAVE_NUMBA, INSTALL_HINT
+from .model_kernels import (
+    CTRL_ROWS,
+    GRAVITY_CONTROLLERS,
+    N_PARAM_ROWS,
+    pack_controller,
+    pack_friction,
+)
+from .options import SimulationOptions
+from .recorder import Recorder
+
+EVENT_CAPACITY = 4096
+
+
+def unsupported_reason(loop: ClosedLoop, options: SimulationOptions,
+                       observers: tuple = ()) -> str | None:
+    """Why the fast loop cannot run this closed loop (None if it can)."""
+    if not HAVE_NUMBA:
+        return f"numba is not installed ({INSTALL_HINT})"
+    if options.friction_solver != "exact":
+        return f"friction_solver = {options.friction_solver!r} (the fast loop solves exactly)"
+    if any(hasattr(o, "on_sample") for o in observers):
+        return "an observer wants each sample as it is computed"
+    nv = loop.nv
+    if pack_friction(loop.friction, nv) is None:
+        return f"friction {type(loop.friction).__name__} has no compiled kernel"
+    ctrl = loop.controller
+    if pack_controller(ctrl, nv) is None:
+        return f"controller {type(ctrl).__name__} has no compiled kernel"
+    if ctrl.n_state:
+        return "the controller has internal state"
+    if isinstance(ctrl, GRAVITY_CONTROLLERS) and ctrl.gravity_model is not None:
+        return "the controller compensates gravity with a separate gravity_model"
+    return None
+
+
+class FastTimestepSimulator:
+    """The compiled ``timestep`` loop; same interface as :class:`~.timestep.TimestepSimulator`."""
+
+    def __init__(self, loop: ClosedLoop, options: SimulationOptions, recorder: Recorder) -> None:
+        self.loop, self.opts, self.rec = loop, options, recorder
+        self.stats: dict = {"steps": 0, "friction_solves": 0, "events": 0, "loop": "fast"}
+
+    def _models(self) -> tuple[int, pin.Model, Robot | None]:
+        """Gravity mode, the model the dynamics run on, and the model of the controller's G."""
+        robot, ctrl = self.loop.robot, self.loop.controller
+        if not isinstance(ctrl, GRAVITY_CONTROLLERS):
+            return K.G_NONE, robot.model, None
+        model = ctrl.model if ctrl.model is not None else robot
+        if model is robot:
+            free = robot.model.copy()
+            free.gravity.linear = np.zeros(3)
+            return K.G_CANCEL, free, robot
+        return K.G_NOMINAL, robot.model, model
+
+    def _reference_grid(self, n_steps: int) -> np.ndarray:
+        ref, dt = self.loop.reference, self.opts.dt
+        times = [0.0] if ref.constant else [k * dt for k in range(n_steps + 1)]
+        rows = [ref.sample(t) for t in times]
+        return np.array([np.concatenate([np.broadcast_to(r.q, (self.loop.nv,)),
+                                         np.broadcast_to(r.v, (self.loop.nv,))])
+                         for r in rows], dtype=float)
+
+    def run(self, q0: np.ndarray, v0: np.ndarray) -> tuple[bool, str]:
+        loop, opts = self.loop, self.opts
+        nv, dt = loop.nv, opts.dt
+        n_steps = max(1, round(opts.duration / dt))
+        every = opts.record_every
+        n_rec = 1 + n_steps // every + (1 if n_steps % every else 0)
+        fkind, fparams = pack_friction(loop.friction, nv)  # type: ignore[misc]
+        ckind, cparams = pack_controller(loop.controller, nv)  # type: ignore[misc]
+        gmode, model, g_robot = self._models()
+        data = model.createData()
+
+        W = np.zeros((K.R_PARAM + N_PARAM_ROWS, max(nv, 3)))
+        W[K.R_Q, :nv], W[K.R_V, :nv] = q0, v0
+        W[K.R_SCALARS, K.S_DT], W[K.R_SCALARS, K.S_MAX_VELOCITY] = dt, opts.max_velocity
+        W[K.R_PARAM:K.R_PARAM + CTRL_ROWS, :nv] = cparams
+        W[K.R_PARAM + CTRL_ROWS:, :nv] = fparams
+        ints = np.zeros(K.N_INTS, np.int64)
+        ints[K.I_NSTEPS], ints[K.I_EVERY] = n_steps, every
+        ints[K.I_FRICTION], ints[K.I_CONTROL], ints[K.I_GRAVITY] = fkind, ckind, gmode
+        REF = self._reference_grid(n_steps)
+        REC = np.zeros((n_rec, 1 + 8 * nv))
+        EV = np.zeros((EVENT_CAPACITY + 4 * nv, 3))
+        q, v, tau_in = W[K.R_Q, :nv], W[K.R_V, :nv], W[K.R_TAU_IN, :nv]
+        vec, mat = np.zeros(nv), np.zeros((nv, nv))
+        if g_robot is not None and gmode == K.G_NOMINAL:
+            g_model, g_data = g_robot.model, g_robot.model.createData()
+
+        aba, minv, nle, grav = (pin.aba, pin.computeMinverse, pin.nonLinearEffects,
+                                pin.computeGeneralizedGravity)
+        advance = K.advance
+        success, message = True, ""
+        try:
+            request = advance(W, ints, REF, REC, EV, vec, mat)
+            while request != K.REQ_DONE:
+                if request == K.REQ_ABA:
+                    vec = aba(model, data, q, v, tau_in)
+                elif request == K.REQ_MINV_NLE:
+                    mat = minv(model, data, q)
+                    vec = nle(model, data, q, v)
+                elif request == K.REQ_MINV:
+                    mat = minv(model, data, q)
+                elif request == K.REQ_GNOM:
+                    vec = grav(g_model, g_data, q)
+                elif request == K.REQ_FLUSH:
+                    self._flush_events(EV, ints)
+                elif request == K.REQ_DIVERGED:
+                    t_next = ints[K.I_K] * dt + dt
+                    vmax = W[K.R_SCALARS, K.S_VMAX]
+                    success, message = False, (
+                        f"diverged at t = {t_next:.6g} s: joint velocity {vmax:.3g} exceeds "
+                        f"max_velocity = {opts.max_velocity:g} or is not finite")
+                    break
+                else:  # REQ_ERROR
+                    raise SimulationError(MESSAGES[int(ints[K.I_ERROR])])
+                request = advance(W, ints, REF, REC, EV, vec, mat)
+        finally:
+            self._flush_events(EV, ints)
+            self._store(REC[:ints[K.I_ROW]], nv, gmode, g_robot)
+            self.stats.update(steps=int(ints[K.I_STEPS]),
+                              friction_solves=int(ints[K.I_SOLVES]),
+                              events=int(ints[K.I_EVENTS]))
+        return success, message
+
+    def _flush_events(self, EV: np.ndarray, ints: np.ndarray) -> None:
+        kinds = ("stick", "slip", "reverse")
+        for t, joint, kind in EV[:ints[K.I_NEV]]:
+            self.rec.event(t, int(joint), kinds[int(kind)])
+        ints[K.I_NEV] = 0
+
+    def _store(self, rows: np.ndarray, nv: int, gmode: int, g_robot: Robot | None) -> None:
+        """Hand the recorded samples to the recorder, adding ``G`` where it cancelled."""
+        cols = [rows[:, 1 + j * nv:1 + (j + 1) * nv] for j in range(8)]
+        q, v, tau, f, stuck, q_ref, v_ref, q_step = cols
+        tau = tau.copy()
+        if gmode == K.G_CANCEL and len(rows) and g_robot is not None:
+            tau += gravity_of_many(g_robot.model, q_step)
+        self.rec.extend(rows[:, 0], q, v, tau, f, stuck != 0.0, q_ref, v_ref)
+
+
+def gravity_of_many(model: pin.Model, q: np.ndarray, threads: int = 1) -> np.ndarray:
+    """``G(q_k)`` for each row of ``q`` (n, nq) [N·m], (n, nv), in one ``rneaInParallel``."""
+    n = q.shape[0]
+    pool = pin.ModelPool(model, max(1, threads))
+    qs = np.ascontiguousarray(q)
+    zero = np.zeros((n, model.nv))
+    out = np.zeros((n, model.nv))
+    pin.rneaInParallel(max(1, threads), pool, qs.T, zero.T, zero.T, out.T)
+    return out

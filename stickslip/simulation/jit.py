@@ -1,0 +1,42 @@
+"""The optional compiler boundary: numba's ``njit`` when the ``fast`` extra is installed.
+
+Kernels in :mod:`.box_kernel` and :mod:`.step_kernel` are written in the subset of
+Python and numpy that numba compiles. Without numba they run as plain Python (correct,
+slower): the batch path still uses them per copy, while the single-robot ``timestep``
+method then uses its general numpy loop instead of the compiled one.
+
+Setting the environment variable ``STICKSLIP_NO_NUMBA=1`` disables numba even where
+it is installed (to check the fallback).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+INSTALL_HINT = 'pip install "stickslip[fast]"'
+
+try:  # pragma: no cover - depends on the environment
+    if os.environ.get("STICKSLIP_NO_NUMBA", "") not in ("", "0"):
+        raise ImportError("disabled by STICKSLIP_NO_NUMBA")
+    import numba as _numba
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - depends on the environment
+    _numba = None
+    HAVE_NUMBA = False
+
+
+def njit(func: F) -> F:
+    """Compile ``func`` with numba (cached on disk) if available, else return it unchanged."""
+    if _numba is None:
+        return func
+    return _numba.njit(cache=True, nogil=True)(func)  # type: ignore[no-any-return]
+
+
+def python_version(func: Any) -> Any:
+    """The plain-Python function behind a kernel (itself without numba)."""
+    return getattr(func, "py_func", func)

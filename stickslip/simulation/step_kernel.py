@@ -1,0 +1,260 @@
+"""The compiled body of the fast ``timestep`` loop: everything in a step but Pinocchio.
+
+:func:`advance` runs steps of the ``timestep`` method (see :mod:`.timestep`) until it
+needs a Pinocchio quantity; it then returns a request code, the driver
+(:mod:`.fast_timestep`) makes that one call and hands the result back. Steps on which
+every joint is held need no call at all and run back to back inside the kernel.
+
+All state lives in preallocated arrays (no Python object per step):
+
+- ``W`` (rows x width) float workspace, rows below; parameters from row ``R_PARAM``;
+- ``I`` int64 counters and settings, indices below;
+- ``REF`` (R, 2 nv) reference samples ``[q_ref | v_ref]`` (R = 1 for a set-point);
+- ``REC`` (n_rec, 1 + 8 nv) recorded samples ``t | q | v | tau | f | stuck | q_ref |
+  v_ref | q_step`` (``q_step``: the position at which ``tau`` was computed);
+- ``EV`` (capacity, 3) events ``t, joint, kind`` (0 stick, 1 slip, 2 reverse).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .box_kernel import OK, box_friction, symmetrize_upper
+from .jit import njit
+from .model_kernels import CTRL_ROWS, SMOOTH_KINDS, control_eval, friction_eval
+
+# W rows
+R_Q, R_V, R_U, R_TAU_IN, R_F, R_SLIP, R_BOUND, R_VFREE, R_VNEXT, R_HELD, R_HELD_PREV, \
+    R_FSLIP, R_TAU, R_SCALARS, R_QREF, R_VREF, R_QSTEP, R_PARAM = range(18)
+S_DT, S_MAX_VELOCITY, S_VMAX = range(3)  # columns of the scalars row
+# I indices
+I_STAGE, I_K, I_NSTEPS, I_EVERY, I_ROW, I_NEV, I_FRICTION, I_CONTROL, I_GRAVITY, \
+    I_SOLVES, I_EVENTS, I_ERROR, I_STEPS = range(13)
+N_INTS = 13
+# gravity modes
+G_CANCEL, G_NOMINAL, G_NONE = range(3)
+# stages (where advance resumes) and requests (what the driver must compute)
+ST_PRE, ST_GNOM, ST_ABA, ST_ABA_SMOOTH, ST_MINV_NLE, ST_MINV_REST, ST_MINV_BOX = range(7)
+_TORQUES, _BOX, _FINISH = 100, 101, -1  # internal stages, never stored
+REQ_DONE, REQ_ABA, REQ_MINV_NLE, REQ_MINV, REQ_GNOM, REQ_FLUSH, REQ_DIVERGED, \
+    REQ_ERROR = range(8)
+
+
+@njit
+def _record(W, I, REC, row, t, nv) -> None:
+    REC[row, 0] = t
+    for i in range(nv):
+        REC[row, 1 + i] = W[R_Q, i]
+        REC[row, 1 + nv + i] = W[R_V, i]
+        REC[row, 1 + 2 * nv + i] = W[R_TAU, i]
+        REC[row, 1 + 3 * nv + i] = W[R_F, i]
+        REC[row, 1 + 4 * nv + i] = W[R_HELD, i]
+        REC[row, 1 + 5 * nv + i] = W[R_QREF, i]
+        REC[row, 1 + 6 * nv + i] = W[R_VREF, i]
+        REC[row, 1 + 7 * nv + i] = W[R_QSTEP, i]
+
+
+@njit
+def _event(EV, I, t, joint, kind) -> None:
+    n = I[I_NEV]
+    EV[n, 0] = t
+    EV[n, 1] = joint
+    EV[n, 2] = kind
+    I[I_NEV] = n + 1
+
+
+@njit
+def _ref(W, REF, j, nv) -> None:
+    row = min(j, REF.shape[0] - 1)
+    for i in range(nv):
+        W[R_QREF, i] = REF[row, i]
+        W[R_VREF, i] = REF[row, nv + i]
+
+
+@njit
+def _hold_all(W, nle, nv) -> bool:
+    """Everything at rest: held by ``f = nle - tau`` if that fits every box."""
+    for i in range(nv):
+        if abs(nle[i] - W[R_TAU, i]) > W[R_BOUND, i]:
+            return False
+    for i in range(nv):
+        W[R_F, i] = nle[i] - W[R_TAU, i]
+        W[R_VNEXT, i] = 0.0
+        W[R_HELD, i] = 1.0
+    return True
+
+
+@njit
+def _finish(W, I, REF, REC, EV, nv) -> int:
+    """Events, divergence check, semi-implicit Euler update, recording. Returns a request
+    (``REQ_DIVERGED``/``REQ_FLUSH``) or -1 to go on."""
+    k = I[I_K]
+    dt = W[R_SCALARS, S_DT]
+    t = k * dt
+    if k == 0:
+        for i in range(nv):
+            W[R_QSTEP, i] = W[R_Q, i]
+        stuck = np.empty(nv)
+        for i in range(nv):
+            stuck[i] = W[R_HELD, i]
+            W[R_HELD, i] = W[R_HELD, i] if W[R_V, i] == 0.0 else 0.0
+        _record(W, I, REC, 0, t, nv)
+        for i in range(nv):
+            W[R_HELD, i] = stuck[i]
+        I[I_ROW] = 1
+    else:
+        for i in range(nv):
+            held, before = W[R_HELD, i] != 0.0, W[R_HELD_PREV, i] != 0.0
+            if held != before:
+                if held:
+                    _event(EV, I, t + (dt if W[R_V, i] != 0.0 else 0.0), i, 0)
+                else:
+                    _event(EV, I, t, i, 1)
+                I[I_EVENTS] += 1
+        for i in range(nv):
+            if W[R_V, i] * W[R_VNEXT, i] < 0.0 and W[R_HELD, i] == 0.0:
+                _event(EV, I, t, i, 2)
+    vmax = 0.0
+    finite = True
+    for i in range(nv):
+        W[R_HELD_PREV, i] = W[R_HELD, i]
+        x = W[R_VNEXT, i]
+        if not np.isfinite(x):
+            finite = False
+        vmax = max(vmax, abs(x))
+    if not finite or not vmax <= W[R_SCALARS, S_MAX_VELOCITY]:
+        W[R_SCALARS, S_VMAX] = vmax if finite else np.nan
+        return REQ_DIVERGED
+    for i in range(nv):
+        W[R_QSTEP, i] = W[R_Q, i]
+        W[R_Q, i] = W[R_Q, i] + dt * W[R_VNEXT, i]
+        W[R_V, i] = W[R_VNEXT, i]
+    k += 1
+    I[I_K] = k
+    I[I_STEPS] += 1
+    if k % I[I_EVERY] == 0 or k == I[I_NSTEPS]:
+        _ref(W, REF, k, nv)
+        _record(W, I, REC, I[I_ROW], t + dt, nv)
+        I[I_ROW] += 1
+    if I[I_NEV] > EV.shape[0] - 2 * nv - 2:
+        return REQ_FLUSH
+    return -1
+
+
+@njit
+def advance(W, I, REF, REC, EV, vec, mat) -> int:
+    """Run steps until a Pinocchio call is needed; return the request code.
+
+    ``vec``/``mat`` carry the answer to the previous request: ``aba`` (the
+    acceleration), ``computeMinverse`` (``mat``, upper triangle) with
+    ``nonLinearEffects`` (``vec``), or the nominal model's gravity (``vec``).
+    """
+    nv = REF.shape[1] // 2
+    P = W[R_PARAM:]
+    Pc = P[:CTRL_ROWS]
+    Pf = P[CTRL_ROWS:]
+    fkind = I[I_FRICTION]
+    dt = W[R_SCALARS, S_DT]
+    q, v = W[R_Q, :nv], W[R_V, :nv]
+    stage = I[I_STAGE]
+    while True:
+        if stage == ST_PRE:
+            if I[I_K] >= I[I_NSTEPS]:
+                return REQ_DONE
+            _ref(W, REF, I[I_K], nv)
+            control_eval(I[I_CONTROL], Pc, q, v, W[R_QREF, :nv], W[R_VREF, :nv],
+                         W[R_U, :nv])
+            friction_eval(fkind, Pf, q, v, W[R_SLIP, :nv], W[R_FSLIP, :nv],
+                          W[R_BOUND, :nv])
+            if I[I_GRAVITY] == G_NOMINAL:
+                I[I_STAGE] = ST_GNOM
+                return REQ_GNOM
+            for i in range(nv):
+                W[R_TAU, i] = W[R_U, i]
+            stage = _TORQUES  # torques ready
+        elif stage == ST_GNOM:  # vec = the nominal model's G(q)
+            for i in range(nv):
+                W[R_TAU, i] = vec[i] + W[R_U, i]
+            stage = _TORQUES
+        if stage == _TORQUES:
+            n_rest = 0
+            for i in range(nv):
+                W[R_TAU_IN, i] = W[R_TAU, i] + W[R_FSLIP, i]
+                if v[i] == 0.0:
+                    n_rest += 1
+            if fkind in SMOOTH_KINDS:
+                I[I_STAGE] = ST_ABA_SMOOTH
+                return REQ_ABA
+            if n_rest == 0:
+                I[I_STAGE] = ST_ABA
+                return REQ_ABA
+            if n_rest == nv and I[I_GRAVITY] == G_CANCEL:
+                # at rest on the gravity-free plant: nle = 0, holding needs no call
+                zero = np.zeros(nv)
+                if _hold_all(W, zero, nv):
+                    stage = _FINISH
+                else:
+                    I[I_SOLVES] += 1
+                    I[I_STAGE] = ST_MINV_REST
+                    return REQ_MINV
+            else:
+                I[I_STAGE] = ST_MINV_NLE
+                return REQ_MINV_NLE
+        elif stage == ST_ABA_SMOOTH:
+            for i in range(nv):
+                W[R_VNEXT, i] = v[i] + dt * vec[i]
+                W[R_F, i] = W[R_FSLIP, i]
+                W[R_HELD, i] = 0.0
+            stage = _FINISH
+        elif stage == ST_ABA:
+            crossing = False
+            for i in range(nv):
+                W[R_VFREE, i] = v[i] + dt * vec[i]
+                if W[R_VFREE, i] * (1.0 if v[i] > 0.0 else -1.0) <= 0.0:
+                    crossing = True
+            if not crossing:
+                for i in range(nv):
+                    W[R_VNEXT, i] = W[R_VFREE, i]
+                    W[R_F, i] = W[R_FSLIP, i]
+                    W[R_HELD, i] = 0.0
+                stage = _FINISH
+            else:
+                I[I_SOLVES] += 1
+                I[I_STAGE] = ST_MINV_BOX
+                return REQ_MINV
+        elif stage == ST_MINV_NLE or stage == ST_MINV_REST:
+            symmetrize_upper(mat)
+            all_rest = True
+            for i in range(nv):
+                s = 0.0
+                for j in range(nv):
+                    b = W[R_TAU_IN, j] - (vec[j] if stage == ST_MINV_NLE else 0.0)
+                    s += mat[i, j] * b
+                W[R_VFREE, i] = v[i] + dt * s
+                if v[i] != 0.0:
+                    all_rest = False
+            if stage == ST_MINV_NLE and all_rest and _hold_all(W, vec, nv):
+                stage = _FINISH
+            else:
+                if stage == ST_MINV_NLE:
+                    I[I_SOLVES] += 1
+                stage = _BOX
+        elif stage == ST_MINV_BOX:
+            symmetrize_upper(mat)
+            stage = _BOX
+        if stage == _BOX:
+            held = np.empty(nv, np.bool_)
+            status = box_friction(mat, v, W[R_VFREE, :nv], W[R_FSLIP, :nv], W[R_SLIP, :nv],
+                                  W[R_BOUND, :nv], dt, W[R_VNEXT, :nv], W[R_F, :nv], held)
+            if status != OK:
+                I[I_ERROR] = status
+                return REQ_ERROR
+            for i in range(nv):
+                W[R_HELD, i] = 1.0 if held[i] else 0.0
+            stage = _FINISH
+        if stage == _FINISH:
+            request = _finish(W, I, REF, REC, EV, nv)
+            stage = ST_PRE
+            I[I_STAGE] = ST_PRE
+            if request >= 0:
+                return request
