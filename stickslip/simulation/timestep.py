@@ -11,6 +11,8 @@ controller is sampled at ``dt``, as on a digital controller):
    ``|f_i| <= tau_max_i``, solved exactly (:func:`~.stiction.solve_box_lcp`) so that
    every joint the box can hold ends the step with ``v = 0`` exactly; those that
    break away slide on with their slip friction (the box is re-solved for the rest).
+   ``friction_solver = "pgs"`` or ``"admm"`` solves the box with Pinocchio's
+   iterative constraint solvers instead (:mod:`.pin_friction`).
 4. ``q_{k+1} = q_k + dt v_{k+1}`` (semi-implicit Euler).
 
 LuGre's bristle state is advanced implicitly with the velocity (its stiff damping
@@ -33,6 +35,13 @@ class TimestepSimulator:
     def __init__(self, loop: ClosedLoop, options: SimulationOptions, recorder: Recorder) -> None:
         self.loop, self.opts, self.rec = loop, options, recorder
         self.stats = {"steps": 0, "friction_solves": 0, "events": 0}
+        self.box_solver = None
+        if options.friction_solver != "exact":
+            from .pin_friction import PinocchioBoxSolver
+
+            self.box_solver = PinocchioBoxSolver(loop.robot.model, options.friction_solver,
+                                                 options.dt, options.solver_tol,
+                                                 options.solver_max_iter)
 
     def friction_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                       terms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -69,8 +78,11 @@ class TimestepSimulator:
         c = v_free - dt * Minv[:, active] @ f[active]
         f[active] = 0.0
         while True:
-            W = dt * Minv[np.ix_(active, active)]
-            fa, wa, held_a = solve_box_lcp(W, c[active], bound[active])
+            Minv_AA = Minv[np.ix_(active, active)]
+            if self.box_solver is None:
+                fa, wa, held_a = solve_box_lcp(dt * Minv_AA, c[active], bound[active])
+            else:
+                fa, wa, held_a = self.box_solver.solve(Minv_AA, c[active], bound[active], active)
             sliding = active[~held_a]
             level = np.minimum(slip[sliding], bound[sliding])
             if sliding.size == 0 or np.all(level >= bound[sliding]):
