@@ -9,6 +9,7 @@ experiment from a TOML file.
 
 __version__ = "0.1.0"
 
+from .batch_trajectory import BatchTrajectory
 from .controllers import CONTROLLERS, Controller, make_controller
 from .exceptions import (
     DivergenceError,
@@ -31,7 +32,7 @@ from .summary import summarize
 from .trajectory import Event, Trajectory
 
 __all__ = [
-    "CONTROLLERS", "ClosedLoop", "Controller", "DivergenceError", "Event", "FRICTION_MODELS",
+    "BatchTrajectory", "CONTROLLERS", "ClosedLoop", "Controller", "DivergenceError", "Event", "FRICTION_MODELS",
     "Friction", "OptionalDependencyError", "ParameterError", "REFERENCES", "RefSample",
     "Reference", "Robot", "Scenario", "ScenarioError", "SetPoint", "SimulationError",
     "SimulationOptions", "StickslipError", "Terms", "Trajectory", "URDFError",

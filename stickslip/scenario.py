@@ -19,7 +19,9 @@ import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from .controllers import CONTROLLERS, Controller, make_controller
 from .exceptions import ScenarioError, StickslipError, UnknownNameError
@@ -29,6 +31,9 @@ from .reference import REFERENCES, Reference
 from .robot import Robot
 from .simulation import ClosedLoop, SimulationOptions, simulate
 from .trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from .batch_trajectory import BatchTrajectory
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -127,6 +132,53 @@ class Scenario:
         options = self.options.with_(**overrides) if overrides else self.options
         return simulate(self.loop, self.q0, self.v0, options, observers)
 
+    def run_batch(self, q0: Any = None, v0: Any = None, params: Mapping[str, Any] | None = None,
+                  threads: int = 1, **overrides: Any) -> BatchTrajectory:
+        """Simulate B copies at once with the ``timestep`` method (see
+        :mod:`stickslip.simulation.batch`).
+
+        Args:
+            q0, v0: initial states, (B, nv), or (nv,) / None (the scenario's) for all.
+            params: per-copy values of ``[friction]`` / ``[controller]`` parameters by
+                dotted key, each (B,) (one value per copy, every joint) or (B, nv),
+                e.g. ``{"controller.kp": kp, "friction.a": a}``.
+            threads: threads for Pinocchio's ``abaInParallel`` / ``rneaInParallel``.
+            **overrides: ``[simulation]`` options (``duration``, ``dt``, ``output_dt``).
+
+        Returns:
+            A :class:`~stickslip.batch_trajectory.BatchTrajectory` (leading batch axis).
+            The run uses ``method = "timestep"`` whatever the scenario's method.
+        """
+        from .simulation.batch import simulate_batch
+
+        nv, names = self.robot.nv, self.robot.joint_names
+        changes = _batch_params(params or {}, nv)
+        sizes = {len(v) for v in changes.values()}
+        states = {}
+        for key, value, default in (("q0", q0, self.q0), ("v0", v0, self.v0)):
+            arr = np.array(default if value is None else value, dtype=float)
+            if arr.ndim == 2:
+                sizes.add(arr.shape[0])
+            elif arr.ndim != 1:
+                raise ScenarioError(f"run_batch: '{key}' must be (B, nv) or (nv,), got shape "
+                                    f"{arr.shape}")
+            if arr.shape[-1] != nv or not np.all(np.isfinite(arr)):
+                raise ScenarioError(f"run_batch: '{key}' needs {nv} finite values per copy "
+                                    f"({', '.join(names)}), got shape {arr.shape}")
+            states[key] = arr
+        if len(sizes) != 1:
+            raise ScenarioError("run_batch: the batch size is " + (
+                "not given: pass q0 or v0 of shape (B, nv), or params arrays" if not sizes
+                else f"ambiguous: q0, v0 and params have lengths {sorted(sizes)}"))
+        B = sizes.pop()
+        if B < 1:
+            raise ScenarioError("run_batch: the batch is empty")
+        q0b, v0b = (np.broadcast_to(states[k], (B, nv)).copy() for k in ("q0", "v0"))
+        scenario = self.with_values(changes) if changes else self
+        options = scenario.options.with_(method="timestep", **overrides)
+        return simulate_batch(scenario.loop, q0b, v0b, options, threads=threads,
+                              params={k: np.asarray(v) for k, v in (params or {}).items()})
+
     def with_values(self, changes: Mapping[str, Any]) -> Scenario:
         """A new scenario with dotted keys replaced, e.g. ``{"controller.alpha": 1e4}``."""
         data = copy.deepcopy(self.data)
@@ -143,6 +195,30 @@ class Scenario:
     def to_toml(self) -> str:
         """The scenario as TOML: the original file's text if unchanged, else its tables."""
         return self.text if self.text is not None else dumps_toml(self.data)
+
+
+def _batch_params(params: Mapping[str, Any], nv: int) -> dict[str, np.ndarray]:
+    """Per-copy parameter arrays as (B, 1) or (B, nv), keyed for :meth:`Scenario.with_values`."""
+    out = {}
+    for dotted, value in params.items():
+        table, _, key = str(dotted).partition(".")
+        if table not in ("friction", "controller") or not key:
+            raise ScenarioError(f"run_batch: params key '{dotted}': per-copy values are "
+                                "possible for [friction] and [controller] parameters "
+                                "(e.g. 'controller.kp')")
+        if key in ("model", "type") + CONTROLLER_MODEL_KEYS:
+            raise ScenarioError(f"run_batch: params key '{dotted}' cannot vary per copy")
+        try:
+            arr = np.array(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ScenarioError(f"run_batch: params '{dotted}' must be numbers") from None
+        if arr.ndim == 1:
+            arr = arr[:, None]
+        if arr.ndim != 2 or arr.shape[1] not in (1, nv):
+            raise ScenarioError(f"run_batch: params '{dotted}' must be (B,) or (B, {nv}), "
+                                f"got shape {np.shape(value)}")
+        out[dotted] = arr
+    return out
 
 
 # ---------------------------------------------------------------- builders

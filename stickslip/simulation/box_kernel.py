@@ -290,3 +290,14 @@ def box_friction(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held) -> i
                 crossed = True
         if not crossed:
             return OK
+
+
+@njit
+def box_friction_many(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held,
+                      status) -> None:
+    """:func:`box_friction` for K copies at once: every argument gains a leading axis K
+    (``Minv`` (K, nv, nv), upper triangles as Pinocchio fills them); ``status`` (K,)."""
+    for k in range(v.shape[0]):
+        symmetrize_upper(Minv[k])
+        status[k] = box_friction(Minv[k], v[k], v_free[k], f_slip[k], slip[k], bound[k], dt,
+                                 v_next[k], f[k], held[k])

@@ -1,0 +1,238 @@
+"""Batch runs of the ``timestep`` method: B copies of one closed loop, stepped together.
+
+Each copy may start from its own state and carry its own controller and friction
+parameters (arrays with a leading batch axis, ``(B, nv)`` or ``(B, 1)``; the friction
+models and controllers broadcast over it). One step for all copies:
+
+1. the controller torque and the slip friction, vectorized over ``(B, nv)``;
+2. ``v_free = v + dt aba(q, v, tau + f_slip)`` with ``abaInParallel`` (``threads``
+   threads over a ``pin.ModelPool``);
+3. copies with a joint at rest or crossing zero get the box solve of the single
+   ``timestep`` method: a copy entirely at rest whose holding torque fits every box
+   is held as a whole, vectorized; for the others ``computeMinverse`` per copy and one
+   compiled call (:func:`~.box_kernel.box_friction_many`) solve all their boxes;
+4. ``q += dt v_next``; samples are recorded every ``record_every`` steps.
+
+When the controller compensates gravity with the plant's own model (``pd_gravity``,
+``cai_song_regulator``), ``G`` cancels: the copies run on a gravity-free copy of the
+model and ``G`` is added to the recorded torques afterwards (one ``rneaInParallel``
+call), as in the single-robot fast loop. Each copy follows the same steps, to
+rounding, as a single ``timestep`` run with its parameters.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from ..batch_trajectory import BatchTrajectory
+from ..exceptions import ParameterError
+from .batch_terms import BatchTerms, Pools
+from .box_kernel import MESSAGES, OK, box_friction_many
+from .closed_loop import ClosedLoop
+from .model_kernels import GRAVITY_CONTROLLERS
+from .options import SimulationOptions
+
+
+def simulate_batch(loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
+                   options: SimulationOptions, threads: int = 1,
+                   params: dict | None = None) -> BatchTrajectory:
+    """Simulate B copies of ``loop`` with the ``timestep`` method.
+
+    Args:
+        loop: the closed loop; its friction and controller parameters may be (B, nv).
+        q0, v0: initial states, (B, nv).
+        options: simulation options (``method`` must be ``"timestep"``, exact solve).
+        threads: threads for Pinocchio's parallel algorithms.
+        params: the per-copy parameters, kept in the result for reference.
+
+    Returns:
+        A :class:`~stickslip.batch_trajectory.BatchTrajectory`.
+    """
+    if options.method != "timestep":
+        raise ParameterError(f"simulation: batch runs use method = 'timestep', not "
+                             f"{options.method!r}")
+    if options.friction_solver != "exact":
+        raise ParameterError("simulation: batch runs use friction_solver = 'exact'")
+    if loop.stateful or loop.nc:
+        raise ParameterError("batch runs do not support friction or controllers with "
+                             "internal state (LuGre, integrators); run them one by one")
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+        raise ParameterError(f"batch: 'threads' must be a positive integer, got {threads!r}")
+    start = time.perf_counter()
+    batch = _BatchRun(loop, np.asarray(q0, float), np.asarray(v0, float), options,
+                      int(threads))
+    traj = batch.run()
+    traj.params = dict(params or {})
+    traj.stats["wall_time_s"] = time.perf_counter() - start
+    return traj
+
+
+class _BatchRun:
+    def __init__(self, loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
+                 opts: SimulationOptions, threads: int) -> None:
+        self.loop, self.opts = loop, opts
+        self.B, self.nv = q0.shape
+        self.q, self.v = q0.copy(), v0.copy()
+        self.pools = Pools(threads)
+        robot, ctrl = loop.robot, loop.controller
+        self.cancel = (type(ctrl) in GRAVITY_CONTROLLERS and ctrl.gravity_model is None
+                       and (ctrl.model is None or ctrl.model is robot))
+        if self.cancel:
+            self.model = robot.model.copy()
+            self.model.gravity.linear = np.zeros(3)
+        else:
+            self.model = robot.model
+        self.data = self.model.createData()
+
+    def _hold_rest(self, rows: np.ndarray, tau: np.ndarray,
+                   bound: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Copies entirely at rest: the holding torque ``nle - tau`` and whether it fits."""
+        if self.cancel:
+            hold = -tau[rows]
+        else:
+            zero = np.zeros((rows.size, self.nv))
+            hold = self.pools.rnea(self.model, self.q[rows], zero, zero) - tau[rows]
+        return hold, np.all(np.abs(hold) <= bound[rows], axis=1)
+
+    def _box(self, rows, v_free, f_slip, slip, bound, v_next, f, held, alive, messages):
+        """Box solves of the copies in ``rows``, written into ``v_next, f, held``."""
+        K, nv = rows.size, self.nv
+        Minv = np.empty((K, nv, nv))
+        minv, model, data, q = pin.computeMinverse, self.model, self.data, self.q
+        for i, b in enumerate(rows):
+            Minv[i] = minv(model, data, q[b])
+        vn, fk = np.empty((K, nv)), np.empty((K, nv))
+        hk, status = np.empty((K, nv), bool), np.zeros(K, np.int64)
+        box_friction_many(Minv, self.v[rows], v_free[rows], f_slip[rows], slip[rows],
+                          bound[rows], self.opts.dt, vn, fk, hk, status)
+        v_next[rows], f[rows], held[rows] = vn, fk, hk
+        for i in np.flatnonzero(status != OK):
+            b = rows[i]
+            alive[b] = False
+            messages[b] = MESSAGES[int(status[i])]
+
+    def run(self) -> BatchTrajectory:
+        loop, opts, B, nv = self.loop, self.opts, self.B, self.nv
+        dt, every = opts.dt, opts.record_every
+        n_steps = max(1, round(opts.duration / dt))
+        n_rec = 1 + n_steps // every + (1 if n_steps % every else 0)
+        shape = (B, n_rec, nv)
+        Q, V, TAU, F = (np.full(shape, np.nan) for _ in range(4))
+        QSTEP = np.full(shape, np.nan)
+        STUCK = np.zeros(shape, bool)
+        t_rec, q_ref, v_ref = np.zeros(n_rec), np.zeros((n_rec, nv)), np.zeros((n_rec, nv))
+        n_samples = np.zeros(B, np.int64)
+        alive = np.ones(B, bool)
+        messages = [""] * B
+        solves = np.zeros(B, np.int64)
+        events: list[tuple[np.ndarray, ...]] = []
+        acc = np.empty((B, nv))
+        held_prev = None
+        q, v = self.q, self.v
+        row = 0
+        for k in range(n_steps):
+            t = k * dt
+            terms = BatchTerms(loop.robot, q, v, self.pools, gravity_free=self.cancel)
+            tau, ref = loop.control(t, q, v, terms, np.zeros(0))
+            tau = np.broadcast_to(tau, (B, nv))
+            moving = v != 0.0
+            sgn = np.sign(v)
+            slip = np.broadcast_to(loop.friction.tau_slip(q, v), (B, nv))
+            if loop.set_valued:
+                f_slip = np.where(moving, -sgn * slip, 0.0)
+            else:
+                f_slip = np.broadcast_to(loop.friction.slip_torque(q, v), (B, nv))
+            self.pools.aba(self.model, q, v, tau + f_slip, acc)
+            v_free = v + dt * acc
+            v_next, f = v_free, f_slip.copy()
+            held = np.zeros((B, nv), bool)
+            if loop.set_valued:
+                need = np.flatnonzero(np.any(~moving | (v_free * sgn <= 0.0), axis=1) & alive)
+                if need.size:
+                    v_next = v_free.copy()
+                    bound = np.broadcast_to(loop.friction.tau_max(q), (B, nv))
+                    rest = need[~moving[need].any(axis=1)]
+                    if rest.size:
+                        hold, fits = self._hold_rest(rest, tau, bound)
+                        ok = rest[fits]
+                        v_next[ok], f[ok], held[ok] = 0.0, hold[fits], True
+                        need = np.setdiff1d(need, ok, assume_unique=True)
+                    if need.size:
+                        solves[need] += 1
+                        self._box(need, v_free, f_slip, slip, bound, v_next, f, held, alive,
+                                  messages)
+            if k == 0:
+                Q[:, 0], V[:, 0], TAU[:, 0], F[:, 0] = q, v, tau, f
+                QSTEP[:, 0], STUCK[:, 0] = q, held & (v == 0)
+                t_rec[0], q_ref[0], v_ref[0] = t, ref.q, ref.v
+                n_samples[:] = 1
+                row = 1
+            else:
+                self._events(events, t, held_prev, held, v, v_next, alive)
+            held_prev = held
+            bad = alive & ~(np.all(np.isfinite(v_next), axis=1)
+                            & (np.max(np.abs(v_next), axis=1) <= opts.max_velocity))
+            for b in np.flatnonzero(bad):
+                vmax = float(np.max(np.abs(v_next[b])))
+                messages[b] = (f"diverged at t = {t + dt:.6g} s: joint velocity {vmax:.3g} "
+                               f"exceeds max_velocity = {opts.max_velocity:g} or is not finite")
+            alive &= ~bad
+            everyone = bool(alive.all())
+            q_step = q
+            if everyone:
+                q, v = q + dt * v_next, v_next
+            else:  # copies that stopped keep their last state
+                q = np.where(alive[:, None], q + dt * v_next, q)
+                v = np.where(alive[:, None], v_next, 0.0)
+            self.q, self.v = q, v
+            if (k + 1) % every == 0 or k + 1 == n_steps:
+                ref_next = loop.reference.sample(t + dt)
+                live = slice(None) if everyone else alive
+                Q[live, row], V[live, row], TAU[live, row] = q[live], v[live], tau[live]
+                F[live, row], STUCK[live, row] = f[live], held[live]
+                QSTEP[live, row] = q_step[live]
+                t_rec[row], q_ref[row], v_ref[row] = t + dt, ref_next.q, ref_next.v
+                n_samples[live] += 1
+                row += 1
+            if not alive.any():
+                break
+        if self.cancel:
+            self._add_gravity(TAU, QSTEP)
+        ev = [np.concatenate(parts) if parts else np.zeros(0)
+              for parts in zip(*events, strict=True)] if events else [np.zeros(0)] * 4
+        order = np.argsort(ev[1], kind="stable")
+        return BatchTrajectory(
+            t_rec, Q, V, TAU, F, STUCK, q_ref, v_ref, n_samples, alive.copy(),
+            message=messages, event_copy=ev[0][order].astype(int), event_t=ev[1][order],
+            event_joint=ev[2][order].astype(int), event_kind=ev[3][order].astype(int),
+            joint_names=loop.robot.joint_names,
+            stats={"steps": n_steps, "friction_solves": solves.tolist(), "loop": "batch",
+                   "threads": self.pools.threads, "batch": B})
+
+    def _events(self, events, t, held_prev, held, v, v_next, alive) -> None:
+        changed = (held != held_prev) & alive[:, None]
+        if changed.any():
+            b, j = np.nonzero(changed)
+            stick = held[b, j]
+            times = np.where(stick & (v[b, j] != 0.0), t + self.opts.dt, t)
+            events.append((b, times, j, np.where(stick, 0, 1)))
+        rev = (v * v_next < 0) & ~held & alive[:, None]
+        if rev.any():
+            b, j = np.nonzero(rev)
+            events.append((b, np.full(b.size, t), j, np.full(b.size, 2)))
+
+    def _add_gravity(self, TAU: np.ndarray, QSTEP: np.ndarray) -> None:
+        """``TAU += G(QSTEP)`` on every valid sample, in one ``rneaInParallel`` call."""
+        valid = ~np.isnan(QSTEP[..., 0])
+        model = self.loop.robot.model
+        if valid.all():
+            qs = QSTEP.reshape(-1, self.nv)
+            zero = np.zeros(qs.shape)
+            TAU += self.pools.rnea(model, qs, zero, zero).reshape(TAU.shape)
+        elif valid.any():
+            qs = QSTEP[valid]
+            zero = np.zeros(qs.shape)
+            TAU[valid] += self.pools.rnea(model, qs, zero, zero)

@@ -1,0 +1,92 @@
+"""Dynamics terms of B copies of one robot at once, from Pinocchio's parallel algorithms.
+
+:class:`BatchTerms` is the batch counterpart of :class:`~stickslip.robot.Terms`: a
+controller reads ``terms.G`` (or ``nle``) the same way, and gets ``(B, nv)`` arrays
+computed by ``rneaInParallel`` over a ``pin.ModelPool`` (``G = rnea(q, 0, 0)``,
+``nle = rnea(q, v, 0)``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..robot import Robot
+
+
+class Pools:
+    """One ``pin.ModelPool`` per model, sized for ``threads`` (a pool must be at least
+    as large as the number of threads that use it)."""
+
+    def __init__(self, threads: int) -> None:
+        self.threads = max(1, int(threads))
+        self._pools: dict[int, tuple[pin.Model, pin.ModelPool]] = {}
+
+    def pool(self, model: pin.Model) -> pin.ModelPool:
+        key = id(model)
+        if key not in self._pools:
+            self._pools[key] = (model, pin.ModelPool(model, self.threads))
+        return self._pools[key][1]
+
+    def rnea(self, model: pin.Model, q: np.ndarray, v: np.ndarray,
+             a: np.ndarray) -> np.ndarray:
+        """``rnea`` of every row: inputs and output (B, nv), C order."""
+        out = np.empty(q.shape)
+        pin.rneaInParallel(self.threads, self.pool(model), _c(q).T, _c(v).T, _c(a).T, out.T)
+        return out
+
+    def aba(self, model: pin.Model, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+            out: np.ndarray) -> np.ndarray:
+        """``aba`` of every row into ``out`` (B, nv), C order."""
+        pin.abaInParallel(self.threads, self.pool(model), _c(q).T, _c(v).T, _c(tau).T, out.T)
+        return out
+
+
+def _c(x: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(x, dtype=float)
+
+
+class BatchTerms:
+    """Dynamics terms of B copies at states ``q, v`` (B, nv), each computed at most once.
+
+    Args:
+        robot: the robot (every copy shares its model).
+        q, v: joint positions and velocities, (B, nv).
+        pools: the model pools to compute with.
+        gravity_free: report ``G = 0`` (the caller runs the plant without gravity, so
+            that a controller's exact gravity compensation cancels; see
+            :mod:`~stickslip.simulation.batch`).
+    """
+
+    def __init__(self, robot: Robot, q: np.ndarray, v: np.ndarray, pools: Pools,
+                 gravity_free: bool = False) -> None:
+        self.robot, self.q, self.v, self.pools = robot, q, v, pools
+        self.gravity_free = gravity_free
+        self._G: np.ndarray | None = None
+        self._nle: np.ndarray | None = None
+
+    @property
+    def G(self) -> np.ndarray:
+        if self._G is None:
+            zero = np.zeros(self.q.shape)
+            self._G = zero if self.gravity_free else self.pools.rnea(
+                self.robot.model, self.q, zero, zero)
+        return self._G
+
+    @property
+    def nle(self) -> np.ndarray:
+        if self._nle is None:
+            zero = np.zeros(self.q.shape)
+            self._nle = self.pools.rnea(self.robot.model, self.q, self.v, zero)
+        return self._nle
+
+    @property
+    def M(self) -> np.ndarray:
+        """Inertia matrices, (B, nv, nv) (one CRBA call per copy)."""
+        return np.stack([self.robot.M(q) for q in self.q])
+
+    def for_robot(self, robot: Robot) -> BatchTerms:
+        """These terms if ``robot`` is this robot, else fresh terms of ``robot`` (nominal)."""
+        if robot is self.robot:
+            return self
+        return BatchTerms(robot, self.q, self.v, self.pools)
