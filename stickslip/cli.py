@@ -39,6 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(title="commands", metavar="COMMAND")
     _add_run(sub)
     _add_robots(sub)
+    _add_bench(sub)
     return parser
 
 
@@ -106,6 +107,24 @@ def _cmd_robots(args) -> int:
         print(f"  {name}")
     print("example-robot-data:")
     print("  " + ", ".join(erd_robots()))
+    return 0
+
+
+# --------------------------------------------------------------------- bench
+def _add_bench(sub) -> None:
+    p = sub.add_parser("bench", help="measure speed and accuracy; write JSON, Markdown, plot")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--quick", action="store_true",
+                   help="fewer robots, repeats and step sizes (under two minutes)")
+    p.set_defaults(func=_cmd_bench)
+
+
+def _cmd_bench(args) -> int:
+    from .bench import run_benchmarks, summary_line
+
+    results = run_benchmarks(args.out, quick=args.quick,
+                             progress=lambda line: print(f"bench: {line}", file=sys.stderr))
+    print(f"{summary_line(results)} -> {args.out}/results.md")
     return 0
 
 

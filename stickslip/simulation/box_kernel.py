@@ -43,16 +43,21 @@ def symmetrize_upper(A: np.ndarray) -> None:
             A[i, j] = A[j, i]
 
 
+def scratch(nv: int) -> tuple[np.ndarray, np.ndarray]:
+    """Work arrays for :func:`box_friction` with ``nv`` joints: floats and integers."""
+    return np.zeros((8 + 3 * nv, max(nv, 1))), np.zeros((8, max(nv, 1)), np.int64)
+
+
 @njit
-def solve_spd(A: np.ndarray, b: np.ndarray, x: np.ndarray) -> bool:
-    """Solve ``A x = b`` by Cholesky (``A`` symmetric positive definite, small); False if not."""
+def solve_spd(A, b, x, L, y) -> bool:
+    """Solve ``A x = b`` by Cholesky (``A`` symmetric positive definite, n x n; ``L`` and
+    ``y`` are work arrays of at least that size); False if ``A`` is not SPD."""
     n = b.shape[0]
     if n == 1:
         if not A[0, 0] > 0.0:
             return False
         x[0] = b[0] / A[0, 0]
         return True
-    L = np.zeros((n, n))
     for j in range(n):
         s = A[j, j]
         for k in range(j):
@@ -65,7 +70,6 @@ def solve_spd(A: np.ndarray, b: np.ndarray, x: np.ndarray) -> bool:
             for k in range(j):
                 s -= L[i, k] * L[j, k]
             L[i, j] = s / L[j, j]
-    y = np.empty(n)
     for i in range(n):
         s = b[i]
         for k in range(i):
@@ -80,23 +84,20 @@ def solve_spd(A: np.ndarray, b: np.ndarray, x: np.ndarray) -> bool:
 
 
 @njit
-def _box_solution(W, c, bound, state, f, w) -> bool:
+def _box_solution(W, c, bound, state, f, w, S, Z) -> bool:
     """``f`` for a pivoting state (-1/+1 at a bound, 0 free) and ``w = W f + c``."""
     n = c.shape[0]
+    nv = S.shape[1]
+    idx = Z[6]
     nfree = 0
     for i in range(n):
         f[i] = 0.0 if state[i] == 0 else state[i] * bound[i]
         if state[i] == 0:
+            idx[nfree] = i
             nfree += 1
     if nfree > 0:
-        idx = np.empty(nfree, np.int64)
-        m = 0
-        for i in range(n):
-            if state[i] == 0:
-                idx[m] = i
-                m += 1
-        A = np.empty((nfree, nfree))
-        rhs = np.empty(nfree)
+        A = S[8 + nv:8 + nv + nfree, :nfree]
+        rhs = S[5, :nfree]
         for a in range(nfree):
             i = idx[a]
             s = c[i]
@@ -106,8 +107,8 @@ def _box_solution(W, c, bound, state, f, w) -> bool:
             rhs[a] = -s
             for b in range(nfree):
                 A[a, b] = W[i, idx[b]]
-        x = np.empty(nfree)
-        if not solve_spd(A, rhs, x):
+        x = S[6, :nfree]
+        if not solve_spd(A, rhs, x, S[8 + 2 * nv:8 + 2 * nv + nfree, :nfree], S[7, :nfree]):
             return False
         for a in range(nfree):
             f[idx[a]] = x[a]
@@ -120,20 +121,13 @@ def _box_solution(W, c, bound, state, f, w) -> bool:
 
 
 @njit
-def box_lcp(W, c, bound, f, w, held, max_iter=100) -> int:
-    """Exact box-constrained solve, :func:`~.stiction.solve_box_lcp` (outputs in place).
-
-    Finds ``f`` with ``|f_i| <= bound_i``, ``w = W f + c``, ``w_i = 0`` where
-    ``|f_i| < bound_i`` and ``f_i = -bound_i sgn(w_i)`` elsewhere; sets ``w_i = 0``
-    exactly and ``held_i`` on the joints held inside their box.
-    """
+def _box_lcp(W, c, bound, f, w, held, S, Z, max_iter) -> int:
     n = c.shape[0]
-    state = np.empty(n, np.int64)
-    fixed = np.empty(n, np.bool_)
+    state, fixed, wrong = Z[3, :n], Z[4, :n], Z[5, :n]
     cmax = 0.0
     bmax = 0.0
     for i in range(n):
-        fixed[i] = bound[i] <= 0.0
+        fixed[i] = 1 if bound[i] <= 0.0 else 0
         state[i] = -1 if c[i] > 0 else (1 if c[i] < 0 else 0)
         if fixed[i]:
             state[i] = 1
@@ -143,22 +137,22 @@ def box_lcp(W, c, bound, f, w, held, max_iter=100) -> int:
     scale_f = 1e-12 * (1.0 + bmax)
     best = n + 1
     stalls = 0
-    wrong = np.empty(n, np.bool_)
     for _ in range(max_iter):
-        if not _box_solution(W, c, bound, state, f, w):
+        if not _box_solution(W, c, bound, state, f, w, S, Z):
             return NOT_SPD
         count = 0
         last = -1
         for i in range(n):
             free = state[i] == 0
-            wrong[i] = (free and abs(f[i]) > bound[i] + scale_f) or (
-                (not free) and (not fixed[i]) and w[i] * state[i] > scale_w)
-            if wrong[i]:
+            bad = (free and abs(f[i]) > bound[i] + scale_f) or (
+                (not free) and fixed[i] == 0 and w[i] * state[i] > scale_w)
+            wrong[i] = 1 if bad else 0
+            if bad:
                 count += 1
                 last = i
         if count == 0:
             for i in range(n):
-                held[i] = state[i] == 0 and not fixed[i]
+                held[i] = 1 if (state[i] == 0 and fixed[i] == 0) else 0
                 if held[i]:
                     w[i] = 0.0
                 f[i] = min(max(f[i], -bound[i]), bound[i])
@@ -170,7 +164,7 @@ def box_lcp(W, c, bound, f, w, held, max_iter=100) -> int:
             stalls += 1
             if stalls >= 3:
                 for i in range(n):
-                    wrong[i] = i == last
+                    wrong[i] = 1 if i == last else 0
         for i in range(n):
             if wrong[i]:
                 if state[i] == 0:
@@ -181,16 +175,35 @@ def box_lcp(W, c, bound, f, w, held, max_iter=100) -> int:
 
 
 @njit
+def box_lcp(W, c, bound, f, w, held, max_iter=100) -> int:
+    """Exact box-constrained solve, :func:`~.stiction.solve_box_lcp` (outputs in place).
+
+    Finds ``f`` with ``|f_i| <= bound_i``, ``w = W f + c``, ``w_i = 0`` where
+    ``|f_i| < bound_i`` and ``f_i = -bound_i sgn(w_i)`` elsewhere; sets ``w_i = 0``
+    exactly and ``held_i`` (bool) on the joints held inside their box.
+    """
+    n = c.shape[0]
+    S = np.zeros((8 + 3 * n, max(n, 1)))
+    Z = np.zeros((8, max(n, 1)), np.int64)
+    status = _box_lcp(W, c, bound, f, w, Z[2, :n], S, Z, max_iter)
+    for i in range(n):
+        held[i] = Z[2, i] != 0
+    return status
+
+
+@njit
 def _sign(x: float) -> float:
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
 @njit
-def _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held) -> int:
+def _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held, S, Z) -> int:
     """One pass of steps 2-3 for the boxed set ``box``: friction, new velocity, held mask."""
     nv = v_free.shape[0]
-    c = v_free.copy()
+    c = S[0, :nv]
+    active, idx, ha = Z[0, :nv], Z[1, :nv], Z[2, :nv]
     for i in range(nv):
+        c[i] = v_free[i]
         f[i] = f_slip[i]
         held[i] = False
     for j in range(nv):
@@ -200,34 +213,24 @@ def _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held) ->
     for j in range(nv):
         if box[j]:
             f[j] = 0.0
-    active = np.empty(nv, np.bool_)
     for i in range(nv):
-        active[i] = box[i]
+        active[i] = 1 if box[i] else 0
     while True:
         na = 0
         for i in range(nv):
             if active[i]:
+                idx[na] = i
                 na += 1
         if na == 0:
             break
-        idx = np.empty(na, np.int64)
-        m = 0
-        for i in range(nv):
-            if active[i]:
-                idx[m] = i
-                m += 1
-        W = np.empty((na, na))
-        ca = np.empty(na)
-        ba = np.empty(na)
+        W = S[8:8 + na, :na]
+        ca, ba, fa, wa = S[1, :na], S[2, :na], S[3, :na], S[4, :na]
         for a in range(na):
             ca[a] = c[idx[a]]
             ba[a] = bound[idx[a]]
             for b in range(na):
                 W[a, b] = dt * Minv[idx[a], idx[b]]
-        fa = np.empty(na)
-        wa = np.empty(na)
-        ha = np.empty(na, np.bool_)
-        status = box_lcp(W, ca, ba, fa, wa, ha)
+        status = _box_lcp(W, ca, ba, fa, wa, ha[:na], S, Z, 100)
         if status != OK:
             return status
         breakaway = False
@@ -238,7 +241,7 @@ def _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held) ->
         if not breakaway:
             for a in range(na):
                 f[idx[a]] = fa[a]
-                held[idx[a]] = ha[a]
+                held[idx[a]] = ha[a] != 0
             break
         # Broke away: these joints slide on with their slip friction; re-solve the rest.
         for a in range(na):
@@ -248,7 +251,7 @@ def _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held) ->
                 f[i] = fs
                 for r in range(nv):
                     c[r] += dt * Minv[r, i] * fs
-                active[i] = False
+                active[i] = 0
     for i in range(nv):
         s = c[i]
         for j in range(nv):
@@ -259,7 +262,7 @@ def _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held) ->
 
 
 @njit
-def box_friction(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held) -> int:
+def box_friction(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held, S, Z) -> int:
     """Friction of the joints at rest or crossing zero, and the step's new velocity.
 
     Args:
@@ -270,23 +273,25 @@ def box_friction(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held) -> i
         slip: slip friction magnitude ``tau_slip(q, v)`` of every joint, (nv,).
         bound: breakaway bounds ``tau_max(q)``, (nv,).
         dt: step [s].
-        v_next, f, held: outputs: new velocity, friction over the step, held mask.
+        v_next, f, held: outputs: new velocity, friction over the step, held mask (bool).
+        S, Z: work arrays from :func:`scratch`.
 
     Returns:
         ``OK`` or an error code of :data:`MESSAGES`.
     """
     nv = v.shape[0]
-    box = np.empty(nv, np.bool_)
+    box = Z[7, :nv]
     for i in range(nv):
-        box[i] = v[i] == 0.0 or v_free[i] * _sign(v[i]) <= 0.0
+        box[i] = 1 if (v[i] == 0.0 or v_free[i] * _sign(v[i]) <= 0.0) else 0
     while True:
-        status = _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held)
+        status = _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held,
+                              S, Z)
         if status != OK:
             return status
         crossed = False
         for i in range(nv):
             if v[i] != 0.0 and not box[i] and v_next[i] * _sign(v[i]) <= 0.0:
-                box[i] = True
+                box[i] = 1
                 crossed = True
         if not crossed:
             return OK
@@ -297,7 +302,10 @@ def box_friction_many(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held,
                       status) -> None:
     """:func:`box_friction` for K copies at once: every argument gains a leading axis K
     (``Minv`` (K, nv, nv), upper triangles as Pinocchio fills them); ``status`` (K,)."""
+    nv = v.shape[1]
+    S = np.zeros((8 + 3 * nv, max(nv, 1)))
+    Z = np.zeros((8, max(nv, 1)), np.int64)
     for k in range(v.shape[0]):
         symmetrize_upper(Minv[k])
         status[k] = box_friction(Minv[k], v[k], v_free[k], f_slip[k], slip[k], bound[k], dt,
-                                 v_next[k], f[k], held[k])
+                                 v_next[k], f[k], held[k], S, Z)

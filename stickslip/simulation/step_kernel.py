@@ -157,6 +157,10 @@ def advance(W, I, REF, REC, EV, vec, mat) -> int:
     dt = W[R_SCALARS, S_DT]
     q, v = W[R_Q, :nv], W[R_V, :nv]
     stage = I[I_STAGE]
+    S = np.zeros((8 + 3 * nv, nv))
+    Z = np.zeros((8, nv), np.int64)
+    held = np.zeros(nv, np.bool_)
+    zero = np.zeros(nv)
     while True:
         if stage == ST_PRE:
             if I[I_K] >= I[I_NSTEPS]:
@@ -190,7 +194,6 @@ def advance(W, I, REF, REC, EV, vec, mat) -> int:
                 return REQ_ABA
             if n_rest == nv and I[I_GRAVITY] == G_CANCEL:
                 # at rest on the gravity-free plant: nle = 0, holding needs no call
-                zero = np.zeros(nv)
                 if _hold_all(W, zero, nv):
                     stage = _FINISH
                 else:
@@ -243,9 +246,9 @@ def advance(W, I, REF, REC, EV, vec, mat) -> int:
             symmetrize_upper(mat)
             stage = _BOX
         if stage == _BOX:
-            held = np.empty(nv, np.bool_)
             status = box_friction(mat, v, W[R_VFREE, :nv], W[R_FSLIP, :nv], W[R_SLIP, :nv],
-                                  W[R_BOUND, :nv], dt, W[R_VNEXT, :nv], W[R_F, :nv], held)
+                                  W[R_BOUND, :nv], dt, W[R_VNEXT, :nv], W[R_F, :nv], held,
+                                  S, Z)
             if status != OK:
                 I[I_ERROR] = status
                 return REQ_ERROR

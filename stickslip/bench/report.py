@@ -1,0 +1,173 @@
+"""The benchmark's Markdown tables and its plot (matplotlib, optional)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+
+def _x(value: float | None, digits: int = 2) -> str:
+    return "–" if value is None else f"{value:.{digits}f}x"
+
+
+def _us(seconds: float | None) -> str:
+    return "–" if seconds is None else f"{seconds * 1e6:.2f}"
+
+
+def _g(value: float | None) -> str:
+    return "–" if value is None else f"{value:.2g}"
+
+
+def markdown(results: dict[str, Any]) -> str:
+    m = results["machine"]
+    lines = [
+        f"# stickslip benchmark{' (quick)' if results['quick'] else ''}",
+        "",
+        f"Machine: {m['cpu']}, {m['cores']} cores, {m['platform']}; Python {m['python']}, "
+        f"Pinocchio {m['pinocchio']}, numpy {m['numpy']}, numba {m['numba']}, "
+        f"MuJoCo {m['mujoco']}. Load average at start: "
+        f"{', '.join(f'{x:.2f}' for x in m['load_average_at_start'] or [])}. "
+        f"Total wall time {results['wall_time_s']:.0f} s.",
+        "",
+        "Costs are ratios to Pinocchio calls timed alternately with them in this run, "
+        "each the least disturbed (minimum) of its repeats; `results.json` also has the "
+        "median and spread of the per-pair ratios. Work: "
+        f"`pd_gravity` (kp = {results['settings']['gains']['kp']:g}, kv = "
+        f"{results['settings']['gains']['kv']:g}), `coulomb_viscous` friction "
+        f"(a = {results['settings']['friction']['a']:g}, b = "
+        f"{results['settings']['friction']['b']:g}, tau_max = "
+        f"{results['settings']['friction']['tau_max']:g}), dt = 1 ms, from rest.",
+        "",
+        "## Bars",
+        "",
+        "| bar | measured | target | met |",
+        "|---|---|---|---|",
+    ]
+    for name, bar in results["bars"].items():
+        lines.append(f"| {name} | {bar['value']:.2f} | <= {bar['bar']:g} | "
+                     f"{'yes' if bar['met'] else 'NO'} |")
+    lines += ["", "## Cost per step, single robot (multiples of one `pin.aba` call)", "",
+              "| robot | nv | aba [µs] | timestep (fast) | timestep, rec. every 10 | "
+              "timestep (general) | karnopp RK4 | event (per ms simulated) | "
+              "MuJoCo mj_step + Python PD |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for name, r in results["robots"].items():
+        meth = r["methods"]
+        mj = r.get("mujoco_step", {}).get("ratio")
+        lines.append(
+            f"| {name} | {r['nv']} | {_us(r['pinocchio']['aba_s'])} | "
+            f"{_x(meth['timestep']['ratio'])} | {_x(meth['timestep_decimated']['ratio'])} | "
+            f"{_x(meth['timestep_general']['ratio'], 1)} | "
+            f"{_x(meth['karnopp_rk4']['ratio'], 1)} | {_x(meth['event']['ratio'], 1)} | "
+            f"{_x(mj)} |")
+    lines += ["", "Pinocchio calls (multiples of `aba`): ", "",
+              "| robot | gravity | rnea | nle | Minv |", "|---|---|---|---|---|"]
+    for name, r in results["robots"].items():
+        p = r["pinocchio"]
+        lines.append(f"| {name} | {_x(p['computeGeneralizedGravity']['ratio'])} | "
+                     f"{_x(p['rnea']['ratio'])} | {_x(p['nonLinearEffects']['ratio'])} | "
+                     f"{_x(p['computeMinverse']['ratio'])} |")
+    lines += ["", "## Batch runs, per robot-step (multiples of `abaInParallel` per robot, "
+              "same thread count)", "",
+              "| robot | B | abaInParallel [µs/robot] | run_batch 1 thread | rec. every 10 | "
+              "run_batch 2 threads | speed-up 1→2 threads | box solves per robot-step | "
+              "mujoco.rollout 1 thread | rollout 2 threads |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    for name, r in results["robots"].items():
+        b = r["batch"]
+        ro = r.get("mujoco_rollout", {})
+        one, two = b["threads1"], b.get("threads2")
+        gain = f"{one['target_s'] / two['target_s']:.2f}" if two else "–"
+        lines.append(
+            f"| {name} | {b['B']} | {_us(one['reference_s'])} | {_x(one['ratio'])} | "
+            f"{_x(b.get('threads1_decimated', {}).get('ratio'))} | "
+            f"{_x(two['ratio'] if two else None)} | {gain} | "
+            f"{one['solves_per_robot_step']:.2f} | "
+            f"{_x(ro.get('threads1', {}).get('ratio'))} | "
+            f"{_x(ro.get('threads2', {}).get('ratio'))} |")
+    fs = results["friction_solvers"]
+    lines += ["", f"## Friction solve: exact vs Pinocchio PGS / ADMM ({fs['robot']}, "
+              f"{fs['duration']:g} s, tol {fs['tol']:g})", "",
+              "| solver | cost per step | max abs q error [rad] | max friction error [N·m] | "
+              "same stuck flags | one solve [µs] | one solve max error [N·m] |",
+              "|---|---|---|---|---|---|---|"]
+    single = fs["single_solve"]
+    pairs = {"exact (fast loop)": "exact (compiled)", "exact (general loop)": "exact (numpy)",
+             "pgs": "pgs", "admm": "admm"}
+    for name, r in fs["runs"].items():
+        s = single[pairs[name]]
+        lines.append(f"| {name} | {_x(r['ratio'])} | {_g(r['max_q_error'])} | "
+                     f"{_g(r['max_f_error'])} | {'yes' if r['same_stuck'] else 'no'} | "
+                     f"{_us(s['time_s'])} | {_g(s['max_f_error'])} |")
+    osc = results["oscillator"]
+    lines += ["", f"## Accuracy: Coulomb oscillator (x0 = {osc['x0']}, k = {osc['k']}, "
+              f"F = {osc['F']}; analytic rest x = {osc['x_end']:.4g} at t = "
+              f"{osc['t_end']:.4f} s)", "",
+              "| method | step / tolerance | abs error of rest position | abs error of stick "
+              "time [s] | final abs v [m/s] | wall [s] |", "|---|---|---|---|---|---|"]
+    for r in osc["runs"]:
+        step = f"dt = {r['dt']:g}" if "dt" in r else f"rtol = {r['rtol']:g}"
+        if r["method"] == "karnopp":
+            step += f", DV = {r['zero_velocity_band']:g}"
+        lines.append(f"| {r['method']} | {step} | {_g(r['x_error'])} | "
+                     f"{_g(r['t_stick_error'])} | {_g(abs(r['v_end']))} | {r['wall_s']:.3f} |")
+    for r in osc.get("mujoco", []):
+        lines.append(f"| MuJoCo frictionloss | dt = {r['dt']:g} | "
+                     f"{_g(abs(r['x_end'] - osc['x_end']))} | (moving until "
+                     f"{r['t_stop_1e-6']:.2f} s) | {_g(abs(r['v_end']))} | {r['wall_s']:.3f} |")
+    hold = results["holding"]
+    lines += ["", "## Holding under load (UR5, gravity only, friction 1.2 |G| + 0.1, 2 s)", "",
+              f"- stickslip `timestep`: max drift {_g(hold['stickslip_timestep']['max_drift_rad'])}"
+              f" rad (every joint stuck: {hold['stickslip_timestep']['all_stuck']})."]
+    if "mujoco" in hold:
+        lines.append(f"- MuJoCo `frictionloss`: max drift {_g(hold['mujoco']['max_drift_rad'])} "
+                     f"rad, still moving at {_g(hold['mujoco']['final_speed_rad_s'])} rad/s.")
+    c1 = results["case1"]
+    lines += ["", "## Case 1 (Cai & Song), `event` method, 8 s", "",
+              f"Wall time {c1['wall_s']:.2f} s; stuck at t = "
+              f"{', '.join(f'{t:.4f}' for t in c1['stick_time'] if t is not None)} s; final "
+              f"q = {', '.join(f'{x:.3g}' for x in c1['final_q'])} (q_max = "
+              f"{', '.join(f'{x:.3g}' for x in c1['q_max'])})."]
+    if results.get("figure"):
+        lines += ["", f"![cost per step vs n]({Path(results['figure']).name})"]
+    return "\n".join(lines) + "\n"
+
+
+def plot(results: dict[str, Any], path: Path) -> str | None:
+    """Cost per step against n; None (no figure) without matplotlib."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    robots = results["robots"]
+    order = sorted(robots, key=lambda n: robots[n]["nv"])
+    nv = [robots[n]["nv"] for n in order]
+    series = {
+        "timestep (fast)": [robots[n]["methods"]["timestep"]["target_s"] for n in order],
+        "timestep (general)": [robots[n]["methods"]["timestep_general"]["target_s"]
+                               for n in order],
+        "karnopp RK4": [robots[n]["methods"]["karnopp_rk4"]["target_s"] for n in order],
+        "batch, per robot-step": [robots[n]["batch"]["threads1"]["target_s"] for n in order],
+        "pin.aba": [robots[n]["pinocchio"]["aba_s"] for n in order],
+    }
+    if all("mujoco_step" in robots[n] for n in order):
+        series["MuJoCo mj_step + Python PD"] = [robots[n]["mujoco_step"]["target_s"]
+                                               for n in order]
+        series["mujoco.rollout, per robot-step"] = [
+            robots[n]["mujoco_rollout"]["threads1"]["target_s"] for n in order]
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for label, ys in series.items():
+        style = "k--" if label == "pin.aba" else "o-"
+        ax.loglog(nv, [y * 1e6 for y in ys], style, label=label)
+    ax.set_xlabel("joints n")
+    ax.set_ylabel("cost per step [µs]")
+    ax.set_title("stickslip: cost per simulated step (1 thread)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return str(path)

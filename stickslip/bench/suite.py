@@ -1,0 +1,167 @@
+"""``stickslip bench``: run every measurement, write ``results.json``, ``results.md`` and
+``cost_vs_n.png`` into a folder. Every number is measured in this run; costs are ratios
+to Pinocchio calls timed alongside them."""
+
+from __future__ import annotations
+
+import os
+import platform
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+
+from ..io import write_json, write_text
+from . import accuracy, cases, speed
+from .report import markdown, plot
+
+BARS = {"timestep_ur5": 3.0, "batch_ur5": 2.0, "case1_wall_s": 5.0, "quick_wall_s": 120.0}
+
+
+def machine() -> dict[str, Any]:
+    """What the numbers were measured on."""
+    import numpy
+    import pinocchio
+
+    info: dict[str, Any] = {
+        "cpu": _cpu_name(), "cores": os.cpu_count(), "platform": platform.platform(),
+        "python": platform.python_version(), "pinocchio": pinocchio.__version__,
+        "numpy": numpy.__version__,
+        "load_average_at_start": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+    }
+    for name in ("numba", "mujoco"):
+        try:
+            info[name] = __import__(name).__version__
+        except ImportError:
+            info[name] = None
+    return info
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def run_benchmarks(out_dir: str | os.PathLike, quick: bool = False,
+                   progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Run the benchmark suite and write its results to ``out_dir``.
+
+    Args:
+        out_dir: output folder (created).
+        quick: fewer robots, repeats and step sizes (under two minutes on 2 cores).
+        progress: called with a short line as each part starts.
+    """
+    say = progress or (lambda line: None)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    repeats = 3 if quick else 7
+    names = cases.ROBOTS_QUICK if quick else cases.ROBOTS_FULL
+    has_mujoco = _have("mujoco")
+    results: dict[str, Any] = {"quick": quick, "machine": machine(), "robots": {},
+                               "settings": {"friction": cases.FRICTION, "gains": cases.GAINS,
+                                            "dt": cases.DT, "repeats": repeats}}
+    folder = Path(tempfile.mkdtemp(prefix="stickslip-bench-"))
+    robots = {name: cases.load_robot(name, folder) for name in names}
+    B_small = 256 if quick else 1024
+    sections: dict[str, float] = {}
+
+    def section(label: str, fn: Callable[[], Any]) -> Any:
+        say(label)
+        t0 = time.perf_counter()
+        value = fn()
+        sections[label] = time.perf_counter() - t0
+        return value
+
+    for name, robot in robots.items():
+        entry: dict[str, Any] = {"nv": robot.nv}
+        full = name == "ur5" or not quick  # the bars' robot gets every variant
+        threads = (1, 2) if full else (1,)
+        entry["pinocchio"] = section(f"{name} (nv = {robot.nv}): Pinocchio calls",
+                                     lambda r=robot: speed.pinocchio_calls(r, repeats))
+        entry["methods"] = section(f"{name}: methods", lambda r=robot, n=name: (
+            speed.method_costs(r, duration=2.0 if n == "ur5" else (0.5 if quick else 1.0),
+                               repeats=repeats, event_duration=0.1 if r.nv > 9 else 0.5)))
+        B = 1024 if name == "ur5" else B_small
+        entry["batch"] = section(f"{name}: batch B = {B}", lambda r=robot, B=B, th=threads, f=full:
+                                 speed.batch_costs(r, B, 200, repeats, th, decimated=f))
+        if has_mujoco:
+            from . import mujoco_runs
+
+            entry["mujoco_step"] = section(f"{name}: MuJoCo mj_step", lambda r=robot: (
+                mujoco_runs.python_pd_cost(r, duration=0.5 if quick else 2.0,
+                                           repeats=repeats)))
+            entry["mujoco_rollout"] = section(
+                f"{name}: mujoco.rollout", lambda r=robot, B=B, th=threads:
+                mujoco_runs.rollout_cost(r, B, 200, repeats, th))
+        results["robots"][name] = entry
+    results["oscillator"] = section("accuracy: Coulomb oscillator",
+                                    lambda: accuracy.oscillator_runs(quick))
+    ur5 = robots["ur5"]
+    results["holding"] = {"stickslip_timestep": section("holding under load (creep)",
+                                                        lambda: accuracy.holding(ur5, 2.0))}
+    if has_mujoco:
+        from . import mujoco_runs
+
+        slider = cases.load_robot("slider_1dof", folder)
+        results["oscillator"]["mujoco"] = [
+            {"dt": dt, **mujoco_runs.oscillator(slider, dt, accuracy.SPRING["x0"],
+                                                accuracy.SPRING["k"], accuracy.SPRING["F"],
+                                                accuracy.SPRING_DURATION)}
+            for dt in ((1e-2, 1e-3) if quick else (1e-2, 1e-3, 1e-4))]
+        results["holding"]["mujoco"] = mujoco_runs.creep(ur5, 2.0)
+    results["friction_solvers"] = section(
+        "friction solvers: exact vs PGS vs ADMM",
+        lambda: accuracy.friction_solvers(ur5, 1.0 if quick else 2.0, repeats))
+    results["case1"] = section("Case 1 with the event method", accuracy.case1_timing)
+    results["wall_time_s"] = time.perf_counter() - start
+    results["section_wall_s"] = sections
+    results["bars"] = bars(results)
+    write_json(out / "results.json", results)
+    figure = plot(results, out / "cost_vs_n.png")
+    results["figure"] = figure
+    write_text(out / "results.md", markdown(results))
+    return results
+
+
+def bars(results: dict[str, Any]) -> dict[str, Any]:
+    """The issue's bars, checked against this run's numbers."""
+    ur5 = results["robots"]["ur5"]
+    rows = {
+        "UR5 timestep, dt = 1e-3, 2 s: cost per step / pin.aba": (
+            ur5["methods"]["timestep"]["ratio"], BARS["timestep_ur5"]),
+        "UR5 batch B = 1024, 200 steps, 1 thread: per robot-step / abaInParallel": (
+            ur5["batch"]["threads1"]["ratio"], BARS["batch_ur5"]),
+        "Case 1 with the event method: wall time [s]": (
+            results["case1"]["wall_s"], BARS["case1_wall_s"]),
+    }
+    if results["quick"]:
+        rows["stickslip bench --quick: wall time [s]"] = (results["wall_time_s"],
+                                                         BARS["quick_wall_s"])
+    return {k: {"value": v, "bar": b, "met": bool(v <= b)} for k, (v, b) in rows.items()}
+
+
+def _have(module: str) -> bool:
+    try:
+        __import__(module)
+    except ImportError:
+        return False
+    return True
+
+
+def summary_line(results: dict[str, Any]) -> str:
+    met = sum(b["met"] for b in results["bars"].values())
+    return (f"{met}/{len(results['bars'])} bars met; wall {results['wall_time_s']:.0f} s; "
+            f"UR5 timestep {results['robots']['ur5']['methods']['timestep']['ratio']:.2f}x aba, "
+            f"batch {results['robots']['ur5']['batch']['threads1']['ratio']:.2f}x "
+            "abaInParallel")
+
+
+__all__ = ["bars", "machine", "run_benchmarks", "summary_line"]

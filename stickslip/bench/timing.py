@@ -1,0 +1,47 @@
+"""Timing helpers: costs as ratios to a reference measured in the same run, interleaved.
+
+The machine may be shared, so a target and its reference are timed alternately, several
+times each, and the cost of each is its minimum over the repeats (the least disturbed
+measurement, as ``timeit`` advises); the ratio is the ratio of those minimums. The
+median and the spread of the per-pair ratios are kept to show how noisy the run was.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Callable
+from typing import Any
+
+
+def timed(fn: Callable[[], Any]) -> tuple[float, Any]:
+    """Wall time [s] of one call and its result."""
+    start = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - start, out
+
+
+def interleaved(reference: Callable[[], float], target: Callable[[], float],
+                repeats: int = 5) -> dict[str, float]:
+    """Per-unit costs of ``target`` and ``reference``, timed alternately.
+
+    Args:
+        reference: runs the reference work, returns its cost per unit [s] (e.g. per call).
+        target: runs the target work, returns its cost per unit [s] (e.g. per step).
+        repeats: pairs to time (after one warm-up pair).
+
+    Returns:
+        ``target_s`` and ``reference_s`` (minimum per-unit costs) [s], ``ratio`` (their
+        ratio), and ``ratio_median``, ``ratio_min``, ``ratio_max`` over the pairs.
+    """
+    reference(), target()  # warm-up: caches, compilation
+    ratios, refs, targets = [], [], []
+    for _ in range(max(1, repeats)):
+        r = reference()
+        t = target()
+        refs.append(r)
+        targets.append(t)
+        ratios.append(t / r)
+    return {"ratio": min(targets) / min(refs), "ratio_median": statistics.median(ratios),
+            "ratio_min": min(ratios), "ratio_max": max(ratios), "target_s": min(targets),
+            "reference_s": min(refs)}
