@@ -18,7 +18,7 @@ from ..simulation.box_kernel import box_lcp
 from ..simulation.pin_friction import PinocchioBoxSolver
 from . import cases
 from .speed import AbaReference
-from .timing import interleaved
+from .timing import clock, interleaved, timed
 
 SPRING = {"x0": 1.05, "k": 1.0, "F": 0.1}
 SPRING_DURATION = 20.0
@@ -93,8 +93,8 @@ def friction_solvers(robot: Robot, duration: float, repeats: int) -> dict[str, A
         holder: dict[str, Any] = {}
 
         def target(opts=opts, holder=holder) -> float:
-            holder["traj"] = simulate(loop, q0, v0, opts)
-            return holder["traj"].stats["wall_time_s"] / holder["traj"].stats["steps"]
+            elapsed, holder["traj"] = timed(lambda: simulate(loop, q0, v0, opts))
+            return elapsed / holder["traj"].stats["steps"]
 
         result = interleaved(ref, target, max(1, repeats // 2))
         traj = holder["traj"]
@@ -133,10 +133,11 @@ def single_solves(robot: Robot, n_problems: int = 40, calls: int = 50) -> dict[s
         for A, c, b, act in problems:
             f_ref = solve_box_lcp(dt * A, c, b)[0]
             err = max(err, float(np.max(np.abs(solve(A, c, b, act) - f_ref))))
-            start = time.perf_counter()
+            now = clock(1)
+            start = now()
             for _ in range(calls):
                 solve(A, c, b, act)
-            elapsed += (time.perf_counter() - start) / calls
+            elapsed += (now() - start) / calls
         out[name] = {"time_s": elapsed / n_problems, "max_f_error": err}
     return out
 

@@ -19,7 +19,7 @@ from ..robot import Robot
 from . import cases
 from .mujoco_model import import_mujoco, mujoco_model
 from .speed import AbaReference, ParallelAbaReference
-from .timing import interleaved
+from .timing import clock, interleaved
 
 
 def python_pd_cost(robot: Robot, duration: float, repeats: int) -> dict[str, Any]:
@@ -39,11 +39,12 @@ def python_pd_cost(robot: Robot, duration: float, repeats: int) -> dict[str, Any
         data.qvel[perm] = v0
         qpos, qvel, qfrc = data.qpos, data.qvel, data.qfrc_applied
         step = mujoco.mj_step
-        start = time.perf_counter()
+        now = clock(1)
+        start = now()
         for _ in range(n):
             qfrc[:] = -kp * qpos - kv * qvel
             step(model, data)
-        return (time.perf_counter() - start) / n
+        return (now() - start) / n
 
     return interleaved(AbaReference(robot), target, repeats)
 
@@ -70,10 +71,11 @@ def rollout_cost(robot: Robot, B: int, steps: int, repeats: int,
     for th in threads:
         datas = [mujoco.MjData(model) for _ in range(th)]
 
-        def target(datas=datas) -> float:
-            start = time.perf_counter()
+        def target(datas=datas, th=th) -> float:
+            now = clock(th)
+            start = now()
             rollout.rollout(model, datas, state, control, nstep=steps)
-            return (time.perf_counter() - start) / (B * steps)
+            return (now() - start) / (B * steps)
 
         out[f"threads{th}"] = interleaved(ParallelAbaReference(robot, B, th), target, repeats)
     return out

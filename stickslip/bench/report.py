@@ -18,11 +18,14 @@ def _g(value: float | None) -> str:
     return "–" if value is None else f"{value:.2g}"
 
 
-def markdown(results: dict[str, Any]) -> str:
+def markdown(results: dict[str, Any], title: bool = True, figure: bool = True) -> str:
+    """All of the run's tables as Markdown."""
     m = results["machine"]
     lines = [
         f"# stickslip benchmark{' (quick)' if results['quick'] else ''}",
         "",
+    ] if title else []
+    lines += [
         f"Machine: {m['cpu']}, {m['cores']} cores, {m['platform']}; Python {m['python']}, "
         f"Pinocchio {m['pinocchio']}, numpy {m['numpy']}, numba {m['numba']}, "
         f"MuJoCo {m['mujoco']}. Load average at start: "
@@ -30,8 +33,9 @@ def markdown(results: dict[str, Any]) -> str:
         f"Total wall time {results['wall_time_s']:.0f} s.",
         "",
         "Costs are ratios to Pinocchio calls timed alternately with them in this run, "
-        "each the least disturbed (minimum) of its repeats; `results.json` also has the "
-        "median and spread of the per-pair ratios. Work: "
+        "each the least disturbed (minimum) of its repeats, in CPU time for one thread and "
+        "wall time for two; `results.json` also has the median and spread of the "
+        "per-pair ratios. Work: "
         f"`pd_gravity` (kp = {results['settings']['gains']['kp']:g}, kv = "
         f"{results['settings']['gains']['kv']:g}), `coulomb_viscous` friction "
         f"(a = {results['settings']['friction']['a']:g}, b = "
@@ -128,9 +132,17 @@ def markdown(results: dict[str, Any]) -> str:
               f"{', '.join(f'{t:.4f}' for t in c1['stick_time'] if t is not None)} s; final "
               f"q = {', '.join(f'{x:.3g}' for x in c1['final_q'])} (q_max = "
               f"{', '.join(f'{x:.3g}' for x in c1['q_max'])})."]
-    if results.get("figure"):
+    if figure and results.get("figure"):
         lines += ["", f"![cost per step vs n]({Path(results['figure']).name})"]
     return "\n".join(lines) + "\n"
+
+
+def readme_block(results: dict[str, Any]) -> str:
+    """The tables for the README (no title; the figure from ``benchmarks/results``)."""
+    text = markdown(results, title=False, figure=False).replace("\n## ", "\n#### ")
+    if results.get("figure"):
+        text += "\n![cost per step vs n](benchmarks/results/cost_vs_n.png)\n"
+    return text
 
 
 def plot(results: dict[str, Any], path: Path) -> str | None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from typing import Any
 
 import numpy as np
@@ -15,7 +14,7 @@ from ..robot import Robot
 from ..simulation import ClosedLoop, SimulationOptions, simulate
 from ..simulation.batch import simulate_batch
 from . import cases
-from .timing import interleaved
+from .timing import clock, interleaved, timed
 
 
 class AbaReference:
@@ -29,11 +28,12 @@ class AbaReference:
 
     def __call__(self) -> float:
         model, data, aba, args = self.model, self.data, pin.aba, self.args
-        start = time.perf_counter()
+        now = clock(1)
+        start = now()
         for i in range(self.n):
             q, v, tau = args[i & 15]
             aba(model, data, q, v, tau)
-        return (time.perf_counter() - start) / self.n
+        return (now() - start) / self.n
 
 
 class ParallelAbaReference:
@@ -48,11 +48,12 @@ class ParallelAbaReference:
         self.out = np.empty((B, robot.nv))
 
     def __call__(self) -> float:
-        start = time.perf_counter()
+        now = clock(self.threads)
+        start = now()
         for _ in range(self.calls):
             pin.abaInParallel(self.threads, self.pool, self.q.T, self.v.T, self.tau.T,
                               self.out.T)
-        return (time.perf_counter() - start) / (self.calls * self.B)
+        return (now() - start) / (self.calls * self.B)
 
 
 def pinocchio_calls(robot: Robot, repeats: int) -> dict[str, Any]:
@@ -70,10 +71,11 @@ def pinocchio_calls(robot: Robot, repeats: int) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name, fn in calls.items():
         def target(fn=fn, n=ref.n) -> float:
-            start = time.perf_counter()
+            now = clock(1)
+            start = now()
             for _ in range(n):
                 fn()
-            return (time.perf_counter() - start) / n
+            return (now() - start) / n
         out[name] = interleaved(ref, target, repeats)
     out["aba_s"] = min(ref() for _ in range(repeats))
     return out
@@ -100,11 +102,11 @@ def method_costs(robot: Robot, duration: float, repeats: int,
         info: dict[str, Any] = {}
 
         def target(opts=opts, info=info) -> float:
-            traj = simulate(loop, q0, v0, opts)
+            elapsed, traj = timed(lambda: simulate(loop, q0, v0, opts))
             info.update(traj.stats)
             info["success"] = traj.success
             units = traj.t[-1] / cases.DT if opts.method == "event" else traj.stats["steps"]
-            return traj.stats["wall_time_s"] / units
+            return elapsed / units
 
         result = interleaved(ref, target, repeats if name != "event" else max(1, repeats // 2))
         result.update({k: info[k] for k in ("loop", "friction_solves", "steps",
@@ -140,10 +142,11 @@ def batch_costs(robot: Robot, B: int, steps: int, repeats: int,
             info: dict[str, Any] = {}
 
             def target(opts=opts, th=th, info=info) -> float:
-                traj = simulate_batch(loop, q0, v0, opts, threads=th)
+                elapsed, traj = timed(lambda: simulate_batch(loop, q0, v0, opts, threads=th),
+                                      th)
                 info["solves_per_robot_step"] = float(np.mean(traj.stats["friction_solves"])
                                                       / steps)
-                return traj.stats["wall_time_s"] / (B * steps)
+                return elapsed / (B * steps)
 
             result = interleaved(ref, target, repeats)
             result.update(info)

@@ -139,6 +139,8 @@ def bars(results: dict[str, Any]) -> dict[str, Any]:
             ur5["methods"]["timestep"]["ratio"], BARS["timestep_ur5"]),
         "UR5 batch B = 1024, 200 steps, 1 thread: per robot-step / abaInParallel": (
             ur5["batch"]["threads1"]["ratio"], BARS["batch_ur5"]),
+        "the same, recording every 10th step": (
+            ur5["batch"]["threads1_decimated"]["ratio"], BARS["batch_ur5"]),
         "Case 1 with the event method: wall time [s]": (
             results["case1"]["wall_s"], BARS["case1_wall_s"]),
     }

@@ -1,6 +1,8 @@
 """Timing helpers: costs as ratios to a reference measured in the same run, interleaved.
 
-The machine may be shared, so a target and its reference are timed alternately, several
+Single-threaded work is timed in CPU time of the process (``time.process_time``), which
+a busy shared machine disturbs far less than wall time; work on several threads is
+timed in wall time (CPU time would add the threads up). The machine may be shared, so a target and its reference are timed alternately, several
 times each, and the cost of each is its minimum over the repeats (the least disturbed
 measurement, as ``timeit`` advises); the ratio is the ratio of those minimums. The
 median and the spread of the per-pair ratios are kept to show how noisy the run was.
@@ -14,11 +16,17 @@ from collections.abc import Callable
 from typing import Any
 
 
-def timed(fn: Callable[[], Any]) -> tuple[float, Any]:
-    """Wall time [s] of one call and its result."""
-    start = time.perf_counter()
+def clock(threads: int = 1) -> Callable[[], float]:
+    """The clock for work on ``threads`` threads: CPU time for one, wall time for more."""
+    return time.process_time if threads <= 1 else time.perf_counter
+
+
+def timed(fn: Callable[[], Any], threads: int = 1) -> tuple[float, Any]:
+    """Time [s] of one call (see :func:`clock`) and its result."""
+    now = clock(threads)
+    start = now()
     out = fn()
-    return time.perf_counter() - start, out
+    return now() - start, out
 
 
 def interleaved(reference: Callable[[], float], target: Callable[[], float],

@@ -97,7 +97,8 @@ class _BatchRun:
             hold = self.pools.rnea(self.model, self.q[rows], zero, zero) - tau[rows]
         return hold, np.all(np.abs(hold) <= bound[rows], axis=1)
 
-    def _box(self, rows, v_free, f_slip, slip, bound, v_next, f, held, alive, messages):
+    def _box(self, rows, v_free, f_slip, slip, bound, v_next, f, held, alive, messages,
+             guess):
         """Box solves of the copies in ``rows``, written into ``v_next, f, held``."""
         K, nv = rows.size, self.nv
         Minv = np.empty((K, nv, nv))
@@ -107,7 +108,8 @@ class _BatchRun:
         vn, fk = np.empty((K, nv)), np.empty((K, nv))
         hk, status = np.empty((K, nv), bool), np.zeros(K, np.int64)
         box_friction_many(Minv, self.v[rows], v_free[rows], f_slip[rows], slip[rows],
-                          bound[rows], self.opts.dt, vn, fk, hk, status)
+                          bound[rows], self.opts.dt, vn, fk, hk, status,
+                          guess[rows].astype(float))
         v_next[rows], f[rows], held[rows] = vn, fk, hk
         for i in np.flatnonzero(status != OK):
             b = rows[i]
@@ -163,7 +165,7 @@ class _BatchRun:
                     if need.size:
                         solves[need] += 1
                         self._box(need, v_free, f_slip, slip, bound, v_next, f, held, alive,
-                                  messages)
+                                  messages, held if held_prev is None else held_prev)
             if k == 0:
                 Q[:, 0], V[:, 0], TAU[:, 0], F[:, 0] = q, v, tau, f
                 QSTEP[:, 0], STUCK[:, 0] = q, held & (v == 0)

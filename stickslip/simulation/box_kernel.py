@@ -45,7 +45,7 @@ def symmetrize_upper(A: np.ndarray) -> None:
 
 def scratch(nv: int) -> tuple[np.ndarray, np.ndarray]:
     """Work arrays for :func:`box_friction` with ``nv`` joints: floats and integers."""
-    return np.zeros((8 + 3 * nv, max(nv, 1))), np.zeros((8, max(nv, 1)), np.int64)
+    return np.zeros((8 + 3 * nv, max(nv, 1))), np.zeros((9, max(nv, 1)), np.int64)
 
 
 @njit
@@ -121,14 +121,17 @@ def _box_solution(W, c, bound, state, f, w, S, Z) -> bool:
 
 
 @njit
-def _box_lcp(W, c, bound, f, w, held, S, Z, max_iter) -> int:
+def _box_lcp(W, c, bound, f, w, held, S, Z, max_iter, guess) -> int:
+    """Block principal pivoting from "every joint slides", or held where ``guess`` says
+    (the solution is unique, ``W`` being positive definite: the start changes only the
+    number of pivots)."""
     n = c.shape[0]
     state, fixed, wrong = Z[3, :n], Z[4, :n], Z[5, :n]
     cmax = 0.0
     bmax = 0.0
     for i in range(n):
         fixed[i] = 1 if bound[i] <= 0.0 else 0
-        state[i] = -1 if c[i] > 0 else (1 if c[i] < 0 else 0)
+        state[i] = 0 if guess[i] != 0 else (-1 if c[i] > 0 else (1 if c[i] < 0 else 0))
         if fixed[i]:
             state[i] = 1
         cmax = max(cmax, abs(c[i]))
@@ -184,8 +187,8 @@ def box_lcp(W, c, bound, f, w, held, max_iter=100) -> int:
     """
     n = c.shape[0]
     S = np.zeros((8 + 3 * n, max(n, 1)))
-    Z = np.zeros((8, max(n, 1)), np.int64)
-    status = _box_lcp(W, c, bound, f, w, Z[2, :n], S, Z, max_iter)
+    Z = np.zeros((9, max(n, 1)), np.int64)
+    status = _box_lcp(W, c, bound, f, w, Z[2, :n], S, Z, max_iter, Z[8, :n])
     for i in range(n):
         held[i] = Z[2, i] != 0
     return status
@@ -197,7 +200,8 @@ def _sign(x: float) -> float:
 
 
 @njit
-def _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held, S, Z) -> int:
+def _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held, S, Z,
+                 guess) -> int:
     """One pass of steps 2-3 for the boxed set ``box``: friction, new velocity, held mask."""
     nv = v_free.shape[0]
     c = S[0, :nv]
@@ -225,12 +229,14 @@ def _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held, S,
             break
         W = S[8:8 + na, :na]
         ca, ba, fa, wa = S[1, :na], S[2, :na], S[3, :na], S[4, :na]
+        ga = Z[8, :na]
         for a in range(na):
             ca[a] = c[idx[a]]
             ba[a] = bound[idx[a]]
+            ga[a] = 1 if guess[idx[a]] != 0.0 else 0
             for b in range(na):
                 W[a, b] = dt * Minv[idx[a], idx[b]]
-        status = _box_lcp(W, ca, ba, fa, wa, ha[:na], S, Z, 100)
+        status = _box_lcp(W, ca, ba, fa, wa, ha[:na], S, Z, 100, ga)
         if status != OK:
             return status
         breakaway = False
@@ -262,7 +268,8 @@ def _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held, S,
 
 
 @njit
-def box_friction(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held, S, Z) -> int:
+def box_friction(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held, S, Z,
+                 guess) -> int:
     """Friction of the joints at rest or crossing zero, and the step's new velocity.
 
     Args:
@@ -275,6 +282,8 @@ def box_friction(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held, S, Z
         dt: step [s].
         v_next, f, held: outputs: new velocity, friction over the step, held mask (bool).
         S, Z: work arrays from :func:`scratch`.
+        guess: joints likely held (nonzero), e.g. those held on the previous step: the
+            pivoting starts from them (same solution, fewer pivots), (nv,).
 
     Returns:
         ``OK`` or an error code of :data:`MESSAGES`.
@@ -285,7 +294,7 @@ def box_friction(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held, S, Z
         box[i] = 1 if (v[i] == 0.0 or v_free[i] * _sign(v[i]) <= 0.0) else 0
     while True:
         status = _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held,
-                              S, Z)
+                              S, Z, guess)
         if status != OK:
             return status
         crossed = False
@@ -299,13 +308,13 @@ def box_friction(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held, S, Z
 
 @njit
 def box_friction_many(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held,
-                      status) -> None:
+                      status, guess) -> None:
     """:func:`box_friction` for K copies at once: every argument gains a leading axis K
     (``Minv`` (K, nv, nv), upper triangles as Pinocchio fills them); ``status`` (K,)."""
     nv = v.shape[1]
     S = np.zeros((8 + 3 * nv, max(nv, 1)))
-    Z = np.zeros((8, max(nv, 1)), np.int64)
+    Z = np.zeros((9, max(nv, 1)), np.int64)
     for k in range(v.shape[0]):
         symmetrize_upper(Minv[k])
         status[k] = box_friction(Minv[k], v[k], v_free[k], f_slip[k], slip[k], bound[k], dt,
-                                 v_next[k], f[k], held[k], S, Z)
+                                 v_next[k], f[k], held[k], S, Z, guess[k])

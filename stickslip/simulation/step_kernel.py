@@ -158,7 +158,7 @@ def advance(W, I, REF, REC, EV, vec, mat) -> int:
     q, v = W[R_Q, :nv], W[R_V, :nv]
     stage = I[I_STAGE]
     S = np.zeros((8 + 3 * nv, nv))
-    Z = np.zeros((8, nv), np.int64)
+    Z = np.zeros((9, nv), np.int64)
     held = np.zeros(nv, np.bool_)
     zero = np.zeros(nv)
     while True:
@@ -248,7 +248,7 @@ def advance(W, I, REF, REC, EV, vec, mat) -> int:
         if stage == _BOX:
             status = box_friction(mat, v, W[R_VFREE, :nv], W[R_FSLIP, :nv], W[R_SLIP, :nv],
                                   W[R_BOUND, :nv], dt, W[R_VNEXT, :nv], W[R_F, :nv], held,
-                                  S, Z)
+                                  S, Z, W[R_HELD_PREV, :nv])
             if status != OK:
                 I[I_ERROR] = status
                 return REQ_ERROR

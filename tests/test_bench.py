@@ -1,0 +1,120 @@
+"""The benchmark's building blocks: generated chains, the MuJoCo twin, timing, bars."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from stickslip import ParameterError, Robot
+from stickslip.bench import bars, cases, speed
+from stickslip.bench.accuracy import coulomb_oscillator, holding, single_solves
+from stickslip.bench.report import markdown
+from stickslip.bench.timing import interleaved
+from stickslip.chain import chain_urdf, load_chain
+from stickslip.cli import main
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 32])
+def test_generated_chain_is_a_valid_arm(n, tmp_path, rng):
+    robot = load_chain(n, tmp_path)
+    assert robot.nv == n and robot.name == f"chain{n}"
+    q = rng.uniform(-1, 1, n)
+    M = robot.M(q)
+    np.testing.assert_allclose(M, M.T, atol=1e-12)
+    assert np.all(np.linalg.eigvalsh(M) > 0)
+    assert np.all(np.abs(robot.G(q)[::2]) > 0)  # y-axis joints carry the links' weight
+    np.testing.assert_array_equal(robot.urdf_friction, 0.5)
+    np.testing.assert_allclose(robot.rnea(q, q, q), M @ q + robot.nle(q, q), atol=1e-9)
+
+
+@pytest.mark.parametrize("bad", [0, -3, 2.5, True])
+def test_chain_rejects_bad_size(bad):
+    with pytest.raises(ParameterError, match="'n'"):
+        chain_urdf(bad)
+
+
+def test_mujoco_twin_has_pinocchios_dynamics(tmp_path, rng):
+    mujoco = pytest.importorskip("mujoco")
+    from stickslip.bench.mujoco_model import mujoco_model
+
+    for robot in (Robot.load("ur5"), Robot.load("cai_song_2link"), load_chain(5, tmp_path)):
+        model, perm = mujoco_model(robot, 1e-3, frictionloss=0.3, damping=0.1, kp=2.0, kv=1.0)
+        data = mujoco.MjData(model)
+        q = rng.uniform(-1, 1, robot.nv)
+        data.qpos[perm] = q
+        mujoco.mj_forward(model, data)
+        M = np.zeros((model.nv, model.nv))
+        mujoco.mj_fullM(model, data, M)
+        np.testing.assert_allclose(M[np.ix_(perm, perm)], robot.M(q), atol=1e-8)
+        np.testing.assert_allclose(data.qfrc_bias[perm], robot.G(q), atol=1e-9)
+        np.testing.assert_allclose(model.dof_frictionloss, 0.3)
+        assert model.nu == robot.nv
+
+
+def test_interleaved_timing_reports_ratio_of_minimums():
+    calls = iter([2.0, 5.0, 1.0, 3.0, 4.0, 4.0, 1.5, 2.0])
+    result = interleaved(lambda: next(calls), lambda: next(calls), repeats=3)
+    assert result["reference_s"] == 1.0 and result["target_s"] == 2.0
+    assert result["ratio"] == 2.0 and result["ratio_min"] == 1.0
+    assert result["ratio_median"] == pytest.approx(4 / 3)
+
+
+def test_oscillator_reference_and_exact_holding():
+    x, t = coulomb_oscillator(1.05, 1.0, 0.1)
+    assert x == pytest.approx(-0.05) and t == pytest.approx(5 * np.pi)
+    hold = holding(Robot.load("ur5"), 0.2)
+    assert hold["max_drift_rad"] == 0.0 and hold["all_stuck"]
+
+
+def test_measurements_run_and_are_positive():
+    robot = Robot.load("cai_song_2link")
+    methods = speed.method_costs(robot, duration=0.05, repeats=1, event_duration=0.05)
+    assert methods["timestep"]["loop"] in ("fast", "general")
+    assert all(m["ratio"] > 0 for m in methods.values())
+    batch = speed.batch_costs(robot, 8, 20, 1, threads=(1,), decimated=False)
+    assert batch["threads1"]["ratio"] > 0
+    solves = single_solves(Robot.load("ur5"), n_problems=3, calls=2)
+    assert solves["exact (compiled)"]["max_f_error"] < 1e-9
+    assert solves["pgs"]["max_f_error"] < 1e-4
+
+
+def test_bars_compare_measured_values_with_targets():
+    results = {"quick": True, "wall_time_s": 90.0, "case1": {"wall_s": 0.5},
+               "robots": {"ur5": {"methods": {"timestep": {"ratio": 2.5}},
+                                  "batch": {"threads1": {"ratio": 2.1},
+                                            "threads1_decimated": {"ratio": 1.6}}}}}
+    table = bars(results)
+    met = {k.split(":")[0]: v["met"] for k, v in table.items()}
+    assert list(met.values()) == [True, False, True, True, True]
+
+
+def test_cli_bench_needs_an_output_folder(capsys):
+    with pytest.raises(SystemExit):
+        main(["bench"])
+    assert "--out" in capsys.readouterr().err
+
+
+def test_report_lists_every_robot(tmp_path):
+    fake_ratio = {"ratio": 1.0, "target_s": 1e-6, "reference_s": 1e-6,
+                  "solves_per_robot_step": 0.1}
+    robot = {"nv": 2, "pinocchio": {"aba_s": 1e-6, **{k: fake_ratio for k in (
+        "computeGeneralizedGravity", "rnea", "nonLinearEffects", "computeMinverse")}},
+        "methods": {k: fake_ratio for k in ("timestep", "timestep_decimated",
+                                            "timestep_general", "karnopp_rk4", "event")},
+        "batch": {"B": 4, "threads1": fake_ratio}}
+    results = {"quick": True, "wall_time_s": 1.0, "bars": {},
+               "machine": {"cpu": "x", "cores": 2, "platform": "p", "python": "3", "numba": "n",
+                           "pinocchio": pin.__version__, "numpy": np.__version__,
+                           "mujoco": None, "load_average_at_start": [0.1]},
+               "settings": {"gains": cases.GAINS, "friction": cases.FRICTION},
+               "robots": {"two": robot},
+               "friction_solvers": {"robot": "ur5", "duration": 1, "tol": 1e-12, "runs": {},
+                                    "single_solve": {}},
+               "oscillator": {"x0": 1, "k": 1, "F": 0.1, "x_end": -0.05, "t_end": 1.0,
+                              "runs": []},
+               "holding": {"stickslip_timestep": {"max_drift_rad": 0.0, "all_stuck": True}},
+               "case1": {"wall_s": 0.5, "stick_time": [6.06, None], "final_q": [0.0, 0.0],
+                         "q_max": [2e-8, 2e-8]}}
+    text = markdown(results)
+    assert "| two | 2 |" in text and "Case 1" in text
