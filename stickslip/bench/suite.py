@@ -89,9 +89,11 @@ def run_benchmarks(out_dir: str | os.PathLike, quick: bool = False,
         entry["methods"] = section(f"{name}: methods", lambda r=robot, n=name: (
             speed.method_costs(r, duration=2.0 if n == "ur5" else (0.5 if quick else 1.0),
                                repeats=repeats, event_duration=0.1 if r.nv > 9 else 0.5)))
-        B = 1024 if name == "ur5" else B_small
-        entry["batch"] = section(f"{name}: batch B = {B}", lambda r=robot, B=B, th=threads, f=full:
-                                 speed.batch_costs(r, B, 200, repeats, th, decimated=f))
+        B = 1024 if name == "ur5" else (B_small if robot.nv <= 16 or not quick else 128)
+        big_repeats = 2 if quick else repeats  # batch and rollout runs are long
+        entry["batch"] = section(
+            f"{name}: batch B = {B}", lambda r=robot, B=B, th=threads, f=full:
+            speed.batch_costs(r, B, 200, big_repeats, th, decimated=f))
         if has_mujoco:
             from . import mujoco_runs
 
@@ -100,7 +102,7 @@ def run_benchmarks(out_dir: str | os.PathLike, quick: bool = False,
                                            repeats=repeats)))
             entry["mujoco_rollout"] = section(
                 f"{name}: mujoco.rollout", lambda r=robot, B=B, th=threads:
-                mujoco_runs.rollout_cost(r, B, 200, repeats, th))
+                mujoco_runs.rollout_cost(r, B, 200, big_repeats, th))
         results["robots"][name] = entry
     results["oscillator"] = section("accuracy: Coulomb oscillator",
                                     lambda: accuracy.oscillator_runs(quick))

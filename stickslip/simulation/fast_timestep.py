@@ -121,18 +121,20 @@ class FastTimestepSimulator:
         aba, minv, nle, grav = (pin.aba, pin.computeMinverse, pin.nonLinearEffects,
                                 pin.computeGeneralizedGravity)
         advance = K.advance
+        DONE, ABA, MINV_NLE, MINV, GNOM = (K.REQ_DONE, K.REQ_ABA, K.REQ_MINV_NLE, K.REQ_MINV,
+                                           K.REQ_GNOM)
         success, message = True, ""
         try:
             request = advance(W, ints, REF, REC, EV, vec, mat)
-            while request != K.REQ_DONE:
-                if request == K.REQ_ABA:
-                    vec = aba(model, data, q, v, tau_in)
-                elif request == K.REQ_MINV_NLE:
+            while request != DONE:
+                if request == MINV_NLE:
                     mat = minv(model, data, q)
                     vec = nle(model, data, q, v)
-                elif request == K.REQ_MINV:
+                elif request == ABA:
+                    vec = aba(model, data, q, v, tau_in)
+                elif request == MINV:
                     mat = minv(model, data, q)
-                elif request == K.REQ_GNOM:
+                elif request == GNOM:
                     vec = grav(g_model, g_data, q)
                 elif request == K.REQ_FLUSH:
                     self._flush_events(EV, ints)
