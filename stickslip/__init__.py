@@ -32,7 +32,8 @@ from .summary import summarize
 from .trajectory import Event, Trajectory
 
 __all__ = [
-    "BatchTrajectory", "CONTROLLERS", "ClosedLoop", "Controller", "DivergenceError", "Event", "FRICTION_MODELS",
+    "BatchTrajectory",
+    "CONTROLLERS", "ClosedLoop", "Controller", "DivergenceError", "Event", "FRICTION_MODELS",
     "Friction", "OptionalDependencyError", "ParameterError", "REFERENCES", "RefSample",
     "Reference", "Robot", "Scenario", "ScenarioError", "SetPoint", "SimulationError",
     "SimulationOptions", "StickslipError", "Terms", "Trajectory", "URDFError",

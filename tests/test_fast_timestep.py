@@ -175,3 +175,13 @@ def test_without_numba_the_timestep_method_uses_the_general_loop():
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                          text=True, check=True).stdout
     assert out.startswith("general | general loop: numba is not installed")
+
+
+@needs_numba
+def test_summary_says_which_loop_ran():
+    from stickslip import summarize
+
+    loop = loop_of("cai_song_2link", EXP46, "pd_gravity", dict(kp=[41.9, 40.1], kv=3.0))
+    fast, general = both(loop, [1.0, 0.65], [0.0, 0.0], duration=0.1, dt=1e-3)
+    assert summarize(fast)["loop"] == "fast"
+    assert summarize(general)["loop"] == "general" and "loop_note" not in general.stats

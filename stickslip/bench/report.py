@@ -183,3 +183,18 @@ def plot(results: dict[str, Any], path: Path) -> str | None:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return str(path)
+
+
+BEGIN, END = "<!-- PERFORMANCE-TABLE -->", "<!-- END PERFORMANCE-TABLE -->"
+
+
+def update_readme(path: Path, results: dict[str, Any]) -> None:
+    """Replace the block between the performance markers of ``path`` with the run's tables."""
+    text = path.read_text(encoding="utf-8")
+    start = text.find(BEGIN)
+    if start < 0:
+        raise ValueError(f"{path}: no {BEGIN} marker")
+    end = text.find(END, start)
+    tail = text[end + len(END):] if end >= 0 else text[start + len(BEGIN):]
+    block = f"{BEGIN}\n{readme_block(results)}{END}"
+    path.write_text(text[:start] + block + tail, encoding="utf-8")

@@ -12,7 +12,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-
 from ..io import write_json, write_text
 from . import accuracy, cases, speed
 from .report import markdown, plot
@@ -92,8 +91,8 @@ def run_benchmarks(out_dir: str | os.PathLike, quick: bool = False,
         B = 1024 if name == "ur5" else (B_small if robot.nv <= 16 or not quick else 128)
         big_repeats = 2 if quick else repeats  # batch and rollout runs are long
         entry["batch"] = section(
-            f"{name}: batch B = {B}", lambda r=robot, B=B, th=threads, f=full:
-            speed.batch_costs(r, B, 200, big_repeats, th, decimated=f))
+            f"{name}: batch B = {B}", lambda r=robot, B=B, th=threads, f=full, br=big_repeats:
+            speed.batch_costs(r, B, 200, br, th, decimated=f))
         if has_mujoco:
             from . import mujoco_runs
 
@@ -101,8 +100,8 @@ def run_benchmarks(out_dir: str | os.PathLike, quick: bool = False,
                 mujoco_runs.python_pd_cost(r, duration=0.5 if quick else 2.0,
                                            repeats=repeats)))
             entry["mujoco_rollout"] = section(
-                f"{name}: mujoco.rollout", lambda r=robot, B=B, th=threads:
-                mujoco_runs.rollout_cost(r, B, 200, big_repeats, th))
+                f"{name}: mujoco.rollout", lambda r=robot, B=B, th=threads, br=big_repeats:
+                mujoco_runs.rollout_cost(r, B, 200, br, th))
         results["robots"][name] = entry
     results["oscillator"] = section("accuracy: Coulomb oscillator",
                                     lambda: accuracy.oscillator_runs(quick))
@@ -127,8 +126,8 @@ def run_benchmarks(out_dir: str | os.PathLike, quick: bool = False,
     results["section_wall_s"] = sections
     results["bars"] = bars(results)
     write_json(out / "results.json", results)
-    figure = plot(results, out / "cost_vs_n.png")
-    results["figure"] = figure
+    results["figure"] = plot(results, out / "cost_vs_n.png")
+    write_json(out / "results.json", results)
     write_text(out / "results.md", markdown(results))
     return results
 

@@ -1,11 +1,12 @@
 """Timing helpers: costs as ratios to a reference measured in the same run, interleaved.
 
-Single-threaded work is timed in CPU time of the process (``time.process_time``), which
-a busy shared machine disturbs far less than wall time; work on several threads is
-timed in wall time (CPU time would add the threads up). The machine may be shared, so a target and its reference are timed alternately, several
-times each, and the cost of each is its minimum over the repeats (the least disturbed
-measurement, as ``timeit`` advises); the ratio is the ratio of those minimums. The
-median and the spread of the per-pair ratios are kept to show how noisy the run was.
+Single-threaded work is timed in CPU time of the process (``time.process_time``),
+which a busy shared machine disturbs far less than wall time; work on several threads
+is timed in wall time (CPU time would add the threads up). A target and its reference
+are timed alternately, several times each, and the cost of each is its minimum over
+the repeats (the least disturbed measurement, as ``timeit`` advises); the ratio is the
+ratio of those minimums. The median and the spread of the per-pair ratios are kept to
+show how noisy the run was.
 """
 
 from __future__ import annotations

@@ -12,10 +12,10 @@ from ..params import joint_vector
 from ..trajectory import Trajectory
 from .closed_loop import ClosedLoop
 from .event import EventSimulator
+from .fast_timestep import FastTimestepSimulator, unsupported_reason
 from .karnopp import KarnoppSimulator
 from .options import SimulationOptions
 from .recorder import Recorder
-from .fast_timestep import FastTimestepSimulator, unsupported_reason
 from .timestep import TimestepSimulator
 
 SIMULATORS = {"event": EventSimulator, "timestep": TimestepSimulator, "karnopp": KarnoppSimulator}

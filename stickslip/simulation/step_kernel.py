@@ -8,7 +8,7 @@ every joint is held need no call at all and run back to back inside the kernel.
 All state lives in preallocated arrays (no Python object per step):
 
 - ``W`` (rows x width) float workspace, rows below; parameters from row ``R_PARAM``;
-- ``I`` int64 counters and settings, indices below;
+- ``IS`` int64 counters and settings, indices below;
 - ``REF`` (R, 2 nv) reference samples ``[q_ref | v_ref]`` (R = 1 for a set-point);
 - ``REC`` (n_rec, 1 + 8 nv) recorded samples ``t | q | v | tau | f | stuck | q_ref |
   v_ref | q_step`` (``q_step``: the position at which ``tau`` was computed);
@@ -27,7 +27,7 @@ from .model_kernels import CTRL_ROWS, SMOOTH_KINDS, control_eval, friction_eval
 R_Q, R_V, R_U, R_TAU_IN, R_F, R_SLIP, R_BOUND, R_VFREE, R_VNEXT, R_HELD, R_HELD_PREV, \
     R_FSLIP, R_TAU, R_SCALARS, R_QREF, R_VREF, R_QSTEP, R_PARAM = range(18)
 S_DT, S_MAX_VELOCITY, S_VMAX = range(3)  # columns of the scalars row
-# I indices
+# IS indices (the int64 array)
 I_STAGE, I_K, I_NSTEPS, I_EVERY, I_ROW, I_NEV, I_FRICTION, I_CONTROL, I_GRAVITY, \
     I_SOLVES, I_EVENTS, I_ERROR, I_STEPS = range(13)
 N_INTS = 13
@@ -41,7 +41,7 @@ REQ_DONE, REQ_ABA, REQ_MINV_NLE, REQ_MINV, REQ_GNOM, REQ_FLUSH, REQ_DIVERGED, \
 
 
 @njit
-def _record(W, I, REC, row, t, nv) -> None:
+def _record(W, IS, REC, row, t, nv) -> None:
     REC[row, 0] = t
     for i in range(nv):
         REC[row, 1 + i] = W[R_Q, i]
@@ -55,12 +55,12 @@ def _record(W, I, REC, row, t, nv) -> None:
 
 
 @njit
-def _event(EV, I, t, joint, kind) -> None:
-    n = I[I_NEV]
+def _event(EV, IS, t, joint, kind) -> None:
+    n = IS[I_NEV]
     EV[n, 0] = t
     EV[n, 1] = joint
     EV[n, 2] = kind
-    I[I_NEV] = n + 1
+    IS[I_NEV] = n + 1
 
 
 @njit
@@ -85,10 +85,10 @@ def _hold_all(W, nle, nv) -> bool:
 
 
 @njit
-def _finish(W, I, REF, REC, EV, nv) -> int:
+def _finish(W, IS, REF, REC, EV, nv) -> int:
     """Events, divergence check, semi-implicit Euler update, recording. Returns a request
     (``REQ_DIVERGED``/``REQ_FLUSH``) or -1 to go on."""
-    k = I[I_K]
+    k = IS[I_K]
     dt = W[R_SCALARS, S_DT]
     t = k * dt
     if k == 0:
@@ -98,22 +98,22 @@ def _finish(W, I, REF, REC, EV, nv) -> int:
         for i in range(nv):
             stuck[i] = W[R_HELD, i]
             W[R_HELD, i] = W[R_HELD, i] if W[R_V, i] == 0.0 else 0.0
-        _record(W, I, REC, 0, t, nv)
+        _record(W, IS, REC, 0, t, nv)
         for i in range(nv):
             W[R_HELD, i] = stuck[i]
-        I[I_ROW] = 1
+        IS[I_ROW] = 1
     else:
         for i in range(nv):
             held, before = W[R_HELD, i] != 0.0, W[R_HELD_PREV, i] != 0.0
             if held != before:
                 if held:
-                    _event(EV, I, t + (dt if W[R_V, i] != 0.0 else 0.0), i, 0)
+                    _event(EV, IS, t + (dt if W[R_V, i] != 0.0 else 0.0), i, 0)
                 else:
-                    _event(EV, I, t, i, 1)
-                I[I_EVENTS] += 1
+                    _event(EV, IS, t, i, 1)
+                IS[I_EVENTS] += 1
         for i in range(nv):
             if W[R_V, i] * W[R_VNEXT, i] < 0.0 and W[R_HELD, i] == 0.0:
-                _event(EV, I, t, i, 2)
+                _event(EV, IS, t, i, 2)
     vmax = 0.0
     finite = True
     for i in range(nv):
@@ -130,19 +130,19 @@ def _finish(W, I, REF, REC, EV, nv) -> int:
         W[R_Q, i] = W[R_Q, i] + dt * W[R_VNEXT, i]
         W[R_V, i] = W[R_VNEXT, i]
     k += 1
-    I[I_K] = k
-    I[I_STEPS] += 1
-    if k % I[I_EVERY] == 0 or k == I[I_NSTEPS]:
+    IS[I_K] = k
+    IS[I_STEPS] += 1
+    if k % IS[I_EVERY] == 0 or k == IS[I_NSTEPS]:
         _ref(W, REF, k, nv)
-        _record(W, I, REC, I[I_ROW], t + dt, nv)
-        I[I_ROW] += 1
-    if I[I_NEV] > EV.shape[0] - 2 * nv - 2:
+        _record(W, IS, REC, IS[I_ROW], t + dt, nv)
+        IS[I_ROW] += 1
+    if IS[I_NEV] > EV.shape[0] - 2 * nv - 2:
         return REQ_FLUSH
     return -1
 
 
 @njit
-def advance(W, I, REF, REC, EV, vec, mat) -> int:
+def advance(W, IS, REF, REC, EV, vec, mat) -> int:
     """Run steps until a Pinocchio call is needed; return the request code.
 
     ``vec``/``mat`` carry the answer to the previous request: ``aba`` (the
@@ -153,25 +153,25 @@ def advance(W, I, REF, REC, EV, vec, mat) -> int:
     P = W[R_PARAM:]
     Pc = P[:CTRL_ROWS]
     Pf = P[CTRL_ROWS:]
-    fkind = I[I_FRICTION]
+    fkind = IS[I_FRICTION]
     dt = W[R_SCALARS, S_DT]
     q, v = W[R_Q, :nv], W[R_V, :nv]
-    stage = I[I_STAGE]
+    stage = IS[I_STAGE]
     S = np.zeros((8 + 3 * nv, nv))
     Z = np.zeros((9, nv), np.int64)
     held = np.zeros(nv, np.bool_)
     zero = np.zeros(nv)
     while True:
         if stage == ST_PRE:
-            if I[I_K] >= I[I_NSTEPS]:
+            if IS[I_K] >= IS[I_NSTEPS]:
                 return REQ_DONE
-            _ref(W, REF, I[I_K], nv)
-            control_eval(I[I_CONTROL], Pc, q, v, W[R_QREF, :nv], W[R_VREF, :nv],
+            _ref(W, REF, IS[I_K], nv)
+            control_eval(IS[I_CONTROL], Pc, q, v, W[R_QREF, :nv], W[R_VREF, :nv],
                          W[R_U, :nv])
             friction_eval(fkind, Pf, q, v, W[R_SLIP, :nv], W[R_FSLIP, :nv],
                           W[R_BOUND, :nv])
-            if I[I_GRAVITY] == G_NOMINAL:
-                I[I_STAGE] = ST_GNOM
+            if IS[I_GRAVITY] == G_NOMINAL:
+                IS[I_STAGE] = ST_GNOM
                 return REQ_GNOM
             for i in range(nv):
                 W[R_TAU, i] = W[R_U, i]
@@ -187,21 +187,21 @@ def advance(W, I, REF, REC, EV, vec, mat) -> int:
                 if v[i] == 0.0:
                     n_rest += 1
             if fkind in SMOOTH_KINDS:
-                I[I_STAGE] = ST_ABA_SMOOTH
+                IS[I_STAGE] = ST_ABA_SMOOTH
                 return REQ_ABA
             if n_rest == 0:
-                I[I_STAGE] = ST_ABA
+                IS[I_STAGE] = ST_ABA
                 return REQ_ABA
-            if n_rest == nv and I[I_GRAVITY] == G_CANCEL:
+            if n_rest == nv and IS[I_GRAVITY] == G_CANCEL:
                 # at rest on the gravity-free plant: nle = 0, holding needs no call
                 if _hold_all(W, zero, nv):
                     stage = _FINISH
                 else:
-                    I[I_SOLVES] += 1
-                    I[I_STAGE] = ST_MINV_REST
+                    IS[I_SOLVES] += 1
+                    IS[I_STAGE] = ST_MINV_REST
                     return REQ_MINV
             else:
-                I[I_STAGE] = ST_MINV_NLE
+                IS[I_STAGE] = ST_MINV_NLE
                 return REQ_MINV_NLE
         elif stage == ST_ABA_SMOOTH:
             for i in range(nv):
@@ -222,8 +222,8 @@ def advance(W, I, REF, REC, EV, vec, mat) -> int:
                     W[R_HELD, i] = 0.0
                 stage = _FINISH
             else:
-                I[I_SOLVES] += 1
-                I[I_STAGE] = ST_MINV_BOX
+                IS[I_SOLVES] += 1
+                IS[I_STAGE] = ST_MINV_BOX
                 return REQ_MINV
         elif stage == ST_MINV_NLE or stage == ST_MINV_REST:
             symmetrize_upper(mat)
@@ -240,7 +240,7 @@ def advance(W, I, REF, REC, EV, vec, mat) -> int:
                 stage = _FINISH
             else:
                 if stage == ST_MINV_NLE:
-                    I[I_SOLVES] += 1
+                    IS[I_SOLVES] += 1
                 stage = _BOX
         elif stage == ST_MINV_BOX:
             symmetrize_upper(mat)
@@ -250,14 +250,14 @@ def advance(W, I, REF, REC, EV, vec, mat) -> int:
                                   W[R_BOUND, :nv], dt, W[R_VNEXT, :nv], W[R_F, :nv], held,
                                   S, Z, W[R_HELD_PREV, :nv])
             if status != OK:
-                I[I_ERROR] = status
+                IS[I_ERROR] = status
                 return REQ_ERROR
             for i in range(nv):
                 W[R_HELD, i] = 1.0 if held[i] else 0.0
             stage = _FINISH
         if stage == _FINISH:
-            request = _finish(W, I, REF, REC, EV, nv)
+            request = _finish(W, IS, REF, REC, EV, nv)
             stage = ST_PRE
-            I[I_STAGE] = ST_PRE
+            IS[I_STAGE] = ST_PRE
             if request >= 0:
                 return request
