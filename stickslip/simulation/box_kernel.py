@@ -45,7 +45,7 @@ def symmetrize_upper(A: np.ndarray) -> None:
 
 def scratch(nv: int) -> tuple[np.ndarray, np.ndarray]:
     """Work arrays for :func:`box_friction` with ``nv`` joints: floats and integers."""
-    return np.zeros((8 + 3 * nv, max(nv, 1))), np.zeros((9, max(nv, 1)), np.int64)
+    return np.zeros((8 + 3 * nv, max(nv, 1))), np.zeros((10, max(nv, 1)), np.int64)
 
 
 @njit
@@ -280,7 +280,8 @@ def box_friction(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held, S, Z
         slip: slip friction magnitude ``tau_slip(q, v)`` of every joint, (nv,).
         bound: breakaway bounds ``tau_max(q)``, (nv,).
         dt: step [s].
-        v_next, f, held: outputs: new velocity, friction over the step, held mask (bool).
+        v_next, f, held: outputs: new velocity, friction over the step, held mask (bool
+            or 0/1; not a row of ``Z`` other than its last).
         S, Z: work arrays from :func:`scratch`.
         guess: joints likely held (nonzero), e.g. those held on the previous step: the
             pivoting starts from them (same solution, fewer pivots), (nv,).

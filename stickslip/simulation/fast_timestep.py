@@ -102,17 +102,21 @@ class FastTimestepSimulator:
         gmode, model, g_robot = self._models()
         data = model.createData()
 
-        W = np.zeros((K.R_PARAM + N_PARAM_ROWS, max(nv, 3)))
+        W = np.zeros((K.R_PARAM + N_PARAM_ROWS + 8 + 3 * nv, max(nv, 3)))
         W[K.R_Q, :nv], W[K.R_V, :nv] = q0, v0
         W[K.R_SCALARS, K.S_DT], W[K.R_SCALARS, K.S_MAX_VELOCITY] = dt, opts.max_velocity
         W[K.R_PARAM:K.R_PARAM + CTRL_ROWS, :nv] = cparams
-        W[K.R_PARAM + CTRL_ROWS:, :nv] = fparams
-        ints = np.zeros(K.N_INTS, np.int64)
+        W[K.R_PARAM + CTRL_ROWS:K.R_PARAM + N_PARAM_ROWS, :nv] = fparams
+        REF = self._reference_grid(n_steps)
+        ints = np.zeros(K.N_INTS + 10 * nv, np.int64)
+        ev_cap = EVENT_CAPACITY + 4 * nv
         ints[K.I_NSTEPS], ints[K.I_EVERY] = n_steps, every
         ints[K.I_FRICTION], ints[K.I_CONTROL], ints[K.I_GRAVITY] = fkind, ckind, gmode
-        REF = self._reference_grid(n_steps)
-        REC = np.zeros((n_rec, 1 + 8 * nv))
-        EV = np.zeros((EVENT_CAPACITY + 4 * nv, 3))
+        ints[K.I_NV], ints[K.I_EV0], ints[K.I_EVCAP] = nv, n_rec, ev_cap
+        ints[K.I_REF0], ints[K.I_NREF], ints[K.I_SCRATCH] = n_rec + ev_cap, len(REF), K.N_INTS
+        BUF = np.zeros((n_rec + ev_cap + len(REF), 1 + 8 * nv))
+        BUF[n_rec + ev_cap:, :2 * nv] = REF
+        self._ev = BUF[n_rec:n_rec + ev_cap, :3]
         q, v, tau_in = W[K.R_Q, :nv], W[K.R_V, :nv], W[K.R_TAU_IN, :nv]
         vec, mat = np.zeros(nv), np.zeros((nv, nv))
         if g_robot is not None and gmode == K.G_NOMINAL:
@@ -125,7 +129,7 @@ class FastTimestepSimulator:
                                            K.REQ_GNOM)
         success, message = True, ""
         try:
-            request = advance(W, ints, REF, REC, EV, vec, mat)
+            request = advance(W, ints, BUF, vec, mat)
             while request != DONE:
                 if request == MINV_NLE:
                     mat = minv(model, data, q)
@@ -137,7 +141,7 @@ class FastTimestepSimulator:
                 elif request == GNOM:
                     vec = grav(g_model, g_data, q)
                 elif request == K.REQ_FLUSH:
-                    self._flush_events(EV, ints)
+                    self._flush_events(ints)
                 elif request == K.REQ_DIVERGED:
                     t_next = ints[K.I_K] * dt + dt
                     vmax = W[K.R_SCALARS, K.S_VMAX]
@@ -147,18 +151,18 @@ class FastTimestepSimulator:
                     break
                 else:  # REQ_ERROR
                     raise SimulationError(MESSAGES[int(ints[K.I_ERROR])])
-                request = advance(W, ints, REF, REC, EV, vec, mat)
+                request = advance(W, ints, BUF, vec, mat)
         finally:
-            self._flush_events(EV, ints)
-            self._store(REC[:ints[K.I_ROW]], nv, gmode, g_robot)
+            self._flush_events(ints)
+            self._store(BUF[:ints[K.I_ROW]], nv, gmode, g_robot)
             self.stats.update(steps=int(ints[K.I_STEPS]),
                               friction_solves=int(ints[K.I_SOLVES]),
                               events=int(ints[K.I_EVENTS]))
         return success, message
 
-    def _flush_events(self, EV: np.ndarray, ints: np.ndarray) -> None:
+    def _flush_events(self, ints: np.ndarray) -> None:
         kinds = ("stick", "slip", "reverse")
-        for t, joint, kind in EV[:ints[K.I_NEV]]:
+        for t, joint, kind in self._ev[:ints[K.I_NEV]]:
             self.rec.event(t, int(joint), kinds[int(kind)])
         ints[K.I_NEV] = 0
 

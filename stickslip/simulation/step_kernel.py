@@ -7,12 +7,17 @@ every joint is held need no call at all and run back to back inside the kernel.
 
 All state lives in preallocated arrays (no Python object per step):
 
-- ``W`` (rows x width) float workspace, rows below; parameters from row ``R_PARAM``;
-- ``IS`` int64 counters and settings, indices below;
-- ``REF`` (R, 2 nv) reference samples ``[q_ref | v_ref]`` (R = 1 for a set-point);
-- ``REC`` (n_rec, 1 + 8 nv) recorded samples ``t | q | v | tau | f | stuck | q_ref |
-  v_ref | q_step`` (``q_step``: the position at which ``tau`` was computed);
-- ``EV`` (capacity, 3) events ``t, joint, kind`` (0 stick, 1 slip, 2 reverse).
+- ``W`` (rows x width) float workspace, rows below; parameters from row ``R_PARAM``,
+  then the box solve's float work array (``8 + 3 nv`` rows);
+- ``IS`` int64: counters and settings (indices below), then the box solve's integer
+  work array (``10 nv``);
+- ``BUF`` (rows, 1 + 8 nv) float: the recorded samples ``t | q | v | tau | f | stuck |
+  q_ref | v_ref | q_step`` (``q_step``: the position at which ``tau`` was computed),
+  then from row ``IS[I_EV0]`` the events ``t, joint, kind`` (0 stick, 1 slip,
+  2 reverse), then from row ``IS[I_REF0]`` the reference samples ``[q_ref | v_ref]``
+  (one row for a set-point).
+
+Few arguments, because each array passed from Python costs a fixed time per call.
 """
 
 from __future__ import annotations
@@ -21,16 +26,23 @@ import numpy as np
 
 from .box_kernel import OK, box_friction, symmetrize_upper
 from .jit import njit
-from .model_kernels import CTRL_ROWS, SMOOTH_KINDS, control_eval, friction_eval
+from .model_kernels import (
+    CTRL_ROWS,
+    N_PARAM_ROWS,
+    SMOOTH_KINDS,
+    control_eval,
+    friction_eval,
+)
 
 # W rows
 R_Q, R_V, R_U, R_TAU_IN, R_F, R_SLIP, R_BOUND, R_VFREE, R_VNEXT, R_HELD, R_HELD_PREV, \
-    R_FSLIP, R_TAU, R_SCALARS, R_QREF, R_VREF, R_QSTEP, R_PARAM = range(18)
+    R_FSLIP, R_TAU, R_SCALARS, R_QREF, R_VREF, R_QSTEP, R_ZERO, R_PARAM = range(19)
 S_DT, S_MAX_VELOCITY, S_VMAX = range(3)  # columns of the scalars row
 # IS indices (the int64 array)
 I_STAGE, I_K, I_NSTEPS, I_EVERY, I_ROW, I_NEV, I_FRICTION, I_CONTROL, I_GRAVITY, \
-    I_SOLVES, I_EVENTS, I_ERROR, I_STEPS = range(13)
-N_INTS = 13
+    I_SOLVES, I_EVENTS, I_ERROR, I_STEPS, I_NV, I_EV0, I_EVCAP, I_REF0, I_NREF, \
+    I_SCRATCH = range(19)
+N_INTS = 19
 # gravity modes
 G_CANCEL, G_NOMINAL, G_NONE = range(3)
 # stages (where advance resumes) and requests (what the driver must compute)
@@ -142,14 +154,22 @@ def _finish(W, IS, REF, REC, EV, nv) -> int:
 
 
 @njit
-def advance(W, IS, REF, REC, EV, vec, mat) -> int:
+def advance(W, IS, BUF, vec, mat) -> int:
     """Run steps until a Pinocchio call is needed; return the request code.
 
     ``vec``/``mat`` carry the answer to the previous request: ``aba`` (the
     acceleration), ``computeMinverse`` (``mat``, upper triangle) with
     ``nonLinearEffects`` (``vec``), or the nominal model's gravity (``vec``).
     """
-    nv = REF.shape[1] // 2
+    nv = IS[I_NV]
+    ev0, ref0 = IS[I_EV0], IS[I_REF0]
+    REC = BUF[:ev0]
+    EV = BUF[ev0:ev0 + IS[I_EVCAP], :3]
+    REF = BUF[ref0:ref0 + IS[I_NREF], :2 * nv]
+    S = W[R_PARAM + N_PARAM_ROWS:R_PARAM + N_PARAM_ROWS + 8 + 3 * nv, :nv]
+    Z = IS[I_SCRATCH:I_SCRATCH + 10 * nv].reshape((10, nv))
+    held = Z[9]
+    zero = W[R_ZERO, :nv]
     P = W[R_PARAM:]
     Pc = P[:CTRL_ROWS]
     Pf = P[CTRL_ROWS:]
@@ -157,10 +177,6 @@ def advance(W, IS, REF, REC, EV, vec, mat) -> int:
     dt = W[R_SCALARS, S_DT]
     q, v = W[R_Q, :nv], W[R_V, :nv]
     stage = IS[I_STAGE]
-    S = np.zeros((8 + 3 * nv, nv))
-    Z = np.zeros((9, nv), np.int64)
-    held = np.zeros(nv, np.bool_)
-    zero = np.zeros(nv)
     while True:
         if stage == ST_PRE:
             if IS[I_K] >= IS[I_NSTEPS]:
