@@ -2,7 +2,9 @@
 
 Shape convention: ``t`` is ``(N,)``; ``q, v, tau, tau_friction`` are ``(B, N, nv)`` and
 ``stuck`` ``(B, N, nv)`` bool; the shared reference ``q_ref, v_ref`` is ``(N, nv)``.
-A copy that diverged stops there: ``n_samples[b]`` counts its valid samples, the rest
+The arrays may be views of sample-major buffers (not C-contiguous). ``tau`` and
+``tau_friction`` are NaN when the run was asked not to record them. A copy that
+diverged stops there: ``n_samples[b]`` counts its valid samples, the rest
 of its rows are NaN (``stuck`` False), ``success[b]`` is False and ``message[b]`` says
 why. :meth:`BatchTrajectory.copy` returns one copy as a plain
 :class:`~stickslip.trajectory.Trajectory`.

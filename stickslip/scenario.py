@@ -133,7 +133,8 @@ class Scenario:
         return simulate(self.loop, self.q0, self.v0, options, observers)
 
     def run_batch(self, q0: Any = None, v0: Any = None, params: Mapping[str, Any] | None = None,
-                  threads: int = 1, **overrides: Any) -> BatchTrajectory:
+                  threads: int = 1, record_torques: bool = True,
+                  **overrides: Any) -> BatchTrajectory:
         """Simulate B copies at once with the ``timestep`` method (see
         :mod:`stickslip.simulation.batch`).
 
@@ -143,6 +144,8 @@ class Scenario:
                 dotted key, each (B,) (one value per copy, every joint) or (B, nv),
                 e.g. ``{"controller.kp": kp, "friction.a": a}``.
             threads: threads for Pinocchio's ``abaInParallel`` / ``rneaInParallel``.
+            record_torques: also record ``tau`` and ``tau_friction`` (False: the state
+                only, NaN there, and no ``G`` to compute for them).
             **overrides: ``[simulation]`` options (``duration``, ``dt``, ``output_dt``).
 
         Returns:
@@ -177,7 +180,8 @@ class Scenario:
         scenario = self.with_values(changes) if changes else self
         options = scenario.options.with_(method="timestep", **overrides)
         return simulate_batch(scenario.loop, q0b, v0b, options, threads=threads,
-                              params={k: np.asarray(v) for k, v in (params or {}).items()})
+                              params={k: np.asarray(v) for k, v in (params or {}).items()},
+                              record_torques=record_torques)
 
     def with_values(self, changes: Mapping[str, Any]) -> Scenario:
         """A new scenario with dotted keys replaced, e.g. ``{"controller.alpha": 1e4}``."""

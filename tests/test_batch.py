@@ -127,3 +127,13 @@ def test_bad_parameter_value_names_the_key():
         ur5_scenario().run_batch(params={"controller.kp": [1.0, -1.0]})
     with pytest.raises(ParameterError, match="threads"):
         ur5_scenario().run_batch(q0=np.zeros((2, 6)), threads=0)
+
+
+def test_state_only_recording_keeps_the_state(rng):
+    scenario = ur5_scenario(duration=0.1)
+    q0 = rng.uniform(-0.5, 0.5, (3, 6))
+    full = scenario.run_batch(q0=q0)
+    state = scenario.run_batch(q0=q0, record_torques=False)
+    np.testing.assert_array_equal(state.q, full.q)
+    np.testing.assert_array_equal(state.stuck, full.stuck)
+    assert np.isnan(state.tau).all() and not state.stats["record_torques"]

@@ -83,10 +83,11 @@ def test_bars_compare_measured_values_with_targets():
     results = {"quick": True, "wall_time_s": 90.0, "case1": {"wall_s": 0.5},
                "robots": {"ur5": {"methods": {"timestep": {"ratio": 2.5}},
                                   "batch": {"threads1": {"ratio": 2.1},
-                                            "threads1_decimated": {"ratio": 1.6}}}}}
+                                            "threads1_decimated": {"ratio": 1.6},
+                                            "threads1_state": {"ratio": 1.5}}}}}
     table = bars(results)
     met = {k.split(":")[0]: v["met"] for k, v in table.items()}
-    assert list(met.values()) == [True, False, True, True, True]
+    assert list(met.values()) == [True, False, True, True, True, True]
 
 
 def test_cli_bench_needs_an_output_folder(capsys):

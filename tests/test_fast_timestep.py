@@ -185,3 +185,11 @@ def test_summary_says_which_loop_ran():
     fast, general = both(loop, [1.0, 0.65], [0.0, 0.0], duration=0.1, dt=1e-3)
     assert summarize(fast)["loop"] == "fast"
     assert summarize(general)["loop"] == "general" and "loop_note" not in general.stats
+
+
+@pytest.mark.parametrize("key,value", [("loop", "turbo"), ("friction_solver", "lemke")])
+def test_unknown_loop_or_solver_lists_the_choices(key, value):
+    from stickslip import UnknownNameError
+
+    with pytest.raises(UnknownNameError, match="valid:"):
+        SimulationOptions(method="timestep", **{key: value})

@@ -74,9 +74,9 @@ def markdown(results: dict[str, Any], title: bool = True, figure: bool = True) -
     lines += ["", "## Batch runs, per robot-step (multiples of `abaInParallel` per robot, "
               "same thread count)", "",
               "| robot | B | abaInParallel [µs/robot] | run_batch 1 thread | rec. every 10 | "
-              "run_batch 2 threads | speed-up 1→2 threads | box solves per robot-step | "
-              "mujoco.rollout 1 thread | rollout 2 threads |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+              "state only | run_batch 2 threads | speed-up 1→2 threads | box solves per "
+              "robot-step | mujoco.rollout 1 thread | rollout 2 threads |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, r in results["robots"].items():
         b = r["batch"]
         ro = r.get("mujoco_rollout", {})
@@ -85,6 +85,7 @@ def markdown(results: dict[str, Any], title: bool = True, figure: bool = True) -
         lines.append(
             f"| {name} | {b['B']} | {_us(one['reference_s'])} | {_x(one['ratio'])} | "
             f"{_x(b.get('threads1_decimated', {}).get('ratio'))} | "
+            f"{_x(b.get('threads1_state', {}).get('ratio'))} | "
             f"{_x(two['ratio'] if two else None)} | {gain} | "
             f"{one['solves_per_robot_step']:.2f} | "
             f"{_x(ro.get('threads1', {}).get('ratio'))} | "

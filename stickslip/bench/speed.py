@@ -134,16 +134,16 @@ def batch_costs(robot: Robot, B: int, steps: int, repeats: int,
     out: dict[str, Any] = {"B": B, "steps": steps}
     for th in threads:
         ref = ParallelAbaReference(robot, B, th)
-        variants = (("", None), ("_decimated", 10 * cases.DT)) if decimated and th == 1 \
-            else (("", None),)
-        for label, output_dt in variants:
+        variants = (("", None, True), ("_decimated", 10 * cases.DT, True),
+                    ("_state", None, False)) if decimated and th == 1 else (("", None, True),)
+        for label, output_dt, torques in variants:
             opts = SimulationOptions(duration=steps * cases.DT, method="timestep",
                                      dt=cases.DT, output_dt=output_dt)
             info: dict[str, Any] = {}
 
-            def target(opts=opts, th=th, info=info) -> float:
-                elapsed, traj = timed(lambda: simulate_batch(loop, q0, v0, opts, threads=th),
-                                      th)
+            def target(opts=opts, th=th, info=info, torques=torques) -> float:
+                elapsed, traj = timed(lambda: simulate_batch(loop, q0, v0, opts, threads=th,
+                                                             record_torques=torques), th)
                 info["solves_per_robot_step"] = float(np.mean(traj.stats["friction_solves"])
                                                       / steps)
                 return elapsed / (B * steps)

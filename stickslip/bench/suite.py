@@ -142,6 +142,8 @@ def bars(results: dict[str, Any]) -> dict[str, Any]:
             ur5["batch"]["threads1"]["ratio"], BARS["batch_ur5"]),
         "the same, recording every 10th step": (
             ur5["batch"]["threads1_decimated"]["ratio"], BARS["batch_ur5"]),
+        "the same, recording the state only (as mujoco.rollout does)": (
+            ur5["batch"]["threads1_state"]["ratio"], BARS["batch_ur5"]),
         "Case 1 with the event method: wall time [s]": (
             results["case1"]["wall_s"], BARS["case1_wall_s"]),
     }

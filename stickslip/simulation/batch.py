@@ -38,7 +38,7 @@ from .options import SimulationOptions
 
 def simulate_batch(loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
                    options: SimulationOptions, threads: int = 1,
-                   params: dict | None = None) -> BatchTrajectory:
+                   params: dict | None = None, record_torques: bool = True) -> BatchTrajectory:
     """Simulate B copies of ``loop`` with the ``timestep`` method.
 
     Args:
@@ -47,6 +47,9 @@ def simulate_batch(loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
         options: simulation options (``method`` must be ``"timestep"``, exact solve).
         threads: threads for Pinocchio's parallel algorithms.
         params: the per-copy parameters, kept in the result for reference.
+        record_torques: record ``tau`` and ``tau_friction``; without them (NaN in the
+            result) the run skips computing ``G`` for the recorded torques and records
+            the state only, as ``mujoco.rollout`` does.
 
     Returns:
         A :class:`~stickslip.batch_trajectory.BatchTrajectory`.
@@ -63,17 +66,26 @@ def simulate_batch(loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
         raise ParameterError(f"batch: 'threads' must be a positive integer, got {threads!r}")
     start = time.perf_counter()
     batch = _BatchRun(loop, np.asarray(q0, float), np.asarray(v0, float), options,
-                      int(threads))
+                      int(threads), bool(record_torques))
     traj = batch.run()
     traj.params = dict(params or {})
     traj.stats["wall_time_s"] = time.perf_counter() - start
     return traj
 
 
+def _any_rows(mask: np.ndarray) -> np.ndarray:
+    """``mask.any(axis=1)`` for a (B, nv) mask, column by column (numpy reduces a short
+    last axis slowly)."""
+    out = mask[:, 0].copy()
+    for j in range(1, mask.shape[1]):
+        out |= mask[:, j]
+    return out
+
+
 class _BatchRun:
     def __init__(self, loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
-                 opts: SimulationOptions, threads: int) -> None:
-        self.loop, self.opts = loop, opts
+                 opts: SimulationOptions, threads: int, record_torques: bool = True) -> None:
+        self.loop, self.opts, self.record_torques = loop, opts, record_torques
         self.B, self.nv = q0.shape
         self.q, self.v = q0.copy(), v0.copy()
         self.pools = Pools(threads)
@@ -121,9 +133,9 @@ class _BatchRun:
         dt, every = opts.dt, opts.record_every
         n_steps = max(1, round(opts.duration / dt))
         n_rec = 1 + n_steps // every + (1 if n_steps % every else 0)
-        shape = (B, n_rec, nv)
-        Q, V, TAU, F = (np.full(shape, np.nan) for _ in range(4))
-        QSTEP = np.full(shape, np.nan)
+        shape = (n_rec, B, nv)  # sample-major while stepping (contiguous writes)
+        Q, V, TAU, F, QSTEP = (np.full(shape, np.nan) for _ in range(5))
+        torques = self.record_torques
         STUCK = np.zeros(shape, bool)
         t_rec, q_ref, v_ref = np.zeros(n_rec), np.zeros((n_rec, nv)), np.zeros((n_rec, nv))
         n_samples = np.zeros(B, np.int64)
@@ -152,11 +164,11 @@ class _BatchRun:
             v_next, f = v_free, f_slip.copy()
             held = np.zeros((B, nv), bool)
             if loop.set_valued:
-                need = np.flatnonzero(np.any(~moving | (v_free * sgn <= 0.0), axis=1) & alive)
+                need = np.flatnonzero(_any_rows(~moving | (v_free * sgn <= 0.0)) & alive)
                 if need.size:
                     v_next = v_free.copy()
                     bound = np.broadcast_to(loop.friction.tau_max(q), (B, nv))
-                    rest = need[~moving[need].any(axis=1)]
+                    rest = need[~_any_rows(moving[need])]
                     if rest.size:
                         hold, fits = self._hold_rest(rest, tau, bound)
                         ok = rest[fits]
@@ -167,16 +179,21 @@ class _BatchRun:
                         self._box(need, v_free, f_slip, slip, bound, v_next, f, held, alive,
                                   messages, held if held_prev is None else held_prev)
             if k == 0:
-                Q[:, 0], V[:, 0], TAU[:, 0], F[:, 0] = q, v, tau, f
-                QSTEP[:, 0], STUCK[:, 0] = q, held & (v == 0)
+                Q[0], V[0], STUCK[0] = q, v, held & (v == 0)
+                if torques:
+                    TAU[0], F[0], QSTEP[0] = tau, f, q
                 t_rec[0], q_ref[0], v_ref[0] = t, ref.q, ref.v
                 n_samples[:] = 1
                 row = 1
             else:
                 self._events(events, t, held_prev, held, v, v_next, alive)
             held_prev = held
-            bad = alive & ~(np.all(np.isfinite(v_next), axis=1)
-                            & (np.max(np.abs(v_next), axis=1) <= opts.max_velocity))
+            speed = np.abs(v_next)
+            if speed.max() <= opts.max_velocity:  # False if any is NaN
+                bad = np.zeros(B, bool)
+            else:
+                bad = alive & ~(np.all(np.isfinite(v_next), axis=1)
+                                & (np.max(speed, axis=1) <= opts.max_velocity))
             for b in np.flatnonzero(bad):
                 vmax = float(np.max(np.abs(v_next[b])))
                 messages[b] = (f"diverged at t = {t + dt:.6g} s: joint velocity {vmax:.3g} "
@@ -192,17 +209,26 @@ class _BatchRun:
             self.q, self.v = q, v
             if (k + 1) % every == 0 or k + 1 == n_steps:
                 ref_next = loop.reference.sample(t + dt)
+                if everyone:
+                    Q[row], V[row], STUCK[row] = q, v, held
+                    if torques:
+                        TAU[row], F[row], QSTEP[row] = tau, f, q_step
+                else:
+                    live = alive
+                    Q[row, live], V[row, live], STUCK[row, live] = q[live], v[live], held[live]
+                    if torques:
+                        TAU[row, live], F[row, live] = tau[live], f[live]
+                        QSTEP[row, live] = q_step[live]
                 live = slice(None) if everyone else alive
-                Q[live, row], V[live, row], TAU[live, row] = q[live], v[live], tau[live]
-                F[live, row], STUCK[live, row] = f[live], held[live]
-                QSTEP[live, row] = q_step[live]
                 t_rec[row], q_ref[row], v_ref[row] = t + dt, ref_next.q, ref_next.v
                 n_samples[live] += 1
                 row += 1
             if not alive.any():
                 break
-        if self.cancel:
+        if self.cancel and torques:
             self._add_gravity(TAU, QSTEP)
+        # (B, N, nv) views of the sample-major buffers (no copy)
+        Q, V, TAU, F, STUCK = (X.transpose(1, 0, 2) for X in (Q, V, TAU, F, STUCK))
         ev = [np.concatenate(parts) if parts else np.zeros(0)
               for parts in zip(*events, strict=True)] if events else [np.zeros(0)] * 4
         order = np.argsort(ev[1], kind="stable")
@@ -212,7 +238,7 @@ class _BatchRun:
             event_joint=ev[2][order].astype(int), event_kind=ev[3][order].astype(int),
             joint_names=loop.robot.joint_names,
             stats={"steps": n_steps, "friction_solves": solves.tolist(), "loop": "batch",
-                   "threads": self.pools.threads, "batch": B})
+                   "threads": self.pools.threads, "batch": B, "record_torques": torques})
 
     def _events(self, events, t, held_prev, held, v, v_next, alive) -> None:
         changed = (held != held_prev) & alive[:, None]
