@@ -25,6 +25,8 @@ def markdown(results: dict[str, Any], title: bool = True, figure: bool = True) -
         f"# stickslip benchmark{' (quick)' if results['quick'] else ''}",
         "",
     ] if title else []
+    load = (m.get("load_average_at_start") or [0.0])[0]
+    busy = load > 0.5 * (m.get("cores") or 1)
     lines += [
         f"Machine: {m['cpu']}, {m['cores']} cores, {m['platform']}; Python {m['python']}, "
         f"Pinocchio {m['pinocchio']}, numpy {m['numpy']}, numba {m['numba']}, "
@@ -42,6 +44,15 @@ def markdown(results: dict[str, Any], title: bool = True, figure: bool = True) -
         f"{results['settings']['friction']['b']:g}, tau_max = "
         f"{results['settings']['friction']['tau_max']:g}), dt = 1 ms, from rest.",
         "",
+    ]
+    if busy:
+        lines += [
+            f"**The machine was busy** (load average {load:.1f} on {m.get('cores')} cores at "
+            "the start): one-thread ratios in CPU time hold up, but the two-thread columns "
+            "(wall time) are not meaningful in this run.",
+            "",
+        ]
+    lines += [
         "## Bars",
         "",
         "| bar | measured | target | met |",
