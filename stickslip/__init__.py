@@ -10,6 +10,7 @@ experiment from a TOML file.
 __version__ = "0.1.0"
 
 from . import metrics
+from .batch_trajectory import BatchTrajectory
 from .breakaway import Breakaway, measure_breakaway
 from .controllers import CONTROLLERS, CaiSongRegulator, CaiSongTracking, Controller, make_controller
 from .exceptions import (
@@ -40,13 +41,13 @@ from .summary import summarize
 from .trajectory import Event, Trajectory
 
 __all__ = [
-    "Breakaway", "CONTROLLERS", "CaiSongRegulator", "CaiSongTracking", "ClosedLoop",
-    "Controller", "DivergenceError", "Event", "FRICTION_MODELS", "Friction", "GravityEstimate",
-    "GravityRegressor", "OptionalDependencyError", "OutputError", "ParameterError", "Quintic",
-    "REFERENCES", "RefSample", "Reference", "Robot", "RunNotFoundError", "RunRecord",
-    "SamplingWarning", "Scenario", "ScenarioError", "SetPoint", "SimulationError",
-    "SimulationOptions", "Sinusoid", "StickslipError", "StickslipWarning", "Terms",
-    "Trajectory", "URDFError", "URDFNotFoundError", "UnknownNameError", "ViewerError",
+    "BatchTrajectory", "Breakaway", "CONTROLLERS", "CaiSongRegulator", "CaiSongTracking",
+    "ClosedLoop", "Controller", "DivergenceError", "Event", "FRICTION_MODELS", "Friction",
+    "GravityEstimate", "GravityRegressor", "OptionalDependencyError", "OutputError",
+    "ParameterError", "Quintic", "REFERENCES", "RefSample", "Reference", "Robot",
+    "RunNotFoundError", "RunRecord", "SamplingWarning", "Scenario", "ScenarioError", "SetPoint",
+    "SimulationError", "SimulationOptions", "Sinusoid", "StickslipError", "StickslipWarning",
+    "Terms", "Trajectory", "URDFError", "URDFNotFoundError", "UnknownNameError", "ViewerError",
     "__version__", "estimate_gravity", "make_controller", "make_friction", "measure_breakaway",
     "metrics", "read_run", "run_to_dir", "simulate", "summarize",
 ]

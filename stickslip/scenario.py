@@ -21,7 +21,7 @@ import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -33,6 +33,9 @@ from .reference import REFERENCES, Reference
 from .robot import Robot
 from .simulation import ClosedLoop, SimulationOptions, simulate
 from .trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from .batch_trajectory import BatchTrajectory
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -95,8 +98,12 @@ class Scenario:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], base_dir: str | os.PathLike | None = None,
-                  source: Path | None = None) -> Scenario:
-        """Validate and build a scenario from its tables (``base_dir`` anchors relative paths)."""
+                  source: Path | None = None, *, batched: bool = False) -> Scenario:
+        """Validate and build a scenario from its tables (``base_dir`` anchors relative paths).
+
+        ``batched`` admits per-copy parameters of shape ``(B, nv)`` (for :meth:`run_batch`);
+        a scenario file describes one arm and may not have them.
+        """
         where = str(source) if source is not None else "scenario"
         if not isinstance(data, Mapping):
             raise ScenarioError(f"{where}: a scenario is a table of tables ([robot], "
@@ -108,9 +115,10 @@ class Scenario:
         try:
             robot = _build_robot(data.get("robot", {}), base, where)
             section = "friction"
-            friction = _build_friction(data.get("friction", {}), robot)
+            friction = _build_friction(data.get("friction", {}), robot, batched)
             section = "controller"
-            controller = _build_controller(data.get("controller", {}), robot, base, friction)
+            controller = _build_controller(data.get("controller", {}), robot, base, friction,
+                                           batched)
             section = "reference"
             reference = _build_reference(data.get("reference", {}), robot)
             section = "initial"
@@ -135,11 +143,63 @@ class Scenario:
         options = self.options.with_(**overrides) if overrides else self.options
         return simulate(self.loop, self.q0, self.v0, options, observers)
 
-    def with_values(self, changes: Mapping[str, Any]) -> Scenario:
+    def run_batch(self, q0: Any = None, v0: Any = None, params: Mapping[str, Any] | None = None,
+                  threads: int = 1, record_torques: bool = True,
+                  **overrides: Any) -> BatchTrajectory:
+        """Simulate B copies at once with the ``timestep`` method (see
+        :mod:`stickslip.simulation.batch`).
+
+        Args:
+            q0, v0: initial states, (B, nv), or (nv,) / None (the scenario's) for all.
+            params: per-copy values of ``[friction]`` / ``[controller]`` parameters by
+                dotted key, each (B,) (one value per copy, every joint) or (B, nv),
+                e.g. ``{"controller.kp": kp, "friction.a": a}``.
+            threads: threads for Pinocchio's ``abaInParallel`` / ``rneaInParallel``.
+            record_torques: also record ``tau`` and ``tau_friction`` (False: the state
+                only, NaN there, and no ``G`` to compute for them).
+            **overrides: ``[simulation]`` options (``duration``, ``dt``, ``output_dt``).
+
+        Returns:
+            A :class:`~stickslip.batch_trajectory.BatchTrajectory` (leading batch axis).
+            The run uses ``method = "timestep"`` whatever the scenario's method.
+        """
+        from .simulation.batch import simulate_batch
+
+        nv, names = self.robot.nv, self.robot.joint_names
+        changes = _batch_params(params or {}, nv)
+        sizes = {len(v) for v in changes.values()}
+        states = {}
+        for key, value, default in (("q0", q0, self.q0), ("v0", v0, self.v0)):
+            arr = np.array(default if value is None else value, dtype=float)
+            if arr.ndim == 2:
+                sizes.add(arr.shape[0])
+            elif arr.ndim != 1:
+                raise ScenarioError(f"run_batch: '{key}' must be (B, nv) or (nv,), got shape "
+                                    f"{arr.shape}")
+            if arr.shape[-1] != nv or not np.all(np.isfinite(arr)):
+                raise ScenarioError(f"run_batch: '{key}' needs {nv} finite values per copy "
+                                    f"({', '.join(names)}), got shape {arr.shape}")
+            states[key] = arr
+        if len(sizes) != 1:
+            raise ScenarioError("run_batch: the batch size is " + (
+                "not given: pass q0 or v0 of shape (B, nv), or params arrays" if not sizes
+                else f"ambiguous: q0, v0 and params have lengths {sorted(sizes)}"))
+        B = sizes.pop()
+        if B < 1:
+            raise ScenarioError("run_batch: the batch is empty")
+        q0b, v0b = (np.broadcast_to(states[k], (B, nv)).copy() for k in ("q0", "v0"))
+        scenario = self.with_values(changes, batched=True) if changes else self
+        options = scenario.options.with_(method="timestep", **overrides)
+        return simulate_batch(scenario.loop, q0b, v0b, options, threads=threads,
+                              params={k: np.asarray(v) for k, v in (params or {}).items()},
+                              record_torques=record_torques)
+
+    def with_values(self, changes: Mapping[str, Any], *, batched: bool = False) -> Scenario:
         """A new scenario with dotted keys replaced, e.g. ``{"controller.alpha": 1e4}``.
 
         A value of ``None`` removes the key (TOML has no null), e.g. to drop a
-        parameter the new ``controller.type`` does not take.
+        parameter the new ``controller.type`` does not take. ``batched`` admits per-copy
+        ``(B, nv)`` values (see :meth:`from_dict`).
         """
         data = copy.deepcopy(self.data)
         for dotted, value in changes.items():
@@ -153,11 +213,35 @@ class Scenario:
             else:
                 data.setdefault(table, {})[key] = value
         base = self.source.resolve().parent if self.source else None
-        return Scenario.from_dict(data, base_dir=base, source=self.source)
+        return Scenario.from_dict(data, base_dir=base, source=self.source, batched=batched)
 
     def to_toml(self) -> str:
         """The scenario as TOML: the original file's text if unchanged, else its tables."""
         return self.text if self.text is not None else dumps_toml(self.data)
+
+
+def _batch_params(params: Mapping[str, Any], nv: int) -> dict[str, np.ndarray]:
+    """Per-copy parameter arrays as (B, 1) or (B, nv), keyed for :meth:`Scenario.with_values`."""
+    out = {}
+    for dotted, value in params.items():
+        table, _, key = str(dotted).partition(".")
+        if table not in ("friction", "controller") or not key:
+            raise ScenarioError(f"run_batch: params key '{dotted}': per-copy values are "
+                                "possible for [friction] and [controller] parameters "
+                                "(e.g. 'controller.kp')")
+        if key in ("model", "type") + CONTROLLER_MODEL_KEYS:
+            raise ScenarioError(f"run_batch: params key '{dotted}' cannot vary per copy")
+        try:
+            arr = np.array(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ScenarioError(f"run_batch: params '{dotted}' must be numbers") from None
+        if arr.ndim == 1:
+            arr = arr[:, None]
+        if arr.ndim != 2 or arr.shape[1] not in (1, nv):
+            raise ScenarioError(f"run_batch: params '{dotted}' must be (B,) or (B, {nv}), "
+                                f"got shape {np.shape(value)}")
+        out[dotted] = arr
+    return out
 
 
 # ---------------------------------------------------------------- builders
@@ -189,7 +273,7 @@ def _build_robot(table: dict, base: Path, where: str) -> Robot:
     return Robot.load(spec, gravity=table.get("gravity"), base_dir=base)
 
 
-def _build_friction(table: dict, robot: Robot) -> Friction:
+def _build_friction(table: dict, robot: Robot, batched: bool = False) -> Friction:
     params = dict(table)
     model = params.pop("model", "none")
     if not isinstance(model, str):
@@ -199,11 +283,13 @@ def _build_friction(table: dict, robot: Robot) -> Friction:
     _check_keys(f"key in [friction] of model '{model}':", params,
                 FRICTION_MODELS[model].params, ("model",))
     friction = make_friction(model, robot, **params)
-    _check_not_batched(f"friction '{model}'", friction.values)
+    if not batched:
+        _check_not_batched(f"friction '{model}'", friction.values)
     return friction
 
 
-def _build_controller(table: dict, robot: Robot, base: Path, friction: Friction) -> Controller:
+def _build_controller(table: dict, robot: Robot, base: Path, friction: Friction,
+                      batched: bool = False) -> Controller:
     params = dict(table)
     kind = params.pop("type", "pd_gravity")
     if not isinstance(kind, str):
@@ -219,7 +305,8 @@ def _build_controller(table: dict, robot: Robot, base: Path, friction: Friction)
             p.name == "friction" for p in CONTROLLERS[kind].params):
         params["friction"] = friction  # the controller believes the plant's own model
     controller = make_controller(kind, **params)
-    _check_not_batched(f"controller '{kind}'", controller.values)
+    if not batched:
+        _check_not_batched(f"controller '{kind}'", controller.values)
     controller.bind(robot, model=nominal_model(robot, model_keys, base))
     _set_gravity(controller, gravity, estimation, robot, friction)
     return controller

@@ -61,10 +61,10 @@ class ClosedLoop:
         ref = self.reference.sample(t)
         tau = np.asarray(self.controller.compute(t, q, v, ref, terms, xc if self.nc else None),
                          dtype=float)
-        if tau.shape != (self.nv,):
+        if tau.shape != np.shape(v):  # (nv,), or (B, nv) in a batch run
             raise SimulationError(
                 f"controller '{self.controller.name}' returned torques of shape {tau.shape}, "
-                f"expected ({self.nv},) (batched parameters need one simulation per copy)")
+                f"expected {np.shape(v)} (batched parameters need a batch run: run_batch)")
         return tau, ref
 
     def controller_rate(self, t: float, q: np.ndarray, v: np.ndarray, ref: RefSample,

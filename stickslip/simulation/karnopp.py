@@ -87,7 +87,7 @@ class KarnoppSimulator:
                 raise DivergenceError(
                     f"diverged at t = {t + dt:.6g} s: joint velocity "
                     f"{np.max(np.abs(v_next)):.3g} exceeds max_velocity = "
-                    f"{opts.max_velocity:g} or is not finite", t + dt)
+                    f"{opts.max_velocity:g} or the state is not finite", t + dt)
             x = x_next
             self.stats["steps"] += 1
         return True, ""
