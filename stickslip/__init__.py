@@ -10,6 +10,7 @@ experiment from a TOML file.
 __version__ = "0.1.0"
 
 from . import metrics
+from .batch_trajectory import BatchTrajectory
 from .breakaway import Breakaway, measure_breakaway
 from .controllers import CONTROLLERS, CaiSongRegulator, CaiSongTracking, Controller, make_controller
 from .exceptions import (
@@ -40,7 +41,8 @@ from .summary import summarize
 from .trajectory import Event, Trajectory
 
 __all__ = [
-    "Breakaway", "CONTROLLERS", "CaiSongRegulator", "CaiSongTracking", "ClosedLoop",
+    "BatchTrajectory", "Breakaway", "CONTROLLERS", "CaiSongRegulator", "CaiSongTracking",
+    "ClosedLoop",
     "Controller", "DivergenceError", "Event", "FRICTION_MODELS", "Friction", "GravityEstimate",
     "GravityRegressor", "OptionalDependencyError", "OutputError", "ParameterError", "Quintic",
     "REFERENCES", "RefSample", "Reference", "Robot", "RunNotFoundError", "RunRecord",

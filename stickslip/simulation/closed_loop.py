@@ -61,7 +61,7 @@ class ClosedLoop:
         ref = self.reference.sample(t)
         tau = np.asarray(self.controller.compute(t, q, v, ref, terms, xc if self.nc else None),
                          dtype=float)
-        if tau.shape != (self.nv,):
+        if tau.shape != np.shape(q):  # (nv,), or (B, nv) for a batch (simulation.batch)
             raise SimulationError(
                 f"controller '{self.controller.name}' returned torques of shape {tau.shape}, "
                 f"expected ({self.nv},) (batched parameters need one simulation per copy)")

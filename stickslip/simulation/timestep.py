@@ -12,6 +12,8 @@ controller is sampled at ``dt``, as on a digital controller):
    every joint the box can hold ends the step with ``v = 0`` exactly; those that
    break away slide on with their slip friction (their box shrinks to the slip level
    and the whole box is solved again).
+   ``friction_solver = "pgs"`` or ``"admm"`` solves the box with Pinocchio's
+   iterative constraint solvers instead (:mod:`.pin_friction`).
 4. ``q_{k+1} = q_k + dt v_{k+1}`` (semi-implicit Euler).
 
 LuGre's bristle state is advanced implicitly with the velocity (its stiff damping
@@ -35,6 +37,13 @@ class TimestepSimulator:
     def __init__(self, loop: ClosedLoop, options: SimulationOptions, recorder: Recorder) -> None:
         self.loop, self.opts, self.rec = loop, options, recorder
         self.stats = {"steps": 0, "friction_solves": 0, "events": 0}
+        self.box_solver = None
+        if options.friction_solver != "exact":
+            from .pin_friction import PinocchioBoxSolver
+
+            self.box_solver = PinocchioBoxSolver(loop.robot.model, options.friction_solver,
+                                                 options.dt, options.solver_tol,
+                                                 options.solver_max_iter)
 
     def friction_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                       terms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -80,9 +89,13 @@ class TimestepSimulator:
         c = v_free - dt * Minv[:, active] @ f[active]  # without the boxed joints' friction
         level = np.minimum(slip[active], bound[active])
         limit = bound[active].astype(float)
-        W = dt * Minv[np.ix_(active, active)]
+        Minv_AA = Minv[np.ix_(active, active)]
+        W = dt * Minv_AA
         while True:
-            fa, _, held_a = solve_box_lcp(W, c[active], limit)
+            if self.box_solver is None:
+                fa, _, held_a = solve_box_lcp(W, c[active], limit)
+            else:
+                fa, _, held_a = self.box_solver.solve(Minv_AA, c[active], limit, active)
             broke = ~held_a & (limit > level)
             if not broke.any():
                 break
