@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stickslip import BatchTrajectory, Scenario, ScenarioError, simulate
+from stickslip import BatchTrajectory, Scenario, ScenarioError, simulate, summarize
 from stickslip.exceptions import ParameterError
 
 
@@ -95,6 +95,9 @@ def test_diverging_copy_stops_alone():
     single = simulate(scenario.with_values({"controller.kp": 1e6}).loop, [0.1], [0.0],
                       scenario.options)
     assert_copy_matches_single(batch, 1, single)
+    assert batch.stats["failed_at"][0] is None
+    assert batch.stats["failed_at"][1] == pytest.approx(single.stats["failed_at"])
+    assert summarize(batch.copy(1))["failed_at"] == pytest.approx(single.stats["failed_at"])
 
 
 def test_save_and_load_round_trip(tmp_path, rng):

@@ -126,11 +126,16 @@ def test_nominal_model_gravity_and_decimated_recording_match():
 
 
 @needs_numba
-def test_divergence_is_reported_like_the_general_loop():
-    loop = loop_of("slider_1dof", {"model": "none"}, "pd", dict(kp=1e6, kv=0.0))
-    fast, general = both(loop, [0.1], [0.0], duration=1.0, dt=1e-2, max_velocity=1e3)
+@pytest.mark.parametrize("kp,output_dt", [(1e6, None), (5e4, 0.05)])
+def test_divergence_is_reported_like_the_general_loop(kp, output_dt):
+    loop = loop_of("slider_1dof", {"model": "none"}, "pd", dict(kp=kp, kv=0.0))
+    fast, general = both(loop, [0.1], [0.0], duration=1.0, dt=1e-2, max_velocity=1e3,
+                         output_dt=output_dt)
     assert not fast.success and "diverged at t =" in fast.message
     assert_same(fast, general)
+    # both keep the last finite state, on the output grid or not, and say when it failed
+    assert fast.stats["failed_at"] == pytest.approx(general.stats["failed_at"])
+    assert fast.t[-1] == pytest.approx(fast.stats["failed_at"] - 1e-2)
 
 
 def test_unsupported_combinations_fall_back_and_say_why():

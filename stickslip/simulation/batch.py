@@ -129,6 +129,7 @@ class _BatchRun:
         n_samples = np.zeros(B, np.int64)
         alive = np.ones(B, bool)
         messages = [""] * B
+        failed_at = np.full(B, np.nan)  # [s] when each copy stopped
         solves = np.zeros(B, np.int64)
         events: list[tuple[np.ndarray, ...]] = []
         acc = np.empty((B, nv))
@@ -182,6 +183,8 @@ class _BatchRun:
                 messages[b] = (f"diverged at t = {t + dt:.6g} s: joint velocity {vmax:.3g} "
                                f"exceeds max_velocity = {opts.max_velocity:g} or the state is not finite")
             alive &= ~bad
+            failed_at[bad] = t + dt
+            failed_at[~alive & np.isnan(failed_at)] = t  # box solve failures
             everyone = bool(alive.all())
             q_step = q
             if everyone:
@@ -212,7 +215,8 @@ class _BatchRun:
             event_joint=ev[2][order].astype(int), event_kind=ev[3][order].astype(int),
             joint_names=loop.robot.joint_names,
             stats={"steps": n_steps, "friction_solves": solves.tolist(), "loop": "batch",
-                   "threads": self.pools.threads, "batch": B})
+                   "threads": self.pools.threads, "batch": B,
+                   "failed_at": [None if np.isnan(x) else float(x) for x in failed_at]})
 
     def _events(self, events, t, held_prev, held, v, v_next, alive) -> None:
         changed = (held != held_prev) & alive[:, None]

@@ -42,6 +42,9 @@ from .recorder import Recorder
 EVENT_CAPACITY = 4096
 
 
+MAX_BUFFER_BYTES = 2**30  # [bytes] a longer run takes the general loop, which grows its lists
+
+
 def unsupported_reason(loop: ClosedLoop, options: SimulationOptions,
                        observers: tuple = ()) -> str | None:
     """Why the fast loop cannot run this closed loop (None if it can)."""
@@ -61,6 +64,11 @@ def unsupported_reason(loop: ClosedLoop, options: SimulationOptions,
         return "the controller has internal state"
     if isinstance(ctrl, GRAVITY_CONTROLLERS) and ctrl.gravity_model is not None:
         return "the controller compensates gravity with a separate gravity_model"
+    n_steps = max(1, round(options.duration / options.dt))
+    size = (n_steps // options.record_every + n_steps) * (1 + 8 * nv) * 8
+    if size > MAX_BUFFER_BYTES:  # samples and reference grid are preallocated up front
+        return (f"its {n_steps} steps need {size / 2**30:.1f} GiB of preallocated buffers "
+                f"(more than {MAX_BUFFER_BYTES / 2**30:g} GiB)")
     return None
 
 

@@ -136,6 +136,8 @@ def _finish(W, IS, REF, REC, EV, nv) -> int:
         vmax = max(vmax, abs(x))
     if not finite or not vmax <= W[R_SCALARS, S_MAX_VELOCITY]:
         W[R_SCALARS, S_VMAX] = vmax if finite else np.nan
+        if k > 0 and k % IS[I_EVERY] != 0:  # keep the pending row: the last finite state
+            IS[I_ROW] += 1
         return REQ_DIVERGED
     for i in range(nv):
         W[R_QSTEP, i] = W[R_Q, i]
@@ -144,10 +146,11 @@ def _finish(W, IS, REF, REC, EV, nv) -> int:
     k += 1
     IS[I_K] = k
     IS[I_STEPS] += 1
+    _ref(W, REF, k, nv)
+    _record(W, IS, REC, IS[I_ROW], t + dt, nv)
     if k % IS[I_EVERY] == 0 or k == IS[I_NSTEPS]:
-        _ref(W, REF, k, nv)
-        _record(W, IS, REC, IS[I_ROW], t + dt, nv)
         IS[I_ROW] += 1
+    # else the row stays pending (overwritten by the next step), kept only on divergence
     if IS[I_NEV] > EV.shape[0] - 2 * nv - 2:
         return REQ_FLUSH
     return -1
