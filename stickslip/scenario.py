@@ -25,8 +25,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-import numpy as np
-
 from .controllers import CONTROLLERS, Controller, make_controller
 from .exceptions import ParameterError, ScenarioError, StickslipError, UnknownNameError
 from .friction import FRICTION_MODELS, Friction, make_friction

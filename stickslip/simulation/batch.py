@@ -181,7 +181,8 @@ class _BatchRun:
             for b in np.flatnonzero(bad):
                 vmax = float(np.max(np.abs(v_next[b])))
                 messages[b] = (f"diverged at t = {t + dt:.6g} s: joint velocity {vmax:.3g} "
-                               f"exceeds max_velocity = {opts.max_velocity:g} or the state is not finite")
+                               f"exceeds max_velocity = {opts.max_velocity:g} or the state "
+                               "is not finite")
             alive &= ~bad
             failed_at[bad] = t + dt
             failed_at[~alive & np.isnan(failed_at)] = t  # box solve failures
