@@ -24,6 +24,7 @@ from .exceptions import (
     SimulationError,
     StickslipError,
     StickslipWarning,
+    SweepError,
     UnknownNameError,
     URDFError,
     URDFNotFoundError,
@@ -38,17 +39,18 @@ from .runner import run_to_dir
 from .scenario import Scenario
 from .simulation import ClosedLoop, SimulationOptions, simulate
 from .summary import summarize
+from .sweeps import SweepResult, sweep
 from .trajectory import Event, Trajectory
 
 __all__ = [
     "BatchTrajectory", "Breakaway", "CONTROLLERS", "CaiSongRegulator", "CaiSongTracking",
-    "ClosedLoop",
-    "Controller", "DivergenceError", "Event", "FRICTION_MODELS", "Friction", "GravityEstimate",
-    "GravityRegressor", "OptionalDependencyError", "OutputError", "ParameterError", "Quintic",
-    "REFERENCES", "RefSample", "Reference", "Robot", "RunNotFoundError", "RunRecord",
-    "SamplingWarning", "Scenario", "ScenarioError", "SetPoint", "SimulationError",
-    "SimulationOptions", "Sinusoid", "StickslipError", "StickslipWarning", "Terms",
-    "Trajectory", "URDFError", "URDFNotFoundError", "UnknownNameError", "ViewerError",
-    "__version__", "estimate_gravity", "make_controller", "make_friction", "measure_breakaway",
-    "metrics", "read_run", "run_to_dir", "simulate", "summarize",
+    "ClosedLoop", "Controller", "DivergenceError", "Event", "FRICTION_MODELS", "Friction",
+    "GravityEstimate", "GravityRegressor", "OptionalDependencyError", "OutputError",
+    "ParameterError", "Quintic", "REFERENCES", "RefSample", "Reference", "Robot",
+    "RunNotFoundError", "RunRecord", "SamplingWarning", "Scenario", "ScenarioError", "SetPoint",
+    "SimulationError", "SimulationOptions", "Sinusoid", "StickslipError", "StickslipWarning",
+    "SweepError", "SweepResult", "Terms", "Trajectory", "URDFError", "URDFNotFoundError",
+    "UnknownNameError", "ViewerError", "__version__", "estimate_gravity", "make_controller",
+    "make_friction", "measure_breakaway", "metrics", "read_run", "run_to_dir", "simulate",
+    "summarize", "sweep",
 ]

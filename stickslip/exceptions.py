@@ -48,6 +48,11 @@ class RunNotFoundError(StickslipError, FileNotFoundError):
     """A run folder (``stickslip run --out DIR``) is missing or incomplete."""
 
 
+class SweepError(StickslipError, ValueError):
+    """A sweep's grid or one of its points is invalid, or its output folder belongs to
+    another sweep."""
+
+
 class SimulationError(StickslipError, RuntimeError):
     """The simulation could not proceed (for example an inconsistent stick/slip mode)."""
 

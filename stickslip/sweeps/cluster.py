@@ -1,0 +1,84 @@
+"""The ``dask`` engine: one point per task on a Dask distributed cluster (optional extra).
+
+``scheduler`` is a running scheduler's address (``tcp://host:8786``); without one, a
+``distributed.LocalCluster`` is started on 127.0.0.1 for the sweep (``workers``
+single-threaded workers, in processes unless ``processes=False``; its HTTP server on a
+free loopback port) and closed after it. Workers need stickslip importable (installed, or on their
+``PYTHONPATH``) and the scenario's files at the same paths; robots loaded by name need
+nothing else. Each task runs :func:`~.point.run_point` and sends its record back; a
+task lost with its worker is recorded as failed. Ctrl-C cancels what is queued.
+"""
+
+from __future__ import annotations
+
+import uuid
+from collections.abc import Sequence
+from typing import Any
+
+from ..exceptions import OptionalDependencyError, SweepError
+from .engine import Emit, Engine
+from .point import PointTask, failed_record, run_point
+
+CONNECT_TIMEOUT = 10.0  # [s] to reach a scheduler given by address
+
+
+def _distributed() -> Any:
+    try:
+        import distributed
+    except ImportError:
+        raise OptionalDependencyError("distributed", "dask", "the dask sweep engine") \
+            from None
+    return distributed
+
+
+class DaskEngine(Engine):
+    name = "dask"
+
+    def __init__(self, scheduler: str | None = None, workers: int = 1,
+                 processes: bool = True) -> None:
+        super().__init__()
+        self.distributed = _distributed()
+        self.scheduler, self.workers, self.processes = scheduler, int(workers), processes
+        self.note = (f"scheduler {scheduler}" if scheduler else
+                     f"LocalCluster of {self.workers} process workers on 127.0.0.1" if processes
+                     else f"LocalCluster of {self.workers} thread workers in this process")
+
+    def _connect(self) -> tuple[Any, Any]:
+        dist = self.distributed
+        if self.scheduler:
+            try:
+                return dist.Client(self.scheduler, timeout=CONNECT_TIMEOUT), None
+            except (OSError, TimeoutError) as exc:
+                raise SweepError(f"--scheduler {self.scheduler}: cannot connect ({exc})") \
+                    from None
+        where = {"host": "127.0.0.1"} if self.processes else {}  # threads: in-process comms
+        cluster = dist.LocalCluster(n_workers=self.workers, threads_per_worker=1,
+                                    processes=self.processes,
+                                    dashboard_address="127.0.0.1:0", **where)
+        return dist.Client(cluster), cluster
+
+    def run(self, tasks: Sequence[PointTask], emit: Emit) -> None:
+        if not tasks:
+            return
+        client, cluster = self._connect()
+        futures: list = []
+        run_id = uuid.uuid4().hex[:12]  # fresh keys: a cluster may remember an earlier run
+        try:
+            futures = [client.submit(run_point, task, self.name, pure=False,
+                                     key=f"stickslip-point-{task.index}-{run_id}")
+                       for task in tasks]
+            by_key = {f.key: t for f, t in zip(futures, tasks, strict=True)}
+            for future in self.distributed.as_completed(futures):
+                task = by_key[future.key]
+                try:
+                    record = future.result()
+                except Exception as exc:  # the worker died, or the task was lost
+                    record = failed_record(task, exc, self.name, 0.0)
+                emit(record)
+                future.release()
+        finally:
+            if futures:
+                client.cancel(futures)
+            client.close()
+            if cluster is not None:
+                cluster.close()

@@ -1,0 +1,260 @@
+"""A sweep's grid: axes of scenario values, their cartesian product, and the CLI syntax.
+
+An :class:`Axis` gives one or more dotted scenario keys (``controller.alpha``) and a list
+of values for them; an axis of several keys is *zipped*: its keys change together, entry
+by entry. A :class:`Grid` is the cartesian product of its axes, the last axis varying
+fastest (as :func:`itertools.product`); each point is a ``{key: value}`` dictionary for
+:meth:`~stickslip.scenario.Scenario.with_values`.
+
+Command-line syntax of one axis, ``KEY=VALUES`` (:func:`parse_axis`):
+
+- ``controller.alpha=1e2,1e4,1e6``: values as TOML literals, comma-separated (lists and
+  quoted strings may contain commas: ``initial.q=[0.1,0.2],[0.3,0.4]``); a bare word
+  that is not TOML is taken as a string (``simulation.method=timestep,event``);
+- ``controller.kp=linspace(10, 100, 10)``: ``n`` evenly spaced values from ``start`` to
+  ``stop`` inclusive (:func:`numpy.linspace`);
+- ``controller.alpha=geomspace(1e2, 1e8, 7)``: ``n`` values evenly spaced on a log scale
+  from ``start`` to ``stop`` inclusive (:func:`numpy.geomspace`; both of one sign, not 0).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import re
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import SweepError
+from ..io import to_jsonable
+
+SPACINGS: dict[str, Callable[..., np.ndarray]] = {"linspace": np.linspace,
+                                                  "geomspace": np.geomspace}
+_SPACING = re.compile(r"^\s*(linspace|geomspace)\s*\((.*)\)\s*$", re.S)
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One axis of a grid.
+
+    Attributes:
+        keys: dotted scenario keys, ``table.key``; more than one for a zipped axis.
+        values: one entry per position on the axis, each a tuple with one value per key.
+    """
+
+    keys: tuple[str, ...]
+    values: tuple[tuple[Any, ...], ...]
+
+    def __post_init__(self) -> None:
+        for key in self.keys:
+            check_key(key)
+        if not self.values:
+            raise SweepError(f"axis {', '.join(self.keys)}: no values")
+        for entry in self.values:
+            if len(entry) != len(self.keys):
+                raise SweepError(f"axis {', '.join(self.keys)}: an entry has {len(entry)} "
+                                 f"values for {len(self.keys)} keys")
+
+    @classmethod
+    def of(cls, key: str, values: Sequence[Any]) -> Axis:
+        """A one-key axis: ``Axis.of("controller.kp", [10, 20])``."""
+        values = _as_list(key, values)
+        return cls((key,), tuple((v,) for v in values))
+
+    @classmethod
+    def zipped(cls, columns: Mapping[str, Sequence[Any]]) -> Axis:
+        """Keys that change together: ``{"controller.kp": [10, 20], "controller.kv": [1, 2]}``."""
+        lists = {key: _as_list(key, values) for key, values in columns.items()}
+        lengths = {key: len(values) for key, values in lists.items()}
+        if len(set(lengths.values())) > 1:
+            raise SweepError("zipped keys need the same number of values, got " + ", ".join(
+                f"{key}: {n}" for key, n in lengths.items()))
+        return cls(tuple(lists), tuple(zip(*lists.values(), strict=True)))
+
+    def __len__(self) -> int:
+        return len(self.values)
+
+    def describe(self) -> str:
+        """``controller.kp=10,20`` or ``zip(controller.kp, controller.kv)=(10,1),(20,2)``."""
+        def text(value: Any) -> str:
+            return json.dumps(to_jsonable(value))
+
+        if len(self.keys) == 1:
+            return f"{self.keys[0]}=" + ",".join(text(e[0]) for e in self.values)
+        return (f"zip({', '.join(self.keys)})="
+                + ",".join("(" + ",".join(text(v) for v in e) + ")" for e in self.values))
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The cartesian product of axes (the last varies fastest)."""
+
+    axes: tuple[Axis, ...]
+
+    def __post_init__(self) -> None:
+        seen: set[str] = set()
+        for axis in self.axes:
+            for key in axis.keys:
+                if key in seen:
+                    raise SweepError(f"key '{key}' is on two axes of the grid; give it once "
+                                     "(or zip the keys that change together)")
+                seen.add(key)
+
+    @classmethod
+    def build(cls, grid: Grid | Mapping[str, Sequence[Any]] | Sequence[Axis] | None = None,
+              zip: Mapping[str, Sequence[Any]] | None = None) -> Grid:  # noqa: A002
+        """A grid from a :class:`Grid`, axes, or ``{key: values}`` (one axis per key), plus
+        optionally one zipped axis (``zip``) placed last."""
+        if isinstance(grid, Grid):
+            axes = list(grid.axes)
+        elif isinstance(grid, Mapping):
+            axes = [Axis.of(key, values) for key, values in grid.items()]
+        else:
+            axes = list(grid or ())
+            for axis in axes:
+                if not isinstance(axis, Axis):
+                    raise SweepError(f"a grid is a mapping of key -> values or a list of "
+                                     f"Axis, got {axis!r}")
+        if zip:
+            axes.append(Axis.zipped(zip))
+        if not axes:
+            raise SweepError("the grid is empty: give at least one axis (--grid KEY=V1,V2)")
+        return cls(tuple(axes))
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        return tuple(key for axis in self.axes for key in axis.keys)
+
+    def __len__(self) -> int:
+        return int(np.prod([len(axis) for axis in self.axes]))
+
+    def points(self) -> Iterator[dict[str, Any]]:
+        """Each point as ``{key: value}``, in grid order."""
+        for combo in itertools.product(*(axis.values for axis in self.axes)):
+            point: dict[str, Any] = {}
+            for axis, entry in zip(self.axes, combo, strict=True):
+                point.update(zip(axis.keys, entry, strict=True))
+            yield point
+
+    def describe(self) -> list[str]:
+        return [axis.describe() for axis in self.axes]
+
+
+def check_key(key: Any) -> None:
+    """``table.key`` with a known table, else :class:`SweepError` naming it."""
+    from ..scenario import TABLES
+
+    table, _, name = str(key).partition(".")
+    if not isinstance(key, str) or not name or table not in TABLES:
+        raise SweepError(f"grid key {key!r}: expected TABLE.KEY with TABLE one of "
+                         f"{', '.join(TABLES)} (e.g. controller.alpha)")
+
+
+def parse_axis(spec: str) -> tuple[str, list[Any]]:
+    """``"KEY=VALUES"`` (see the module docstring) -> ``(key, values)``."""
+    key, sep, text = spec.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise SweepError(f"--grid {spec!r}: expected KEY=V1,V2,... (e.g. "
+                         "controller.alpha=1e2,1e4,1e6)")
+    check_key(key)
+    match = _SPACING.match(text)
+    values = _spacing(key, *match.groups()) if match else _literals(key, text)
+    if not values:
+        raise SweepError(f"--grid {spec!r}: no values")
+    return key, values
+
+
+def parse_axes(items: Sequence[tuple[str, str]]) -> Grid:
+    """CLI ``[("grid", "KEY=VALUES"), ("zip", "KEY=VALUES"), ...]`` -> a :class:`Grid`.
+
+    Every ``--grid`` is one axis; all ``--zip`` items together form one zipped axis,
+    placed where the first of them was given.
+    """
+    axes: list[Axis | None] = []
+    zipped: dict[str, list[Any]] = {}
+    zip_at = None
+    for kind, spec in items:
+        key, values = parse_axis(spec)
+        if kind == "zip":
+            if key in zipped:
+                raise SweepError(f"--zip {key} is given twice")
+            zipped[key] = values
+            if zip_at is None:  # its place in the product
+                zip_at = len(axes)
+                axes.append(None)
+        else:
+            axes.append(Axis.of(key, values))
+    if zipped:
+        axes[zip_at] = Axis.zipped(zipped)  # type: ignore[index]
+    if not axes:
+        raise SweepError("the grid is empty: give at least one --grid KEY=V1,V2,...")
+    return Grid(tuple(a for a in axes if a is not None))
+
+
+def _spacing(key: str, name: str, args: str) -> list[float]:
+    parts = [p.strip() for p in args.split(",")]
+    try:
+        start, stop, n = float(parts[0]), float(parts[1]), int(parts[2])
+        if len(parts) != 3:
+            raise ValueError
+    except (ValueError, IndexError):
+        raise SweepError(f"--grid {key}={name}({args}): expected {name}(START, STOP, N) "
+                         "with numbers START, STOP and an integer N") from None
+    if n < 1:
+        raise SweepError(f"--grid {key}={name}(...): N must be >= 1, got {n}")
+    if name == "geomspace" and (start == 0 or stop == 0 or (start < 0) != (stop < 0)):
+        raise SweepError(f"--grid {key}=geomspace({args}): START and STOP must be non-zero "
+                         "and of one sign")
+    return [float(x) for x in SPACINGS[name](start, stop, n)]
+
+
+def _literals(key: str, text: str) -> list[Any]:
+    from ..scenario import tomllib
+
+    try:
+        return list(tomllib.loads(f"v = [{text}]")["v"])
+    except tomllib.TOMLDecodeError:
+        pass
+    values = []
+    for item in _split_top_level(text):
+        try:
+            values.append(tomllib.loads(f"v = {item}")["v"])
+        except tomllib.TOMLDecodeError:
+            if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.\-]*", item.strip()):
+                raise SweepError(f"--grid {key}: cannot read {item.strip()!r} as a TOML value "
+                                 "(quote strings, e.g. '\"pd\"')") from None
+            values.append(item.strip())  # a bare word: a string
+    return values
+
+
+def _split_top_level(text: str) -> list[str]:
+    """Split at commas outside brackets and quotes."""
+    parts, depth, quote, start = [], 0, "", 0
+    for i, ch in enumerate(text):
+        if quote:
+            quote = "" if ch == quote else quote
+        elif ch in "\"'":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            parts.append(text[start:i])
+            start = i + 1
+    parts.append(text[start:])
+    return [p for p in parts if p.strip()]
+
+
+def _as_list(key: str, values: Any) -> list[Any]:
+    check_key(key)
+    if isinstance(values, (str, bytes)) or not hasattr(values, "__iter__"):
+        raise SweepError(f"grid key '{key}': expected a list of values, got {values!r}")
+    out = [to_jsonable(v) for v in values]
+    if not out:
+        raise SweepError(f"grid key '{key}': no values")
+    return out

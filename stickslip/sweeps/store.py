@@ -1,0 +1,140 @@
+"""A sweep's output folder: what was asked, each completed point, the tables.
+
+Layout of ``OUT``:
+
+- ``sweep.json``: the sweep's identity (the scenario's tables, the grid's axes and every
+  point's values), written once when the sweep starts;
+- ``points/NNNNNN.json``: one record per completed point (see :mod:`.point`), written
+  atomically as soon as the point finishes; this is the journal a resumed sweep reads;
+- ``points.csv``, ``points.json``: the table of every completed point (see
+  :mod:`.table`), rewritten atomically every few seconds, when the sweep ends and when
+  it is interrupted.
+
+Every file is written to a temporary file and renamed (:mod:`stickslip.io`), so a crash
+or Ctrl-C leaves each one whole or absent. Re-running the same sweep on the same folder
+skips the points that have a record; a different scenario or grid is refused.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import OutputError, SweepError
+from ..io import to_jsonable, write_json, write_text
+from .table import columns_of, csv_text, row_of
+
+FORMAT = 1
+TABLE_INTERVAL = 5.0  # [s] between rewrites of points.csv / points.json during a sweep
+
+
+class SweepStore:
+    """The output folder of one sweep (see the module docstring)."""
+
+    def __init__(self, out: str | os.PathLike, identity: dict[str, Any]) -> None:
+        self.out = Path(out)
+        self.identity = to_jsonable(identity)
+        self.records: dict[int, dict[str, Any]] = {}
+        self._last_tables = 0.0
+
+    @property
+    def points_dir(self) -> Path:
+        return self.out / "points"
+
+    def open(self, retry_failed: bool = False) -> dict[int, dict[str, Any]]:
+        """Create the folder or check it belongs to this sweep; return the records kept.
+
+        Raises:
+            SweepError: the folder holds another sweep (its scenario or grid differ).
+            OutputError: it cannot be written.
+        """
+        manifest = self.out / "sweep.json"
+        try:
+            if manifest.exists():
+                self._check(json.loads(manifest.read_text(encoding="utf-8")))
+            elif self.points_dir.exists() and any(self.points_dir.glob("*.json")):
+                raise SweepError(f"{self.out}: has point records but no sweep.json; it is not "
+                                 "a sweep folder this command can resume (use another --out)")
+            else:
+                write_json(manifest, dict(self.identity, format=FORMAT))
+            self.points_dir.mkdir(parents=True, exist_ok=True)
+        except json.JSONDecodeError as exc:
+            raise SweepError(f"{manifest}: not valid JSON ({exc}); use another --out") \
+                from None
+        except OSError as exc:
+            raise OutputError(f"cannot write the sweep folder {self.out}: "
+                              f"{exc.strerror or exc}") from None
+        n = len(self.identity["points"])
+        for path in sorted(self.points_dir.glob("[0-9]*.json")):
+            try:
+                record = json.loads(path.read_text(encoding="utf-8"))
+                index = int(record["index"])
+            except (OSError, ValueError, KeyError, TypeError):
+                continue  # not a record this sweep wrote: run the point again
+            if not 0 <= index < n or record.get("values") != self.identity["points"][index]:
+                continue
+            if retry_failed and record.get("status") != "ok":
+                continue
+            self.records[index] = record
+        return dict(self.records)
+
+    def _check(self, old: dict[str, Any]) -> None:
+        where = f"{self.out} holds another sweep"
+        hint = "use another --out, or delete the folder to start again"
+        if old.get("format") != FORMAT:
+            raise SweepError(f"{where} (format {old.get('format')!r}); {hint}")
+        if old.get("scenario") != self.identity["scenario"]:
+            raise SweepError(f"{where}: its scenario differs from this one (the scenario file "
+                             f"or a --set value changed); {hint}")
+        if old.get("points") != self.identity["points"]:
+            raise SweepError(
+                f"{where}: its grid differs ({len(old.get('points') or [])} points: "
+                f"{'; '.join(old.get('axes') or [])}; now {len(self.identity['points'])} "
+                f"points: {'; '.join(self.identity['axes'])}); {hint}")
+
+    def add(self, record: dict[str, Any]) -> None:
+        """Save one point's record now; refresh the tables if they are a while old."""
+        index = int(record["index"])
+        try:
+            write_json(self.points_dir / f"{index:06d}.json", record)
+        except OSError as exc:
+            raise OutputError(f"cannot write to {self.points_dir}: {exc.strerror or exc}") \
+                from None
+        self.records[index] = record
+        if time.monotonic() - self._last_tables > TABLE_INTERVAL:
+            self.write_tables()
+
+    def write_tables(self, extra: dict[str, Any] | None = None) -> tuple[list, list]:
+        """Write ``points.csv`` and ``points.json`` from every record; return (rows, columns)."""
+        rows, columns = table_of(self.records, self.identity["keys"])
+        doc = {
+            "scenario_file": self.identity.get("scenario_file"),
+            "axes": self.identity["axes"], "keys": self.identity["keys"],
+            "n_points": len(self.identity["points"]), "completed": len(rows),
+            "failed": sum(row["status"] != "ok" for row in rows),
+            "joint_names": self.identity.get("joint_names"),
+            "columns": columns,
+            **(extra or {}),
+            "points": [_point_object(self.records[i]) for i in sorted(self.records)],
+        }
+        try:
+            write_text(self.out / "points.csv", csv_text(rows, columns))
+            write_json(self.out / "points.json", doc)
+        except OSError as exc:
+            raise OutputError(f"cannot write to {self.out}: {exc.strerror or exc}") from None
+        self._last_tables = time.monotonic()
+        return rows, columns
+
+
+def table_of(records: dict[int, dict[str, Any]], keys: list[str]) -> tuple[list, list]:
+    """Rows in grid order and their columns."""
+    rows = [row_of(records[i]) for i in sorted(records)]
+    return rows, columns_of(rows, keys)
+
+
+def _point_object(record: dict[str, Any]) -> dict[str, Any]:
+    """A point in ``points.json``: the record without its (long) summary."""
+    return {k: v for k, v in record.items() if k not in ("summary", "traceback")}

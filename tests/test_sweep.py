@@ -1,0 +1,403 @@
+"""Sweeps: grid syntax, point validation, the table, engines agreeing, failures, resume."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+
+import numpy as np
+import pytest
+
+from stickslip import Scenario, SweepError
+from stickslip.cli import main
+from stickslip.sweeps import Axis, Grid, batch_reason, parse_axes, parse_axis, sweep
+from stickslip.sweeps.progress import Progress
+from stickslip.sweeps.table import METRIC_KEYS, csv_text, metrics_of
+
+TWO_LINK = {
+    "robot": {"name": "cai_song_2link"},
+    "friction": {"model": "coulomb_viscous", "a": [3.0, 1.5], "b": 0.5,
+                 "tau_max": [4.0, 2.0]},
+    "controller": {"type": "pd_gravity", "kp": [40.0, 40.0], "kv": 10.0},
+    "reference": {"q": [0.0, 0.0]},
+    "initial": {"q": [1.0, 0.65]},
+    "simulation": {"method": "timestep", "duration": 1.0, "dt": 1e-3, "output_dt": 5e-3},
+}
+
+
+@pytest.fixture(scope="module")
+def two_link() -> Scenario:
+    return Scenario.from_dict(TWO_LINK)
+
+
+# ------------------------------------------------------------------ grid syntax
+@pytest.mark.parametrize("spec,key,values", [
+    ("controller.alpha=1e2,1e4,1e6", "controller.alpha", [1e2, 1e4, 1e6]),
+    ("controller.kp=10, 20", "controller.kp", [10, 20]),
+    ("initial.q=[0.1,0.2],[0.3, 0.4]", "initial.q", [[0.1, 0.2], [0.3, 0.4]]),
+    ('simulation.method="timestep","event"', "simulation.method", ["timestep", "event"]),
+    ("simulation.method=timestep,event", "simulation.method", ["timestep", "event"]),
+    ("friction.model=coulomb,[1,2]", "friction.model", ["coulomb", [1, 2]]),
+    ("controller.kp=linspace(10, 20, 3)", "controller.kp", [10.0, 15.0, 20.0]),
+    ("controller.alpha=geomspace(1e2,1e6,3)", "controller.alpha", [1e2, 1e4, 1e6]),
+    ("controller.kp=7", "controller.kp", [7]),
+])
+def test_axis_syntax(spec, key, values):
+    got_key, got = parse_axis(spec)
+    assert got_key == key
+    assert got == pytest.approx(values) if key == "controller.alpha" else got == values
+
+
+@pytest.mark.parametrize("spec,match", [
+    ("controller.kp", "expected KEY=V1,V2"),
+    ("=1,2", "expected KEY=V1,V2"),
+    ("kp=1,2", "expected TABLE.KEY"),
+    ("contrller.kp=1,2", "expected TABLE.KEY"),
+    ("controller.kp=", "no values"),
+    ("controller.kp=linspace(1,2)", r"linspace\(START, STOP, N\)"),
+    ("controller.kp=linspace(1,2,0)", "N must be >= 1"),
+    ("controller.alpha=geomspace(0,1,3)", "non-zero and of one sign"),
+    ("controller.kp=1,2 3", "cannot read '2 3'"),
+])
+def test_bad_axis_syntax_names_the_problem(spec, match):
+    with pytest.raises(SweepError, match=match):
+        parse_axis(spec)
+
+
+def test_grid_is_the_product_with_the_last_axis_fastest_and_zip_groups_keys():
+    grid = parse_axes([("grid", "controller.kv=1,2"), ("zip", "controller.kp=10,20,30"),
+                       ("grid", "friction.b=0.1,0.2"), ("zip", "initial.v=0,1,2")])
+    assert [a.keys for a in grid.axes] == [("controller.kv",), ("controller.kp", "initial.v"),
+                                          ("friction.b",)]
+    points = list(grid.points())
+    assert len(grid) == len(points) == 2 * 3 * 2
+    assert points[0] == {"controller.kv": 1, "controller.kp": 10, "initial.v": 0,
+                         "friction.b": 0.1}
+    assert points[1]["friction.b"] == 0.2 and points[2]["controller.kp"] == 20
+    assert all(p["initial.v"] * 10 + 10 == p["controller.kp"] for p in points)
+    assert grid.describe()[1] == "zip(controller.kp, initial.v)=(10,0),(20,1),(30,2)"
+
+
+def test_grid_errors():
+    with pytest.raises(SweepError, match="same number of values.*controller.kp: 2.*kv: 3"):
+        parse_axes([("zip", "controller.kp=1,2"), ("zip", "controller.kv=1,2,3")])
+    with pytest.raises(SweepError, match="'controller.kp' is on two axes"):
+        parse_axes([("grid", "controller.kp=1,2"), ("grid", "controller.kp=3")])
+    with pytest.raises(SweepError, match="grid is empty"):
+        parse_axes([])
+    with pytest.raises(SweepError, match="expected a list"):
+        Grid.build({"controller.kp": 5})
+    grid = Grid.build({"controller.kp": np.array([1.0, 2.0])}, zip={"friction.a": [1, 2],
+                                                                    "friction.b": [3, 4]})
+    assert len(grid) == 4 and isinstance(next(grid.points())["controller.kp"], float)
+    assert Grid.build([Axis.of("controller.kp", [1])]).keys == ("controller.kp",)
+
+
+# --------------------------------------------------------------- validation
+@pytest.mark.parametrize("grid,match", [
+    ({"controller.kq": [1.0]}, r"grid point 0 \(controller.kq=1.0\).*'kq'.*valid"),
+    ({"controller.kp": [10.0, -1.0]}, r"grid point 1 \(controller.kp=-1.0\).*'kp'.*>= 0"),
+    ({"initial.q": [[0.1, 0.2, 0.3]]}, r"grid point 0.*'q' has 3 values.*nv = 2"),
+    ({"simulation.method": ["timestep", "rk4"]}, r"grid point 1.*method.*'rk4'"),
+])
+def test_every_point_is_validated_before_any_runs(two_link, tmp_path, grid, match):
+    with pytest.raises(SweepError, match=match):
+        sweep(two_link, grid, out=tmp_path / "out")
+    assert not (tmp_path / "out").exists()  # nothing written, nothing run
+
+
+def test_cli_bad_input_exits_2_with_one_line(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(_toml(TWO_LINK))
+    out = str(tmp_path / "o")
+    assert main(["sweep", str(path), "--grid", "controller.kp=1,-2", "--out", out]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "grid point 1" in err and "'kp'" in err
+    assert main(["sweep", str(path), "--out", out]) == 2
+    assert "grid is empty" in capsys.readouterr().err
+    assert main(["sweep", str(path), "--grid", "controller.kp=1", "--engine", "process",
+                 "--scheduler", "tcp://127.0.0.1:1", "--out", out]) == 2
+    assert "--scheduler applies to --engine dask" in capsys.readouterr().err
+
+
+# -------------------------------------------------------------------- table
+def test_metrics_are_flattened_per_joint_and_per_table():
+    summary = {"max_abs_final_error": 0.1, "rms_error": [0.1, 0.2],
+               "settling_time": [None, 1.5], "event_counts": {"stick": [1, 0]},
+               "regulator": {"q_max": [1e-3, 2e-3], "lyapunov_final": 0.5},
+               "steps": 100, "loop": "fast"}
+    cols = metrics_of(summary)
+    assert cols == {"max_abs_final_error": 0.1, "rms_error[0]": 0.1, "rms_error[1]": 0.2,
+                    "settling_time[0]": None, "settling_time[1]": 1.5,
+                    "event_counts.stick[0]": 1, "event_counts.stick[1]": 0,
+                    "regulator.q_max[0]": 1e-3, "regulator.q_max[1]": 2e-3,
+                    "regulator.lyapunov_final": 0.5}
+    text = csv_text([{"a": None, "b": [1, 2], "c": True, "d": 0.1 + 0.2}], ["a", "b", "c", "d"])
+    assert text.splitlines()[1] == ',"[1, 2]",true,0.30000000000000004'
+
+
+def test_table_columns_and_files(two_link, tmp_path):
+    out = tmp_path / "out"
+    result = sweep(two_link, {"controller.kv": [5.0, 10.0], "initial.q": [[1.0, 0.65],
+                                                                          [0.5, 0.2]]},
+                   out=out, workers=1)
+    assert len(result) == result.n_points == 4 and result.complete
+    assert result.columns[:9] == ["index", "controller.kv", "initial.q", "status", "message",
+                                  "failed_at", "wall_time_s", "engine", "warnings"]
+    for name in ("rms_error[1]", "settling_time[0]", "stick_time[1]", "max_torque_rate[0]",
+                 "chattering_count[1]", "control_effort[0]", "event_counts.stick[0]",
+                 "final_q[1]", "stuck_at_end[0]"):
+        assert name in result.columns, name
+    assert [r["index"] for r in result] == [0, 1, 2, 3]
+    assert result.column("controller.kv") == [5.0, 5.0, 10.0, 10.0]
+    with open(out / "points.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 4 and list(rows[0]) == result.columns
+    assert json.loads(rows[1]["initial.q"]) == [0.5, 0.2]
+    assert float(rows[3]["rms_error[0]"]) == result.rows[3]["rms_error[0]"]  # full precision
+    doc = json.loads((out / "points.json").read_text())
+    assert doc["n_points"] == doc["completed"] == 4 and doc["failed"] == 0
+    assert doc["joint_names"] == list(two_link.robot.joint_names)
+    assert doc["points"][2]["values"] == {"controller.kv": 10.0, "initial.q": [1.0, 0.65]}
+    assert doc["points"][2]["metrics"]["rms_error[0]"] == result.rows[2]["rms_error[0]"]
+    record = json.loads((out / "points" / "000002.json").read_text())
+    assert record["summary"]["joint_names"] == list(two_link.robot.joint_names)
+    assert record["summary"]["rms_error"][0] == result.rows[2]["rms_error[0]"]
+    assert not list(out.rglob("*.tmp"))
+    with pytest.raises(LookupError, match="sweep column"):
+        result.column("rms")
+
+
+def test_metric_keys_are_in_a_summary(two_link):
+    from stickslip import summarize
+
+    summary = summarize(two_link.run(), two_link.controller, two_link.robot)
+    assert set(METRIC_KEYS) - set(summary) <= {"regulator", "sliding"}
+
+
+# ------------------------------------------------------------------ engines
+def _assert_same_metrics(a, b, rtol=1e-9):
+    assert [r["index"] for r in a] == [r["index"] for r in b]
+    for ra, rb in zip(a.rows, b.rows, strict=True):
+        assert ra["status"] == rb["status"]
+        for name in a.columns:
+            if name in ("wall_time_s", "engine"):
+                continue
+            va, vb = ra.get(name), rb.get(name)
+            if isinstance(va, float) and isinstance(vb, float):
+                assert va == pytest.approx(vb, rel=rtol, abs=1e-12), (ra["index"], name)
+            else:
+                assert va == vb, (ra["index"], name)
+
+
+def test_batch_and_process_engines_give_the_same_metrics(two_link):
+    grid = {"controller.kp": [20.0, [40.0, 60.0], 80.0], "friction.a": [2.0, [3.0, 1.0]],
+            "initial.q": [[1.0, 0.65], [-0.4, 0.3]]}
+    batch = sweep(two_link, grid, engine="batch", workers=1, chunk=5)
+    assert batch.engine == "batch"
+    assert batch.note == "3 run_batch calls of up to 5 points, in this process, 1 threads"
+    auto = sweep(two_link, grid, workers=2)
+    assert auto.engine == "batch" and auto.note.endswith("6 points, 2 worker processes")
+    threads = sweep(two_link, grid, engine="batch", workers=1, threads=2)
+    inline = sweep(two_link, grid, engine="process", workers=1)
+    pool = sweep(two_link, grid, engine="process", workers=2)
+    assert inline.engine == pool.engine == "process" and "2 worker processes" in pool.note
+    assert len(batch) == 12 and all(r["status"] == "ok" for r in batch)
+    assert len({(r["rms_error[0]"], r["rms_error[1]"]) for r in batch}) == 12  # all differ
+    assert sum(r["event_counts.stick[0]"] for r in batch) >= 3  # stick-slip is exercised
+    assert sum(r["stuck_at_end[1]"] for r in batch) >= 3
+    for other in (auto, threads, inline, pool):
+        _assert_same_metrics(batch, other)
+
+
+def test_ur5_batch_matches_process():
+    scenario = Scenario.from_toml("examples/ur5_stick_slip.toml").with_values(
+        {"simulation.method": "timestep", "simulation.duration": 0.5})
+    grid = {"controller.kp": [30.0, 60.0], "controller.kv": [5.0, 10.0]}
+    _assert_same_metrics(sweep(scenario, grid, engine="batch", workers=1),
+                         sweep(scenario, grid, engine="process", workers=1))
+
+
+@pytest.mark.parametrize("changes,grid,reason", [
+    ({}, {"simulation.dt": [1e-3, 2e-3]}, "'simulation.dt' is not a per-copy parameter"),
+    ({}, {"reference.q": [0.0, 0.1]}, "'reference.q' is not a per-copy parameter"),
+    ({"simulation.method": "event"}, {"controller.kp": [10.0]}, "the method is 'event'"),
+    ({"friction.model": "lugre"}, {"friction.a": [0.3]},
+     "internal state"),
+    ({"simulation.friction_solver": "pgs"}, {"controller.kp": [10.0]}, "friction_solver"),
+])
+def test_auto_falls_back_to_process_and_says_why(two_link, changes, grid, reason):
+    if "friction.model" in changes:  # lugre has other keys: a friction table of its own
+        scenario = Scenario.from_dict(dict(two_link.data, friction={
+            "model": "lugre", "a": 0.3, "tau_max": 0.5}))
+    else:
+        scenario = two_link.with_values(changes)
+    keys = list(grid)
+    points = [dict(zip(keys, v, strict=True)) for v in zip(*grid.values(), strict=True)]
+    assert reason in batch_reason(scenario, keys, points)
+    for engine in ("auto", "batch"):
+        result = sweep(scenario, grid, engine=engine, workers=1)
+        assert result.engine == "process" and reason in result.note
+        assert all(r["status"] == "ok" for r in result), result.failed
+
+
+def test_a_diverging_point_fails_alone_with_its_time(two_link, tmp_path):
+    unstable = two_link.with_values({"simulation.dt": 2e-2, "simulation.output_dt": 2e-2,
+                                     "simulation.max_velocity": 1e3})
+    grid = {"controller.kp": [10.0, 1e6, 20.0]}
+    results = {engine: sweep(unstable, grid, engine=engine, workers=1)
+               for engine in ("batch", "process")}
+    for engine, result in results.items():
+        assert [r["status"] for r in result] == ["ok", "failed", "ok"], engine
+        bad = result.rows[1]
+        assert bad["message"].startswith("diverged at t = ")
+        assert bad["failed_at"] == pytest.approx(float(bad["message"].split()[4]))
+        assert "stable step" in bad["warnings"]  # the guard's warning, kept with the point
+        assert result.rows[0]["warnings"] == ""
+    assert results["batch"].rows[1]["failed_at"] == results["process"].rows[1]["failed_at"]
+    path = tmp_path / "s.toml"
+    path.write_text(_toml(unstable.data))
+    out = tmp_path / "o"
+    assert main(["sweep", str(path), "--grid", "controller.kp=10,1e6,20", "--out", str(out),
+                 "--quiet"]) == 1
+    assert json.loads((out / "points.json").read_text())["failed"] == 1
+
+
+def test_a_point_that_raises_is_recorded_and_the_sweep_goes_on(two_link, monkeypatch):
+    # the event method refuses a relay controller under continuous control when it runs
+    data = dict(two_link.data, controller={"type": "bang_bang", "kp": 40.0, "kv": 10.0,
+                                           "eps": 0.1, "tau_max": [0.8, 0.5]})
+    scenario = Scenario.from_dict(data)
+    grid = {"simulation.method": ["timestep", "event", "karnopp"],
+            "simulation.duration": [0.05]}
+    result = sweep(scenario, grid, workers=1)
+    assert result.engine == "process"
+    assert [r["status"] for r in result] == ["ok", "failed", "ok"]
+    assert result.rows[1]["failed_at"] is None
+    assert "switches discontinuously" in result.rows[1]["message"]
+    # an unexpected error (a bug) is recorded with its type, and the sweep goes on
+    original = Scenario.run
+
+    def broken(self, *args, **kwargs):
+        if self.options.method == "karnopp":
+            raise ZeroDivisionError("boom")
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(Scenario, "run", broken)
+    result = sweep(scenario, grid, workers=1)
+    assert [r["status"] for r in result] == ["ok", "failed", "failed"]
+    assert result.rows[2]["message"] == "ZeroDivisionError: boom"
+
+
+# ------------------------------------------------------------------- resume
+def test_resume_runs_only_the_missing_points(two_link, tmp_path):
+    out = tmp_path / "out"
+    grid = {"controller.kp": [10.0, 20.0, 30.0], "controller.kv": [5.0, 10.0]}
+    first = sweep(two_link, grid, out=out, workers=1)
+    assert first.skipped == 0 and len(first) == 6
+    for i in (1, 4):
+        (out / "points" / f"{i:06d}.json").unlink()
+    kept = {p.name: p.stat().st_mtime_ns for p in (out / "points").iterdir()}
+    again = sweep(two_link, grid, out=out, workers=1, engine="process")
+    assert again.skipped == 4 and again.engine == "process" and len(again) == 6
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "points").iterdir()
+            if p.name in kept} == kept  # the saved points were not run again
+    engines = [r["engine"] for r in again]
+    assert engines == ["batch", "process", "batch", "batch", "process", "batch"]
+    _assert_same_metrics(first, again)
+    with open(out / "points.csv", newline="") as fh:
+        assert [int(r["index"]) for r in csv.DictReader(fh)] == list(range(6))
+    done = sweep(two_link, grid, out=out)
+    assert done.skipped == 6 and done.engine == "" and "nothing to run" in done.note
+
+
+def test_resume_refuses_another_sweep(two_link, tmp_path):
+    out = tmp_path / "out"
+    sweep(two_link, {"controller.kp": [10.0, 20.0]}, out=out, workers=1)
+    with pytest.raises(SweepError, match=r"grid differs \(2 points: controller.kp=10.0,20.0; "
+                                         r"now 3 points"):
+        sweep(two_link, {"controller.kp": [10.0, 20.0, 30.0]}, out=out)
+    with pytest.raises(SweepError, match="scenario differs"):
+        sweep(two_link.with_values({"controller.kv": 3.0}), {"controller.kp": [10.0, 20.0]},
+              out=out)
+    other = tmp_path / "other"
+    (other / "points").mkdir(parents=True)
+    (other / "points" / "000000.json").write_text("{}")
+    with pytest.raises(SweepError, match="no sweep.json"):
+        sweep(two_link, {"controller.kp": [10.0]}, out=other)
+
+
+def test_retry_failed_runs_the_failed_points_again(two_link, tmp_path):
+    unstable = two_link.with_values({"simulation.dt": 2e-2, "simulation.max_velocity": 1e3})
+    out = tmp_path / "out"
+    grid = {"controller.kp": [10.0, 1e6]}
+    sweep(unstable, grid, out=out, workers=1)
+    stamp = {p.name: p.stat().st_mtime_ns for p in (out / "points").iterdir()}
+    assert sweep(unstable, grid, out=out).skipped == 2
+    again = sweep(unstable, grid, out=out, retry_failed=True, workers=1)
+    assert again.skipped == 1 and [r["status"] for r in again] == ["ok", "failed"]
+    now = {p.name: p.stat().st_mtime_ns for p in (out / "points").iterdir()}
+    assert now["000000.json"] == stamp["000000.json"]
+    assert now["000001.json"] != stamp["000001.json"]
+
+
+# ----------------------------------------------------------------- progress
+def test_plain_progress_line_and_quiet():
+    stream = io.StringIO()
+    bar = Progress(3, done=1, bar="plain", stream=stream)
+    bar.update({"status": "failed"})
+    bar.update({"status": "ok"})
+    bar.close()
+    assert stream.getvalue().splitlines()[-1].startswith("sweep: 3/3 points, 1 failed")
+    quiet = io.StringIO()
+    bar = Progress(2, enabled=False, stream=quiet)
+    bar.update({"status": "ok"})
+    bar.close()
+    assert quiet.getvalue() == ""
+
+
+def test_cli_sweep_writes_the_table_and_reports(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(_toml(TWO_LINK))
+    out = tmp_path / "o"
+    args = ["sweep", str(path), "--grid", "controller.kp=linspace(10,30,3)", "--zip",
+            "controller.kv=5,10", "--zip", "friction.b=0.1,0.2", "--set",
+            "simulation.duration=0.2", "--out", str(out), "--workers", "1"]
+    assert main(args) == 0
+    captured = capsys.readouterr()
+    assert "sweep: 6 points (6 ok, 0 failed); engine batch" in captured.out
+    assert "points.csv" in captured.out
+    assert main(args + ["--quiet"]) == 0
+    assert capsys.readouterr().out == ""
+    doc = json.loads((out / "points.json").read_text())
+    assert doc["axes"] == ["controller.kp=10.0,20.0,30.0",
+                           "zip(controller.kv, friction.b)=(5,0.1),(10,0.2)"]
+    assert [p["values"]["controller.kv"] for p in doc["points"]] == [5, 10] * 3
+    assert all(math.isclose(p["metrics"]["duration"], 0.2) for p in doc["points"])
+
+
+def _toml(data: dict) -> str:
+    from stickslip.scenario import dumps_toml
+
+    return dumps_toml(data)
+
+
+def test_dask_engine_without_distributed_gives_the_install_hint(two_link, monkeypatch):
+    import sys
+
+    from stickslip import OptionalDependencyError
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import fails
+    with pytest.raises(OptionalDependencyError, match=r'stickslip\[dask\]'):
+        sweep(two_link, {"controller.kp": [10.0]}, engine="dask")
+
+
+def test_sweep_takes_a_scenario_file_and_bad_engine_names(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(_toml(TWO_LINK))
+    result = sweep(str(path), {"controller.kp": [10.0]}, workers=1)
+    assert result.complete and result.rows[0]["status"] == "ok"
+    with pytest.raises(LookupError, match="sweep engine.*valid: auto, batch, dask, process"):
+        sweep(str(path), {"controller.kp": [10.0]}, engine="ray")
