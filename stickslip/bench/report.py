@@ -25,6 +25,8 @@ def markdown(results: dict[str, Any], title: bool = True, figure: bool = True) -
         f"# stickslip benchmark{' (quick)' if results['quick'] else ''}",
         "",
     ] if title else []
+    load = (m.get("load_average_at_start") or [0.0])[0]
+    busy = load > 0.5 * (m.get("cores") or 1)
     lines += [
         f"Machine: {m['cpu']}, {m['cores']} cores, {m['platform']}; Python {m['python']}, "
         f"Pinocchio {m['pinocchio']}, numpy {m['numpy']}, numba {m['numba']}, "
@@ -42,6 +44,15 @@ def markdown(results: dict[str, Any], title: bool = True, figure: bool = True) -
         f"{results['settings']['friction']['b']:g}, tau_max = "
         f"{results['settings']['friction']['tau_max']:g}), dt = 1 ms, from rest.",
         "",
+    ]
+    if busy:
+        lines += [
+            f"**The machine was busy** (load average {load:.1f} on {m.get('cores')} cores at "
+            "the start): one-thread ratios in CPU time hold up, but the two-thread columns "
+            "(wall time) are not meaningful in this run.",
+            "",
+        ]
+    lines += [
         "## Bars",
         "",
         "| bar | measured | target | met |",
@@ -74,9 +85,9 @@ def markdown(results: dict[str, Any], title: bool = True, figure: bool = True) -
     lines += ["", "## Batch runs, per robot-step (multiples of `abaInParallel` per robot, "
               "same thread count)", "",
               "| robot | B | abaInParallel [µs/robot] | run_batch 1 thread | rec. every 10 | "
-              "run_batch 2 threads | speed-up 1→2 threads | box solves per robot-step | "
-              "mujoco.rollout 1 thread | rollout 2 threads |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+              "state only | run_batch 2 threads | speed-up 1→2 threads | box solves per "
+              "robot-step | mujoco.rollout 1 thread | rollout 2 threads |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, r in results["robots"].items():
         b = r["batch"]
         ro = r.get("mujoco_rollout", {})
@@ -85,6 +96,7 @@ def markdown(results: dict[str, Any], title: bool = True, figure: bool = True) -
         lines.append(
             f"| {name} | {b['B']} | {_us(one['reference_s'])} | {_x(one['ratio'])} | "
             f"{_x(b.get('threads1_decimated', {}).get('ratio'))} | "
+            f"{_x(b.get('threads1_state', {}).get('ratio'))} | "
             f"{_x(two['ratio'] if two else None)} | {gain} | "
             f"{one['solves_per_robot_step']:.2f} | "
             f"{_x(ro.get('threads1', {}).get('ratio'))} | "
