@@ -23,7 +23,7 @@ import csv
 import io
 import json
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -78,12 +78,14 @@ class SweepResult:
         columns: every column name, in table order.
         keys: the grid's keys (the value columns).
         n_points: points in the grid (``len(rows)`` once the sweep is complete).
-        engine: the engine that ran the points (``batch``, ``process``, ``dask``; several,
-            comma-separated, if a resumed sweep used another).
-        note: why that engine (e.g. why the batch path did not apply), or ``""``.
+        engine: the engines that ran points in this call (``batch``, ``process``,
+            ``dask``; comma-separated if a batch chunk fell back to ``process``; ``""``
+            if every point was already in ``out``). Each row's ``engine`` says its own.
+        note: how it ran and why (e.g. why the batch path did not apply).
         out: the output folder, if the sweep wrote one.
         joint_names: the robot's joints, the meaning of ``[i]`` in column names.
         wall_time_s: wall time of this call [s].
+        skipped: points found in ``out`` and not run again.
     """
 
     rows: list[dict[str, Any]]
@@ -95,7 +97,7 @@ class SweepResult:
     out: Path | None = None
     joint_names: tuple[str, ...] = ()
     wall_time_s: float = 0.0
-    skipped: int = field(default=0)
+    skipped: int = 0
 
     def __len__(self) -> int:
         return len(self.rows)
