@@ -24,6 +24,7 @@ from .exceptions import (
     SimulationError,
     StickslipError,
     StickslipWarning,
+    SweepError,
     UnknownNameError,
     URDFError,
     URDFNotFoundError,
@@ -38,6 +39,7 @@ from .runner import run_to_dir
 from .scenario import Scenario
 from .simulation import ClosedLoop, SimulationOptions, simulate
 from .summary import summarize
+from .sweeps import SweepResult, sweep
 from .trajectory import Event, Trajectory
 
 __all__ = [
@@ -47,7 +49,8 @@ __all__ = [
     "ParameterError", "Quintic", "REFERENCES", "RefSample", "Reference", "Robot",
     "RunNotFoundError", "RunRecord", "SamplingWarning", "Scenario", "ScenarioError", "SetPoint",
     "SimulationError", "SimulationOptions", "Sinusoid", "StickslipError", "StickslipWarning",
-    "Terms", "Trajectory", "URDFError", "URDFNotFoundError", "UnknownNameError", "ViewerError",
-    "__version__", "estimate_gravity", "make_controller", "make_friction", "measure_breakaway",
-    "metrics", "read_run", "run_to_dir", "simulate", "summarize",
+    "SweepError", "SweepResult", "Terms", "Trajectory", "URDFError", "URDFNotFoundError",
+    "UnknownNameError", "ViewerError", "__version__", "estimate_gravity", "make_controller",
+    "make_friction", "measure_breakaway", "metrics", "read_run", "run_to_dir", "simulate",
+    "summarize", "sweep",
 ]

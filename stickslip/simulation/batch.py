@@ -141,6 +141,7 @@ class _BatchRun:
         n_samples = np.zeros(B, np.int64)
         alive = np.ones(B, bool)
         messages = [""] * B
+        failed_at = np.full(B, np.nan)  # [s] when each copy stopped
         solves = np.zeros(B, np.int64)
         events: list[tuple[np.ndarray, ...]] = []
         acc = np.empty((B, nv))
@@ -201,6 +202,9 @@ class _BatchRun:
                                "not finite")
             alive &= ~bad
             everyone = bool(alive.all())
+            if not everyone:  # when the copies that stopped now did
+                newly = ~alive & np.isnan(failed_at)
+                failed_at[newly] = np.where(bad[newly], t + dt, t)  # t: box solve failed
             q_step = q
             if everyone:
                 q, v = q + dt * v_next, v_next
@@ -239,7 +243,8 @@ class _BatchRun:
             event_joint=ev[2][order].astype(int), event_kind=ev[3][order].astype(int),
             joint_names=loop.robot.joint_names,
             stats={"steps": n_steps, "friction_solves": solves.tolist(), "loop": "batch",
-                   "threads": self.pools.threads, "batch": B, "record_torques": torques})
+                   "threads": self.pools.threads, "batch": B, "record_torques": torques,
+                   "failed_at": [None if np.isnan(x) else float(x) for x in failed_at]})
 
     def _events(self, events, t, held_prev, held, v, v_next, alive) -> None:
         changed = (held != held_prev) & alive[:, None]
