@@ -8,10 +8,12 @@ import os
 import platform
 import tempfile
 import time
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from ..exceptions import StickslipWarning
 from ..io import write_json, write_text
 from . import accuracy, cases, speed
 from .report import markdown, plot
@@ -57,6 +59,15 @@ def run_benchmarks(out_dir: str | os.PathLike, quick: bool = False,
         quick: fewer robots, repeats and step sizes (under two minutes on 2 cores).
         progress: called with a short line as each part starts.
     """
+    # The suite deliberately runs steps and bands the guards warn about (Karnopp's band,
+    # the RK4 step of the accuracy table): one warning per run would bury the progress.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StickslipWarning)
+        return _run(out_dir, quick, progress)
+
+
+def _run(out_dir: str | os.PathLike, quick: bool,
+         progress: Callable[[str], None] | None) -> dict[str, Any]:
     say = progress or (lambda line: None)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
