@@ -64,6 +64,12 @@ class DivergenceError(SimulationError):
         super().__init__(message)
         self.t = t
 
+    @classmethod
+    def too_fast(cls, t: float, speed: float, max_velocity: float) -> DivergenceError:
+        """The one message of every method: the step ending at ``t`` [s] reached ``speed``."""
+        return cls(f"diverged at t = {t:.6g} s: joint velocity {speed:.3g} exceeds "
+                   f"max_velocity = {max_velocity:g} or the state is not finite", t)
+
 
 class ViewerError(StickslipError, RuntimeError):
     """The MeshCat viewer could not start, or stopped answering."""

@@ -189,7 +189,10 @@ class Scenario:
             raise ScenarioError("run_batch: the batch is empty")
         q0b, v0b = (np.broadcast_to(states[k], (B, nv)).copy() for k in ("q0", "v0"))
         scenario = self.with_values(changes, batched=True) if changes else self
-        options = scenario.options.with_(method="timestep", **overrides)
+        if overrides.get("method", "timestep") != "timestep":
+            raise ScenarioError(f"run_batch simulates with method = 'timestep', not "
+                                f"{overrides['method']!r}")
+        options = scenario.options.with_(**{**overrides, "method": "timestep"})
         return simulate_batch(scenario.loop, q0b, v0b, options, threads=threads,
                               params={k: np.asarray(v) for k, v in (params or {}).items()},
                               record_torques=record_torques)

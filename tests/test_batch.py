@@ -140,3 +140,12 @@ def test_state_only_recording_keeps_the_state(rng):
     np.testing.assert_array_equal(state.q, full.q)
     np.testing.assert_array_equal(state.stuck, full.stuck)
     assert np.isnan(state.tau).all() and not state.stats["record_torques"]
+
+
+def test_controllers_that_do_not_batch_are_refused_by_name():
+    from stickslip import ParameterError
+
+    scenario = ur5_scenario("pd").with_values({
+        "controller.type": "computed_torque", "controller.kp": 100.0, "controller.kv": 20.0})
+    with pytest.raises(ParameterError, match="controller 'computed_torque' does not batch"):
+        scenario.run_batch(q0=np.zeros((2, 6)))

@@ -199,8 +199,9 @@ def test_a_controller_with_its_own_sampling_check_is_asked_instead():
     class Checked(CaiSongRegulator):
         name = "checked_regulator"
 
-        def check_sampling(self, dt):
+        def sampling_message(self, dt):
             periods.append(dt)
+            return None
 
     robot = Robot.load("cai_song_2link")
     ctrl = Checked(alpha=1e8, **REGULATOR)
@@ -229,3 +230,20 @@ def test_cli_prints_other_warnings_as_one_line_too(tmp_path, capsys, monkeypatch
     assert err.count("\n") == 1
     assert err.startswith("stickslip: warning: RuntimeWarning: overflow encountered in "
                           "multiply (test_guards.py:")
+
+
+def test_control_dt_is_refused_outside_the_event_method():
+    from stickslip import ParameterError, SimulationOptions
+
+    for method in ("timestep", "karnopp"):
+        with pytest.raises(ParameterError, match="'control_dt' applies to method \"event\" only"):
+            SimulationOptions(method=method, control_dt=1e-3)
+    SimulationOptions(method="event", control_dt=1e-3)
+
+
+@pytest.mark.parametrize("value", [2.5, 0, 1e30, True])
+def test_solver_max_iter_must_be_a_whole_number(value):
+    from stickslip import ParameterError, SimulationOptions
+
+    with pytest.raises(ParameterError, match="solver_max_iter"):
+        SimulationOptions(solver_max_iter=value)

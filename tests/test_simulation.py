@@ -211,3 +211,37 @@ def test_regulator_ends_inside_theorem_1_bound_on_the_paper_arm():
     traj = simulate(loop, [1.0, 0.65], [0.0, 0.0], SimulationOptions(duration=8.0))
     assert traj.success and traj.stuck[-1].all()
     assert np.all(np.abs(traj.q[-1]) <= bound)
+
+
+def test_event_sampled_control_releases_a_joint_whose_hold_jumps_past_its_bound():
+    """A zero-order-hold sample can step the holding torque past tau_max: the joint breaks
+    away at that sample (its breakaway function starts below zero, no crossing to find)."""
+    loop = make_loop("slider_1dof", {"model": "coulomb", "a": 1.0, "tau_max": 1.5}, "pid",
+                     kp=10.0, kv=1.0, ki=20.0)
+    for control_dt in (None, 1e-3):
+        traj = simulate(loop, [0.1], [0.0], SimulationOptions(duration=3.0,
+                                                              control_dt=control_dt))
+        assert traj.events_of(0, "slip"), control_dt  # the integral term breaks it free
+        held = traj.stuck[:, 0]
+        assert np.all(np.abs(traj.tau_friction[held, 0]) <= 1.5 * (1 + 1e-9))
+
+
+@pytest.mark.parametrize("method", ["timestep", "karnopp"])
+def test_fixed_step_methods_reach_a_duration_that_is_not_a_multiple_of_dt(method):
+    traj = simulate(spring_loop(), [SPRING["x0"]], [0.0],
+                    SimulationOptions(duration=1.0, method=method, dt=0.4,
+                                      zero_velocity_band=1e-3))
+    np.testing.assert_allclose(traj.t, [0.0, 0.4, 0.8, 1.2])
+
+
+def test_event_method_records_the_end_of_a_duration_off_the_output_grid():
+    traj = simulate(spring_loop(), [SPRING["x0"]], [0.0],
+                    SimulationOptions(duration=1.0, output_dt=0.4))
+    np.testing.assert_allclose(traj.t, [0.0, 0.4, 0.8, 1.0])
+
+
+def test_karnopp_does_not_call_frictionless_joints_stuck():
+    loop = make_loop("slider_1dof", {"model": "none"}, "pd", kp=0.0, kv=0.0)
+    for method in ("karnopp", "timestep", "event"):
+        traj = simulate(loop, [0.0], [0.0], SimulationOptions(duration=0.01, method=method))
+        assert not traj.stuck.any(), method

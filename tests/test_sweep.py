@@ -223,7 +223,11 @@ def test_ur5_batch_matches_process():
 @pytest.mark.parametrize("changes,grid,reason", [
     ({}, {"simulation.dt": [1e-3, 2e-3]}, "'simulation.dt' is not a per-copy parameter"),
     ({}, {"reference.q": [0.0, 0.1]}, "'reference.q' is not a per-copy parameter"),
-    ({"simulation.method": "event"}, {"controller.kp": [10.0]}, "the method is 'event'"),
+    ({"simulation.method": "event"}, {"controller.kp": [10.0]}, "not 'event'"),
+    ({"controller.type": "cai_song_tracking", "controller.kp": None, "controller.kv": None,
+      "controller.lam": 10.0, "controller.kd": 5.0, "controller.a": 10.0, "controller.b": 1.0,
+      "controller.beta1": 1.0, "controller.beta2": 1.0, "controller.beta3": 1.0},
+     {"controller.kd": [5.0]}, "controller 'cai_song_tracking' does not batch"),
     ({"friction.model": "lugre"}, {"friction.a": [0.3]},
      "internal state"),
     ({"simulation.friction_solver": "pgs"}, {"controller.kp": [10.0]}, "friction_solver"),

@@ -25,7 +25,6 @@ class Controller:
 
     Class attributes:
         n_state: internal states per joint (an integrator); integrated by the simulator.
-        time_invariant: the torque depends on time only through the reference.
         uses_gravity: the torque includes a gravity term, read through :meth:`gravity`
             (so a ``gravity_model`` such as the Appendix A estimate changes it).
         continuous: the torque is a continuous function of the state. A switching law
@@ -36,7 +35,6 @@ class Controller:
     name: ClassVar[str] = ""
     params: ClassVar[tuple[Param, ...]] = ()
     n_state: ClassVar[int] = 0
-    time_invariant: ClassVar[bool] = True
     uses_gravity: ClassVar[bool] = False
     continuous: ClassVar[bool] = True
 

@@ -111,7 +111,9 @@ def design_regulator(accuracy: Any, tau_max: Any, kp: Any, kv: Any, *, eps: Any 
     params = dict(kp=kp.copy(), kv=kv.copy(), eps=eps.copy(), alpha=alpha.copy(),
                   tau_max=tau_max.copy())
     if dt is not None:
-        _warn_if_unresolved(params["alpha"], kp, kv, tau_max + eps, dt)
+        message = _unresolved_message(params["alpha"], kp, kv, tau_max + eps, dt)
+        if message:
+            warnings.warn(message, SamplingWarning, stacklevel=2)
     return params
 
 
@@ -182,10 +184,17 @@ class CaiSongRegulator(Controller):
         nonlinear = np.sum(self.tau_ms / alpha * _log_cosh(alpha * e), axis=-1)
         return kinetic + potential + nonlinear
 
+    def sampling_message(self, dt: float) -> str | None:
+        """Why control sampled every ``dt`` [s] cannot resolve this controller's ``tanh``
+        band (:func:`sampled_alpha_limit`), or None if it can. The simulation's guards
+        issue it as a :class:`SamplingWarning` for sampled runs."""
+        return _unresolved_message(self.p.alpha, self.p.kp, self.p.kv, self.tau_ms, dt)
+
     def check_sampling(self, dt: float) -> None:
-        """Warn (:class:`SamplingWarning`) if control sampled every ``dt`` [s] cannot
-        resolve this controller's ``tanh`` band (:func:`sampled_alpha_limit`)."""
-        _warn_if_unresolved(self.p.alpha, self.p.kp, self.p.kv, self.tau_ms, dt)
+        """Warn (:class:`SamplingWarning`) with :meth:`sampling_message`, if any."""
+        message = self.sampling_message(dt)
+        if message:
+            warnings.warn(message, SamplingWarning, stacklevel=2)
 
 
 def _log_cosh(x: np.ndarray) -> np.ndarray:
@@ -207,19 +216,18 @@ def _positive(**values: Any) -> list[np.ndarray]:
     return out
 
 
-def _warn_if_unresolved(alpha, kp, kv, tau_ms, dt: float) -> None:
+def _unresolved_message(alpha, kp, kv, tau_ms, dt: float) -> str | None:
     limit = sampled_alpha_limit(kp, kv, tau_ms, dt)
     alpha = np.broadcast_to(np.asarray(alpha, dtype=float), np.broadcast(alpha, limit).shape)
     bad = alpha > limit
-    if bad.any():
-        idx = np.flatnonzero(bad.reshape(-1))
-        flat_a, flat_l = alpha.reshape(-1), np.broadcast_to(limit, alpha.shape).reshape(-1)
-        joints = ", ".join(f"joint {i}: alpha = {flat_a[i]:.3g} > {flat_l[i]:.3g}" for i in idx)
-        warnings.warn(
-            f"cai_song_regulator: the tanh band 1/alpha is narrower than a controller "
+    if not bad.any():
+        return None
+    idx = np.flatnonzero(bad.reshape(-1))
+    flat_a, flat_l = alpha.reshape(-1), np.broadcast_to(limit, alpha.shape).reshape(-1)
+    joints = ", ".join(f"joint {i}: alpha = {flat_a[i]:.3g} > {flat_l[i]:.3g}" for i in idx)
+    return (f"cai_song_regulator: the tanh band 1/alpha is narrower than a controller "
             f"sampled every dt = {dt:g} s can resolve (limit (2 kv/dt - kp)/tau_ms; {joints}): "
             "the sampled loop is unstable near the target and, unless stiction holds the "
             "joint, limit-cycles there instead of settling inside q_max. Lower alpha, raise "
             "eps, or sample faster (or simulate an analog controller: method = 'event' "
-            "without control_dt).",
-            SamplingWarning, stacklevel=3)
+            "without control_dt).")

@@ -32,7 +32,6 @@ class CaiSongTracking(SlidingController):
         Param("b", minimum=0.0, doc="growth of the sharpness [1/rad] (b t in s/rad), >= 0; "
               "b = 0 is Remark 3's variant"),
     )
-    time_invariant = False
 
     def sharpness(self, t: float) -> np.ndarray:
         """``a + b t`` [s/rad]."""
@@ -62,7 +61,6 @@ class CaiSongTrackingPractical(CaiSongTracking):
 
     name = "cai_song_tracking_practical"
     params: ClassVar[tuple[Param, ...]] = SLIDING_PARAMS + (CaiSongTracking.params[-2],)
-    time_invariant = True
 
     def sharpness(self, t: float) -> np.ndarray:
         return self.p.a

@@ -92,10 +92,6 @@ class StatefulFriction(Friction):
     def state_derivative(self, q: np.ndarray, v: np.ndarray, z: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
-    def step_state(self, q: np.ndarray, v: np.ndarray, z: np.ndarray, dt: float) -> np.ndarray:
-        """Advance ``z`` over ``dt`` at frozen ``(q, v)``; explicit Euler by default."""
-        return z + dt * self.state_derivative(q, v, z)
-
 
 def constant(value: np.ndarray, like: np.ndarray) -> np.ndarray:
     """A per-joint parameter broadcast to the shape of ``like`` (and of any batch axis)."""

@@ -28,12 +28,35 @@ import numpy as np
 import pinocchio as pin
 
 from ..batch_trajectory import BatchTrajectory
-from ..exceptions import ParameterError
+from ..exceptions import DivergenceError, ParameterError
 from .batch_terms import BatchTerms, Pools
 from .box_kernel import MESSAGES, OK, box_friction_many
 from .closed_loop import ClosedLoop
 from .model_kernels import GRAVITY_CONTROLLERS
 from .options import SimulationOptions
+
+#: controllers whose torque law broadcasts over (B, nv) with the batch's dynamics terms
+#: (G and nle by rneaInParallel; the tracking family's matrices M, C and the computed
+#: torque's single-robot RNEA do not batch)
+BATCH_CONTROLLERS = ("pd", "pd_gravity", "cai_song_regulator", "bang_bang",
+                     "friction_feedforward")
+
+
+def unsupported_reason(loop: ClosedLoop, options: SimulationOptions) -> str | None:
+    """Why a batch run cannot simulate ``loop`` with ``options`` (None if it can)."""
+    if options.method != "timestep":
+        return f"they use method = 'timestep', not {options.method!r}"
+    if options.friction_solver != "exact":
+        return "they use friction_solver = 'exact'"
+    if loop.stateful or loop.nc:
+        return "friction or controllers with internal state (LuGre, integrators) do not batch"
+    ctrl = loop.controller
+    if ctrl.name not in BATCH_CONTROLLERS:
+        return (f"controller '{ctrl.name}' does not batch (these do: "
+                f"{', '.join(BATCH_CONTROLLERS)})")
+    if ctrl.gravity_model is not None:
+        return "a controller with an Appendix-A gravity estimate does not batch"
+    return None
 
 
 def simulate_batch(loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
@@ -54,14 +77,9 @@ def simulate_batch(loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
     Returns:
         A :class:`~stickslip.batch_trajectory.BatchTrajectory`.
     """
-    if options.method != "timestep":
-        raise ParameterError(f"simulation: batch runs use method = 'timestep', not "
-                             f"{options.method!r}")
-    if options.friction_solver != "exact":
-        raise ParameterError("simulation: batch runs use friction_solver = 'exact'")
-    if loop.stateful or loop.nc:
-        raise ParameterError("batch runs do not support friction or controllers with "
-                             "internal state (LuGre, integrators); run them one by one")
+    reason = unsupported_reason(loop, options)
+    if reason is not None:
+        raise ParameterError(f"batch runs: {reason}; run these one by one")
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
         raise ParameterError(f"batch: 'threads' must be a positive integer, got {threads!r}")
     start = time.perf_counter()
@@ -131,7 +149,7 @@ class _BatchRun:
     def run(self) -> BatchTrajectory:
         loop, opts, B, nv = self.loop, self.opts, self.B, self.nv
         dt, every = opts.dt, opts.record_every
-        n_steps = max(1, round(opts.duration / dt))
+        n_steps = opts.n_steps
         n_rec = 1 + n_steps // every + (1 if n_steps % every else 0)
         shape = (n_rec, B, nv)  # sample-major while stepping (contiguous writes)
         Q, V, TAU, F, QSTEP = (np.full(shape, np.nan) for _ in range(5))
@@ -197,9 +215,7 @@ class _BatchRun:
                                 & (np.max(speed, axis=1) <= opts.max_velocity))
             for b in np.flatnonzero(bad):
                 vmax = float(np.max(np.abs(v_next[b])))
-                messages[b] = (f"diverged at t = {t + dt:.6g} s: joint velocity {vmax:.3g} "
-                               f"exceeds max_velocity = {opts.max_velocity:g} or the state is "
-                               "not finite")
+                messages[b] = str(DivergenceError.too_fast(t + dt, vmax, opts.max_velocity))
             alive &= ~bad
             everyone = bool(alive.all())
             if not everyone:  # when the copies that stopped now did

@@ -75,9 +75,12 @@ class BatchTerms:
 
     @property
     def nle(self) -> np.ndarray:
+        """``C v + G``, with ``G = 0`` when ``gravity_free`` (consistent with :attr:`G`)."""
         if self._nle is None:
             zero = np.zeros(self.q.shape)
             self._nle = self.pools.rnea(self.robot.model, self.q, self.v, zero)
+            if self.gravity_free:  # the plant runs without gravity: only C v remains
+                self._nle = self._nle - self.pools.rnea(self.robot.model, self.q, zero, zero)
         return self._nle
 
     @property

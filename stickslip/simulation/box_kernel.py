@@ -44,11 +44,6 @@ def symmetrize_upper(A: np.ndarray) -> None:
             A[i, j] = A[j, i]
 
 
-def scratch(nv: int) -> tuple[np.ndarray, np.ndarray]:
-    """Work arrays for :func:`box_friction` with ``nv`` joints: floats and integers."""
-    return np.zeros((8 + 3 * nv, max(nv, 1))), np.zeros((10, max(nv, 1)), np.int64)
-
-
 @njit
 def solve_spd(A, b, x, L, y) -> bool:
     """Solve ``A x = b`` by Cholesky (``A`` symmetric positive definite, n x n; ``L`` and
@@ -278,7 +273,7 @@ def box_friction(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held, S, Z
         dt: step [s].
         v_next, f, held: outputs: new velocity, friction over the step, held mask (bool
             or 0/1; not a row of ``Z`` other than its last).
-        S, Z: work arrays from :func:`scratch`.
+        S, Z: float work array ``(8 + 3 nv, nv)`` and int64 work array ``(9, nv)``.
         guess: joints likely held (nonzero), e.g. those held on the previous step: the
             pivoting starts from them (same solution, fewer pivots), (nv,).
 

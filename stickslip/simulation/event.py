@@ -155,6 +155,8 @@ class EventSimulator:
         n_samples = max(1, round(T / opts.sample_dt))
         self.sample_times = np.linspace(0.0, n_samples * opts.sample_dt, n_samples + 1)
         self.sample_times = self.sample_times[self.sample_times <= T * (1 + 1e-12)]
+        if self.sample_times[-1] < T * (1 - 1e-12):  # duration not a multiple of output_dt
+            self.sample_times = np.append(self.sample_times, T)
         self.k_sample = 1
         sampled = opts.control_dt is not None
         control_times = list(np.arange(1, math.ceil(T / opts.control_dt - 1e-9) + 1)
@@ -181,6 +183,11 @@ class EventSimulator:
                 while control_times and t >= control_times[0] - 1e-15:
                     control_times.pop(0)
                 self.hold_control(t, x)
+                if loop.set_valued and mode.stuck.any():
+                    # The held torque jumped: a stuck joint whose holding torque now
+                    # exceeds its bound breaks away here (its breakaway function would
+                    # start below zero and never cross it).
+                    mode = self.release_after_sample(t, x, mode)
         return True, ""
 
     def integrate(self, t0: float, x0: np.ndarray, mode: Mode,
@@ -239,14 +246,19 @@ class EventSimulator:
         self.held_control = self.loop.control(t, q, v, self.loop.robot.terms(q, v), xc)
         self.mode_id += 1  # cached evaluations used the previous sample
 
+    def release_after_sample(self, t: float, x: np.ndarray, mode: Mode) -> Mode:
+        """Re-resolve the stuck set after a zero-order-hold sample; record breakaways."""
+        new = self.resolve(t, x, mode)
+        for i in np.flatnonzero(mode.stuck & ~new.stuck):
+            self.rec.event(t, i, "slip")
+        return new
+
     def handle_events(self, t: float, x: np.ndarray, mode: Mode, fired: list) -> Mode:
         nv = self.nv
         if ("diverged", -1) in fired:
             v = x[nv:2 * nv]
             self.record(t, x, mode)  # the last state, at the bound
-            raise DivergenceError(
-                f"diverged at t = {t:.6g} s: joint velocity {np.max(np.abs(v)):.3g} exceeds "
-                f"max_velocity = {self.opts.max_velocity:g}", t)
+            raise DivergenceError.too_fast(t, float(np.max(np.abs(v))), self.opts.max_velocity)
         candidates = mode.stuck.copy()
         release = np.zeros(nv, bool)
         stopped = np.zeros(nv, bool)

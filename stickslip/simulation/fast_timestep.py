@@ -96,7 +96,7 @@ class FastTimestepSimulator:
     def run(self, q0: np.ndarray, v0: np.ndarray) -> tuple[bool, str]:
         loop, opts = self.loop, self.opts
         nv, dt = loop.nv, opts.dt
-        n_steps = max(1, round(opts.duration / dt))
+        n_steps = opts.n_steps
         every = opts.record_every
         n_rec = 1 + n_steps // every + (1 if n_steps % every else 0)
         fkind, fparams = pack_friction(loop.friction, nv)  # type: ignore[misc]
@@ -133,7 +133,6 @@ class FastTimestepSimulator:
         advance = K.advance
         DONE, ABA, MINV_NLE, MINV, GNOM = (K.REQ_DONE, K.REQ_ABA, K.REQ_MINV_NLE, K.REQ_MINV,
                                            K.REQ_GNOM)
-        success, message = True, ""
         try:
             request = advance(W, ints, BUF, vec, mat)
             while request != DONE:
@@ -160,10 +159,7 @@ class FastTimestepSimulator:
                         self._record_last(W, BUF, ints, k * dt, nv)
                     t_next = ints[K.I_K] * dt + dt
                     vmax = W[K.R_SCALARS, K.S_VMAX]
-                    raise DivergenceError(
-                        f"diverged at t = {t_next:.6g} s: joint velocity {vmax:.3g} exceeds "
-                        f"max_velocity = {opts.max_velocity:g} or the state is not finite",
-                        t_next)
+                    raise DivergenceError.too_fast(t_next, vmax, opts.max_velocity)
                 else:  # REQ_ERROR
                     raise SimulationError(MESSAGES[int(ints[K.I_ERROR])])
                 request = advance(W, ints, BUF, vec, mat)
@@ -173,7 +169,7 @@ class FastTimestepSimulator:
             self.stats.update(steps=int(ints[K.I_STEPS]),
                               friction_solves=int(ints[K.I_SOLVES]),
                               events=int(ints[K.I_EVENTS]))
-        return success, message
+        return True, ""
 
     @staticmethod
     def _record_last(W: np.ndarray, BUF: np.ndarray, ints: np.ndarray, t: float,

@@ -14,13 +14,11 @@ Each check looks at the initial state and the options and issues at most one
 - **tanh band**: a controller with a ``tanh(alpha e)`` term of amplitude ``tau_ms``
   (Eq. 7) switches across ``1/alpha`` rad; sampled at a period ``h``, the arm moves
   ``~ tau_ms/M h^2`` per period. A band below that cannot be resolved: expect a limit
-  cycle of up to about that size rather than Eq. (8)'s ``q_max`` (DESIGN.md). Measured
-  on Case 1 (alpha = 1e8, 10 s): ``event`` with ``control_dt = 1e-3`` never sticks
-  (10,627 reversals, final errors 1e-7 to 4e-7 rad, against q_max = 1.4e-8); ``timestep``
-  at ``dt = 1e-3`` chatters (54 stick/slip events) until its exact stiction happens to
-  catch both joints inside the band. A controller
-  that defines ``check_sampling(period)`` checks its own zero-order hold instead (it
-  knows its law best); the guard then calls it with the control period.
+  cycle of up to about that size rather than Eq. (8)'s ``q_max`` (DESIGN.md), unless
+  stiction catches the joint inside the band. A controller that defines
+  ``sampling_message(period)`` judges its own zero-order hold instead (it knows its law
+  best; the regulator uses Jury's test, :func:`~stickslip.controllers.sampled_alpha_limit`):
+  the guard issues that message as a :class:`~stickslip.exceptions.SamplingWarning`.
 - **Karnopp band**: ``karnopp`` catches a stop only if a step lands inside
   ``|v| <= DV``; with the friction deceleration ``tau_max/M`` a step changes ``v`` by
   ``tau_max/M dt``, and a band far below that is mostly stepped over.
@@ -37,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import SimulationError, StickslipWarning
+from ..exceptions import SamplingWarning, SimulationError, StickslipWarning
 from .closed_loop import ClosedLoop
 from .options import SimulationOptions
 
@@ -50,12 +48,14 @@ def check_run(loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
     """Run every guard; raise on a singular ``M(q0)``; return the warning messages issued."""
     M = inertia_at(loop, q0)
     Minv = np.linalg.inv(M)
-    messages = [m for m in (_inertia_message(M), _step_message(loop, Minv, options),
-                            _tanh_message(loop, Minv, options),
-                            _karnopp_message(loop, q0, Minv, options)) if m]
-    for message in messages:
-        warnings.warn(message, StickslipWarning, stacklevel=3)
-    return messages
+    issued = [(m, c) for m, c in ((_inertia_message(M), StickslipWarning),
+                                  (_step_message(loop, Minv, options), StickslipWarning),
+                                  (_tanh_message(loop, Minv, options), SamplingWarning),
+                                  (_karnopp_message(loop, q0, Minv, options), StickslipWarning))
+              if m]
+    for message, category in issued:
+        warnings.warn(message, category, stacklevel=3)
+    return [m for m, _ in issued]
 
 
 def inertia_at(loop: ClosedLoop, q0: np.ndarray) -> np.ndarray:
@@ -206,10 +206,9 @@ def _tanh_message(loop: ClosedLoop, Minv: np.ndarray, options: SimulationOptions
     if sampling is None:
         return None
     scheme, h, key = sampling
-    own = getattr(controller, "check_sampling", None)
-    if callable(own) and scheme != "rk4":  # the controller checks its own zero-order hold
-        own(h)
-        return None
+    own = getattr(controller, "sampling_message", None)
+    if callable(own) and scheme != "rk4":  # the controller knows its own zero-order hold
+        return own(h)
     values = getattr(controller, "values", {})
     amplitude = getattr(controller, "tau_ms", None)
     if values.get("alpha") is None or amplitude is None:

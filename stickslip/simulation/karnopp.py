@@ -59,14 +59,19 @@ class KarnoppSimulator:
     def run(self, q0: np.ndarray, v0: np.ndarray) -> tuple[bool, str]:
         loop, opts, nv = self.loop, self.opts, self.loop.nv
         dt = opts.dt
-        n_steps = max(1, round(opts.duration / dt))
+        n_steps = opts.n_steps
         z0, xc0 = loop.initial_extra()
         x = np.concatenate([q0, v0, z0, xc0]).astype(float)
         stuck_prev = None
         for k in range(n_steps + 1):
             t = k * dt
             k1, tau, f, band, ref = self.evaluate(t, x)
-            stuck = band if loop.set_valued else np.abs(x[nv:2 * nv]) <= opts.zero_velocity_band
+            if loop.set_valued:  # Karnopp's band: "stuck" is |v| <= DV (Eq. 2)
+                stuck = band
+            elif loop.stateful:  # LuGre: pre-sliding below the same speed
+                stuck = np.abs(x[nv:2 * nv]) <= opts.zero_velocity_band
+            else:  # smooth friction (none, gaz_panda) holds nothing, as in the other methods
+                stuck = np.zeros(nv, bool)
             if stuck_prev is not None:
                 for i in np.flatnonzero(stuck != stuck_prev):
                     self.rec.event(t, i, "stick" if stuck[i] else "slip")
@@ -84,10 +89,8 @@ class KarnoppSimulator:
             if not (np.all(np.isfinite(x_next)) and np.max(np.abs(v_next)) <= opts.max_velocity):
                 if k % opts.record_every:  # keep the last finite state
                     self.rec.sample(t, x[:nv], x[nv:2 * nv], tau, f, stuck, ref.q, ref.v)
-                raise DivergenceError(
-                    f"diverged at t = {t + dt:.6g} s: joint velocity "
-                    f"{np.max(np.abs(v_next)):.3g} exceeds max_velocity = "
-                    f"{opts.max_velocity:g} or the state is not finite", t + dt)
+                raise DivergenceError.too_fast(t + dt, float(np.max(np.abs(v_next))),
+                                               opts.max_velocity)
             x = x_next
             self.stats["steps"] += 1
         return True, ""

@@ -26,10 +26,11 @@ class SimulationOptions:
             (fixed-step velocity-level friction impulses) or ``"karnopp"`` (the paper's
             RK4 with a zero-velocity band).
         dt: fixed step [s] of ``timestep`` and ``karnopp`` (and the control period of
-            ``timestep``).
+            ``timestep``); they run :attr:`n_steps` steps.
         output_dt: sampling period of the recorded trajectory [s]; default ``dt`` for
             the fixed-step methods, 1e-3 for ``event``. Rounded to a multiple of ``dt``.
-        zero_velocity_band: Karnopp's ``DV`` [rad/s] (Eq. 2), ``karnopp`` only.
+        zero_velocity_band: Karnopp's ``DV`` [rad/s] (Eq. 2) of ``karnopp``; also the
+            speed below which a LuGre joint counts as stuck (its ``stuck`` flags).
         integrator: scipy ``solve_ivp`` method of ``event``.
         rtol, atol: its tolerances.
         max_step: its largest step [s] (``inf`` for none).
@@ -92,6 +93,22 @@ class SimulationOptions:
         if self.method != "event" and self.dt > self.duration:
             raise ParameterError(f"simulation: 'dt' ({self.dt:g} s) exceeds the duration "
                                  f"({self.duration:g} s)")
+        if self.control_dt is not None and self.method != "event":
+            raise ParameterError(
+                f"simulation: 'control_dt' applies to method \"event\" only; the "
+                f"\"{self.method}\" method " + ("samples the controller at dt already"
+                                                if self.method == "timestep" else
+                                                "evaluates it at every RK4 stage"))
+        if not (isinstance(self.solver_max_iter, numbers.Integral)
+                and 1 <= self.solver_max_iter <= 2**31 - 1):
+            raise ParameterError(f"simulation: 'solver_max_iter' must be a whole number from 1 "
+                                 f"to {2**31 - 1}, got {self.solver_max_iter!r}")
+
+    @property
+    def n_steps(self) -> int:
+        """Fixed-step methods: the number of steps, enough to reach ``duration`` (the last
+        step ends at ``n_steps * dt >= duration`` when ``duration`` is not a multiple)."""
+        return max(1, math.ceil(self.duration / self.dt - 1e-9))
 
     @property
     def sample_dt(self) -> float:

@@ -118,7 +118,7 @@ class TimestepSimulator:
         step that led there (friction opposes the velocity it produced)."""
         loop, opts, rec = self.loop, self.opts, self.rec
         dt, nv = opts.dt, loop.nv
-        n_steps = max(1, round(opts.duration / dt))
+        n_steps = opts.n_steps
         every = opts.record_every
         q, v = q0.astype(float).copy(), v0.astype(float).copy()
         z, xc = loop.initial_extra()
@@ -148,10 +148,8 @@ class TimestepSimulator:
                     and np.all(np.isfinite(q_next))):
                 if last_step is not None and recorded < k:  # keep the last finite state
                     rec.sample(t, q, v, *last_step, ref.q, ref.v)
-                raise DivergenceError(
-                    f"diverged at t = {t + dt:.6g} s: joint velocity "
-                    f"{np.max(np.abs(v_next)):.3g} exceeds max_velocity = "
-                    f"{opts.max_velocity:g} or the state is not finite", t + dt)
+                raise DivergenceError.too_fast(t + dt, float(np.max(np.abs(v_next))),
+                                               opts.max_velocity)
             xc = xc + dt * loop.controller_rate(t, q, v, ref, xc)
             q = q_next
             v, z = v_next, z_next

@@ -152,7 +152,7 @@ def per_copy_params(points: Sequence[dict], nv: int) -> dict[str, np.ndarray]:
 def default_chunk(scenario: Any) -> int:
     """Points per ``run_batch`` call that keep its recorded samples under CHUNK_BYTES."""
     opts = scenario.options.with_(method="timestep")
-    n_steps = max(1, round(opts.duration / opts.dt))
+    n_steps = opts.n_steps
     n_rec = 1 + n_steps // opts.record_every + 1
     per_copy = n_rec * scenario.robot.nv * (5 * 8 + 1)
     return int(max(1, min(MAX_CHUNK, CHUNK_BYTES // per_copy)))

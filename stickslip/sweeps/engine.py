@@ -54,21 +54,18 @@ def default_workers() -> int:
 def batch_reason(scenario: Any, keys: Sequence[str], points: Sequence[dict]) -> str | None:
     """Why the batch path cannot run these points (None if it can).
 
-    It can when the scenario's method is ``timestep`` with the exact friction solve,
-    neither the friction model nor the controller has internal state, and every grid key
+    It can when :func:`stickslip.simulation.batch.unsupported_reason` has no objection
+    (method ``timestep``, exact solve, no internal state, a controller that batches)
+    and every grid key
     is a per-joint numeric parameter of ``[friction]`` / ``[controller]`` or
     ``initial.q`` / ``initial.v``.
     """
     from ..scenario import CONTROLLER_MODEL_KEYS
+    from ..simulation.batch import unsupported_reason
 
-    opts = scenario.options
-    if opts.method != "timestep":
-        return f"the method is {opts.method!r}; run_batch simulates 'timestep' only"
-    if opts.friction_solver != "exact":
-        return f"friction_solver = {opts.friction_solver!r}; run_batch solves exactly"
-    loop = scenario.loop
-    if loop.stateful or loop.nc:
-        return "the friction model or the controller has internal state (LuGre, integrators)"
+    reason = unsupported_reason(scenario.loop, scenario.options)
+    if reason is not None:
+        return f"run_batch cannot: {reason}"
     specs = {"friction": type(scenario.friction).params,
              "controller": type(scenario.controller).params}
     for key in keys:
