@@ -32,7 +32,7 @@ from ..exceptions import DivergenceError, ParameterError
 from .batch_terms import BatchTerms, Pools
 from .box_kernel import MESSAGES, OK, box_friction_many
 from .closed_loop import ClosedLoop
-from .model_kernels import GRAVITY_CONTROLLERS
+from .model_kernels import cancels_gravity, without_gravity
 from .options import SimulationOptions
 
 #: controllers whose torque law broadcasts over (B, nv) with the batch's dynamics terms
@@ -107,14 +107,8 @@ class _BatchRun:
         self.B, self.nv = q0.shape
         self.q, self.v = q0.copy(), v0.copy()
         self.pools = Pools(threads)
-        robot, ctrl = loop.robot, loop.controller
-        self.cancel = (type(ctrl) in GRAVITY_CONTROLLERS and ctrl.gravity_model is None
-                       and (ctrl.model is None or ctrl.model is robot))
-        if self.cancel:
-            self.model = robot.model.copy()
-            self.model.gravity.linear = np.zeros(3)
-        else:
-            self.model = robot.model
+        self.cancel = cancels_gravity(loop)
+        self.model = without_gravity(loop.robot.model) if self.cancel else loop.robot.model
         self.data = self.model.createData()
 
     def _hold_rest(self, rows: np.ndarray, tau: np.ndarray,

@@ -26,6 +26,7 @@ import pinocchio as pin
 from ..exceptions import DivergenceError, SimulationError
 from ..robot import Robot
 from . import step_kernel as K
+from .batch_terms import Pools
 from .box_kernel import MESSAGES
 from .closed_loop import ClosedLoop
 from .jit import HAVE_NUMBA, INSTALL_HINT
@@ -33,8 +34,10 @@ from .model_kernels import (
     CTRL_ROWS,
     GRAVITY_CONTROLLERS,
     N_PARAM_ROWS,
+    cancels_gravity,
     pack_controller,
     pack_friction,
+    without_gravity,
 )
 from .options import SimulationOptions
 from .recorder import Recorder
@@ -77,12 +80,9 @@ class FastTimestepSimulator:
         robot, ctrl = self.loop.robot, self.loop.controller
         if not isinstance(ctrl, GRAVITY_CONTROLLERS):
             return K.G_NONE, robot.model, None
-        model = ctrl.model if ctrl.model is not None else robot
-        if model is robot:
-            free = robot.model.copy()
-            free.gravity.linear = np.zeros(3)
-            return K.G_CANCEL, free, robot
-        return K.G_NOMINAL, robot.model, model
+        if cancels_gravity(self.loop):
+            return K.G_CANCEL, without_gravity(robot.model), robot
+        return K.G_NOMINAL, robot.model, ctrl.model
 
     def _reference_block(self, k0: int, rows: int) -> np.ndarray:
         """``[q_ref | v_ref]`` for steps ``k0 .. k0 + rows - 1`` (one row for a set-point)."""
@@ -196,16 +196,7 @@ class FastTimestepSimulator:
         q, v, tau, f, stuck, q_ref, v_ref, q_step = cols
         tau = tau.copy()
         if gmode == K.G_CANCEL and len(rows) and g_robot is not None:
-            tau += gravity_of_many(g_robot.model, q_step)
+            zero = np.zeros(q_step.shape)
+            tau += Pools(1).rnea(g_robot.model, q_step, zero, zero)
         self.rec.extend(rows[:, 0], q, v, tau, f, stuck != 0.0, q_ref, v_ref)
 
-
-def gravity_of_many(model: pin.Model, q: np.ndarray, threads: int = 1) -> np.ndarray:
-    """``G(q_k)`` for each row of ``q`` (n, nq) [N·m], (n, nv), in one ``rneaInParallel``."""
-    n = q.shape[0]
-    pool = pin.ModelPool(model, max(1, threads))
-    qs = np.ascontiguousarray(q)
-    zero = np.zeros((n, model.nv))
-    out = np.zeros((n, model.nv))
-    pin.rneaInParallel(max(1, threads), pool, qs.T, zero.T, zero.T, out.T)
-    return out

@@ -79,6 +79,21 @@ CONTROLLER_KERNELS: dict[type, tuple[int, Callable[[Controller], list]]] = {
 GRAVITY_CONTROLLERS = (PDGravity, CaiSongRegulator)
 
 
+def cancels_gravity(loop) -> bool:
+    """The controller compensates gravity with the plant's own ``G`` (no estimate, no
+    nominal model): ``G`` then cancels, and the plant can run without gravity."""
+    ctrl = loop.controller
+    return (type(ctrl) in GRAVITY_CONTROLLERS and ctrl.gravity_model is None
+            and (ctrl.model is None or ctrl.model is loop.robot))
+
+
+def without_gravity(model):
+    """A copy of a Pinocchio model with zero gravity (for a loop where it cancels)."""
+    free = model.copy()
+    free.gravity.linear = np.zeros(3)
+    return free
+
+
 def _pack(rows: list, nv: int, n_rows: int, lead: tuple[int, ...]) -> np.ndarray:
     out = np.zeros(lead + (n_rows, nv))
     for i, value in enumerate(rows):
