@@ -41,12 +41,14 @@ def _records(out: Path) -> dict[str, int]:
     return {p.name: p.stat().st_mtime_ns for p in (out / "points").glob("[0-9]*.json")}
 
 
-@pytest.mark.parametrize("engine", ["process", "batch"])
-def test_sigint_keeps_completed_points_and_resume_runs_each_once(tmp_path, engine):
+# The batch engine runs a chunk of points in milliseconds once its kernels are compiled:
+# with only a few chunks left it could finish between the first records and the SIGINT
+# on a loaded machine, so it gets more points.
+@pytest.mark.parametrize("engine,n", [("process", 10), ("batch", 60)])
+def test_sigint_keeps_completed_points_and_resume_runs_each_once(tmp_path, engine, n):
     path = tmp_path / "s.toml"
     path.write_text(SCENARIO)
     out = tmp_path / "out"
-    n = 10
     cmd = [sys.executable, "-m", "stickslip", "sweep", str(path), "--grid",
            f"controller.kp=linspace(1, 2, {n})", "--out", str(out), "--engine", engine,
            "--workers", "2", "--chunk", "2", "--quiet"]
