@@ -117,6 +117,27 @@ def test_a_viewer_that_dies_mid_run_leaves_the_run_alone():
     assert 5 <= viewer.stats["frames"] <= 7
 
 
+def test_commands_sent_just_before_closing_still_reach_the_browser():
+    # The socket drops what is still queued when it closes; close() must wait for it.
+    import meshcat
+
+    from stickslip.visualization.connection import Connection
+
+    with MeshcatServer(timeout=30) as server:
+        listener = WebSocketListener(server.web_url)
+        try:
+            for round_ in range(5):
+                connection = Connection(server.zmq_url, timeout=20)
+                probe = meshcat.Visualizer(window=connection)["probe"][str(round_)]
+                for i in range(200):
+                    probe.set_property("value", float(i))
+                connection.close()
+                assert connection.closed
+            assert listener.wait_for(lambda ls: len(ls.of_type("set_property")) == 1000)
+        finally:
+            listener.close()
+
+
 def test_no_server_at_the_address_fails_within_the_timeout():
     start = time.perf_counter()
     with pytest.raises(ViewerError, match="did not answer within 0.5 s"):

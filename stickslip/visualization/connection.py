@@ -125,7 +125,7 @@ class Connection:
                                   f"{reply!r}")
 
     def _broken(self, why: str) -> NoReturn:
-        self.close()
+        self.close(flush=False)
         raise ViewerError(f"MeshCat server at {self.zmq_url} {why}") from None
 
     def _request(self, *frames: bytes, wait: float | None = None) -> bytes:
@@ -162,7 +162,20 @@ class Connection:
         """The server's scene as MeshCat's own static HTML page."""
         return self._request(b"get_scene").decode("utf-8")
 
-    def close(self) -> None:
+    def close(self, flush: bool = True) -> None:
+        """Disconnect (idempotent).
+
+        With ``flush``, first wait (up to ``timeout``) until the server has taken every
+        command sent: the socket drops what is still queued when it closes, so a
+        command sent just before closing would otherwise be lost.
+        """
+        if self._socket is None:
+            return
+        if flush and self._pending:
+            try:
+                self._collect(0, self.timeout)
+            except ViewerError:
+                pass  # the server is gone or refused; closing is all that is left to do
         if self._socket is not None:
             self._socket.close(linger=0)
             self._socket = None
