@@ -15,9 +15,9 @@ models and controllers broadcast over it). One step for all copies:
 
 When the controller compensates gravity with the plant's own model (``pd_gravity``,
 ``cai_song_regulator``), ``G`` cancels: the copies run on a gravity-free copy of the
-model and ``G`` is added to the recorded torques afterwards (one ``rneaInParallel``
-call), as in the single-robot fast loop. Each copy follows the same steps, to
-rounding, as a single ``timestep`` run with its parameters.
+model and ``G`` is added to the recorded torques afterwards, in one call
+(:meth:`~.batch_terms.Pools.gravity`), as in the single-robot fast loop. Each copy
+follows the same steps, to rounding, as a single ``timestep`` run with its parameters.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from .model_kernels import cancels_gravity, without_gravity
 from .options import SimulationOptions
 
 #: controllers whose torque law broadcasts over (B, nv) with the batch's dynamics terms
-#: (G and nle by rneaInParallel; the tracking family's matrices M, C and the computed
+#: (G by Pools.gravity, nle by rneaInParallel; the tracking family's matrices M, C and the computed
 #: torque's single-robot RNEA do not batch)
 BATCH_CONTROLLERS = ("pd", "pd_gravity", "cai_song_regulator", "bang_bang",
                      "friction_feedforward")
@@ -117,8 +117,7 @@ class _BatchRun:
         if self.cancel:
             hold = -tau[rows]
         else:
-            zero = np.zeros((rows.size, self.nv))
-            hold = self.pools.rnea(self.model, self.q[rows], zero, zero) - tau[rows]
+            hold = self.pools.gravity(self.model, self.q[rows]) - tau[rows]
         return hold, np.all(np.abs(hold) <= bound[rows], axis=1)
 
     def _box(self, rows, v_free, f_slip, slip, bound, v_next, f, held, alive, messages,
@@ -269,14 +268,10 @@ class _BatchRun:
             events.append((b, np.full(b.size, t), j, np.full(b.size, 2)))
 
     def _add_gravity(self, TAU: np.ndarray, QSTEP: np.ndarray) -> None:
-        """``TAU += G(QSTEP)`` on every valid sample, in one ``rneaInParallel`` call."""
+        """``TAU += G(QSTEP)`` on every valid sample, in one call (:meth:`Pools.gravity`)."""
         valid = ~np.isnan(QSTEP[..., 0])
         model = self.loop.robot.model
         if valid.all():
-            qs = QSTEP.reshape(-1, self.nv)
-            zero = np.zeros(qs.shape)
-            TAU += self.pools.rnea(model, qs, zero, zero).reshape(TAU.shape)
+            TAU += self.pools.gravity(model, QSTEP.reshape(-1, self.nv)).reshape(TAU.shape)
         elif valid.any():
-            qs = QSTEP[valid]
-            zero = np.zeros(qs.shape)
-            TAU[valid] += self.pools.rnea(model, qs, zero, zero)
+            TAU[valid] += self.pools.gravity(model, QSTEP[valid])

@@ -2,8 +2,9 @@
 
 :class:`BatchTerms` is the batch counterpart of :class:`~stickslip.robot.Terms`: a
 controller reads ``terms.G`` (or ``nle``) the same way, and gets ``(B, nv)`` arrays
-computed by ``rneaInParallel`` over a ``pin.ModelPool`` (``G = rnea(q, 0, 0)``,
-``nle = rnea(q, v, 0)``).
+computed over a ``pin.ModelPool``: ``nle = rnea(q, v, 0)`` by ``rneaInParallel``, and
+``G`` by the compiled kernel of :mod:`.gravity_kernel` where it applies (else
+``rnea(q, 0, 0)``).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..robot import Robot
+from .gravity_kernel import GravityPack, compiled_gravity, gravity_rows
 
 
 class Pools:
@@ -21,6 +23,7 @@ class Pools:
     def __init__(self, threads: int) -> None:
         self.threads = max(1, int(threads))
         self._pools: dict[int, tuple[pin.Model, pin.ModelPool]] = {}
+        self._packs: dict[int, tuple[pin.Model, GravityPack | None]] = {}
 
     def pool(self, model: pin.Model) -> pin.ModelPool:
         key = id(model)
@@ -30,10 +33,24 @@ class Pools:
 
     def rnea(self, model: pin.Model, q: np.ndarray, v: np.ndarray,
              a: np.ndarray) -> np.ndarray:
-        """``rnea`` of every row: inputs and output (B, nv), C order."""
-        out = np.empty(q.shape)
+        """``rnea`` of every row: ``q`` (B, nq), the others and the output (B, nv)."""
+        out = np.empty((q.shape[0], model.nv))
         pin.rneaInParallel(self.threads, self.pool(model), _c(q).T, _c(v).T, _c(a).T, out.T)
         return out
+
+    def gravity(self, model: pin.Model, q: np.ndarray) -> np.ndarray:
+        """``G`` of every row of ``q`` (N, nq), as (N, nv): the compiled kernel of
+        :mod:`.gravity_kernel` when numba is installed and the model is a tree of 1-DOF
+        revolute and prismatic joints, else ``rneaInParallel(q, 0, 0)``."""
+        key = id(model)
+        if key not in self._packs:
+            self._packs[key] = (model, compiled_gravity(model))
+        pack = self._packs[key][1]
+        if pack is not None:
+            return gravity_rows(pack, model.gravity.linear, q, np.empty((q.shape[0], model.nv)),
+                                self.threads)
+        zero = np.zeros((q.shape[0], model.nv))
+        return self.rnea(model, q, zero, zero)
 
     def aba(self, model: pin.Model, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
             out: np.ndarray) -> np.ndarray:
@@ -68,9 +85,8 @@ class BatchTerms:
     @property
     def G(self) -> np.ndarray:
         if self._G is None:
-            zero = np.zeros(self.q.shape)
-            self._G = zero if self.gravity_free else self.pools.rnea(
-                self.robot.model, self.q, zero, zero)
+            self._G = np.zeros(self.q.shape) if self.gravity_free else self.pools.gravity(
+                self.robot.model, self.q)
         return self._G
 
     @property
@@ -80,7 +96,7 @@ class BatchTerms:
             zero = np.zeros(self.q.shape)
             self._nle = self.pools.rnea(self.robot.model, self.q, self.v, zero)
             if self.gravity_free:  # the plant runs without gravity: only C v remains
-                self._nle = self._nle - self.pools.rnea(self.robot.model, self.q, zero, zero)
+                self._nle = self._nle - self.pools.gravity(self.robot.model, self.q)
         return self._nle
 
     @property

@@ -11,7 +11,7 @@ each step needs:
   plant, so the dynamics run on a gravity-free copy of the model and the holding
   torque of a robot at rest is minus the rest of the controller's torque. ``G`` is
   added to the recorded torque after the loop, for the recorded samples only, in one
-  ``rneaInParallel`` call.
+  call (:meth:`~.batch_terms.Pools.gravity`).
 
 Selected automatically (``[simulation] loop = "auto"``) when numba is installed and
 the friction model, controller and options are ones it supports
@@ -196,7 +196,6 @@ class FastTimestepSimulator:
         q, v, tau, f, stuck, q_ref, v_ref, q_step = cols
         tau = tau.copy()
         if gmode == K.G_CANCEL and len(rows) and g_robot is not None:
-            zero = np.zeros(q_step.shape)
-            tau += Pools(1).rnea(g_robot.model, q_step, zero, zero)
+            tau += Pools(1).gravity(g_robot.model, q_step)
         self.rec.extend(rows[:, 0], q, v, tau, f, stuck != 0.0, q_ref, v_ref)
 
