@@ -9,8 +9,10 @@ models and controllers broadcast over it). One step for all copies:
    threads over a ``pin.ModelPool``);
 3. copies with a joint at rest or crossing zero get the box solve of the single
    ``timestep`` method: a copy entirely at rest whose holding torque fits every box
-   is held as a whole, vectorized; for the others ``computeMinverse`` per copy and one
-   compiled call (:func:`~.box_kernel.box_friction_many`) solve all their boxes;
+   is held as a whole, vectorized; for the others ``M^-1`` (one compiled call,
+   :func:`~.tree_kernel.inverse_inertia_many`, or ``computeMinverse`` per copy where it
+   does not apply) and one compiled call (:func:`~.box_kernel.box_friction_many`) solve
+   all their boxes;
 4. ``q += dt v_next``; samples are recorded every ``record_every`` steps.
 
 When the controller compensates gravity with the plant's own model (``pd_gravity``,
@@ -30,10 +32,11 @@ import pinocchio as pin
 from ..batch_trajectory import BatchTrajectory
 from ..exceptions import DivergenceError, ParameterError
 from .batch_terms import BatchTerms, Pools
-from .box_kernel import MESSAGES, OK, box_friction_many
+from .box_kernel import MESSAGES, NOT_SPD, OK, box_friction_many
 from .closed_loop import ClosedLoop
 from .model_kernels import cancels_gravity, without_gravity
 from .options import SimulationOptions
+from .tree_kernel import compiled_tree, inverse_inertia_many
 
 #: controllers whose torque law broadcasts over (B, nv) with the batch's dynamics terms
 #: (G by Pools.gravity, nle by rneaInParallel; the tracking family's matrices M, C and the computed
@@ -110,6 +113,7 @@ class _BatchRun:
         self.cancel = cancels_gravity(loop)
         self.model = without_gravity(loop.robot.model) if self.cancel else loop.robot.model
         self.data = self.model.createData()
+        self.tree = compiled_tree(self.model)  # M^-1 for the box solves, if it applies
 
     def _hold_rest(self, rows: np.ndarray, tau: np.ndarray,
                    bound: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -125,11 +129,17 @@ class _BatchRun:
         """Box solves of the copies in ``rows``, written into ``v_next, f, held``."""
         K, nv = rows.size, self.nv
         Minv = np.empty((K, nv, nv))
-        minv, model, data, q = pin.computeMinverse, self.model, self.data, self.q
-        for i, b in enumerate(rows):
-            Minv[i] = minv(model, data, q[b])
-        vn, fk = np.empty((K, nv)), np.empty((K, nv))
-        hk, status = np.empty((K, nv), bool), np.zeros(K, np.int64)
+        status = np.zeros(K, np.int64)
+        if self.tree is not None:  # compiled, one call for all K
+            spd = np.empty(K, bool)
+            inverse_inertia_many(*self.tree, self.q, rows, Minv, spd)
+            status[~spd] = NOT_SPD
+        else:
+            minv, model, data, q = pin.computeMinverse, self.model, self.data, self.q
+            for i, b in enumerate(rows):
+                Minv[i] = minv(model, data, q[b])
+        vn, fk = np.zeros((K, nv)), np.zeros((K, nv))
+        hk = np.zeros((K, nv), bool)
         box_friction_many(Minv, self.v[rows], v_free[rows], f_slip[rows], slip[rows],
                           bound[rows], self.opts.dt, vn, fk, hk, status,
                           guess[rows].astype(float))

@@ -3,7 +3,7 @@
 :class:`BatchTerms` is the batch counterpart of :class:`~stickslip.robot.Terms`: a
 controller reads ``terms.G`` (or ``nle``) the same way, and gets ``(B, nv)`` arrays
 computed over a ``pin.ModelPool``: ``nle = rnea(q, v, 0)`` by ``rneaInParallel``, and
-``G`` by the compiled kernel of :mod:`.gravity_kernel` where it applies (else
+``G`` by the compiled kernel of :mod:`.tree_kernel` where it applies (else
 ``rnea(q, 0, 0)``).
 """
 
@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..robot import Robot
-from .gravity_kernel import GravityPack, compiled_gravity, gravity_rows
+from .tree_kernel import TreePack, compiled_tree, gravity_rows
 
 
 class Pools:
@@ -23,7 +23,7 @@ class Pools:
     def __init__(self, threads: int) -> None:
         self.threads = max(1, int(threads))
         self._pools: dict[int, tuple[pin.Model, pin.ModelPool]] = {}
-        self._packs: dict[int, tuple[pin.Model, GravityPack | None]] = {}
+        self._packs: dict[int, tuple[pin.Model, TreePack | None]] = {}
 
     def pool(self, model: pin.Model) -> pin.ModelPool:
         key = id(model)
@@ -40,11 +40,11 @@ class Pools:
 
     def gravity(self, model: pin.Model, q: np.ndarray) -> np.ndarray:
         """``G`` of every row of ``q`` (N, nq), as (N, nv): the compiled kernel of
-        :mod:`.gravity_kernel` when numba is installed and the model is a tree of 1-DOF
+        :mod:`.tree_kernel` when numba is installed and the model is a tree of 1-DOF
         revolute and prismatic joints, else ``rneaInParallel(q, 0, 0)``."""
         key = id(model)
         if key not in self._packs:
-            self._packs[key] = (model, compiled_gravity(model))
+            self._packs[key] = (model, compiled_tree(model))
         pack = self._packs[key][1]
         if pack is not None:
             return gravity_rows(pack, model.gravity.linear, q, np.empty((q.shape[0], model.nv)),

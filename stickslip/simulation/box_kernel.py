@@ -302,11 +302,14 @@ def box_friction(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held, S, Z
 def box_friction_many(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held,
                       status, guess) -> None:
     """:func:`box_friction` for K copies at once: every argument gains a leading axis K
-    (``Minv`` (K, nv, nv), upper triangles as Pinocchio fills them); ``status`` (K,)."""
+    (``Minv`` (K, nv, nv), upper triangles as Pinocchio fills them); ``status`` (K,):
+    in, copies already failed (not ``OK``: skipped); out, each copy's result."""
     nv = v.shape[1]
     S = np.zeros((8 + 3 * nv, max(nv, 1)))
     Z = np.zeros((9, max(nv, 1)), np.int64)
     for k in range(v.shape[0]):
+        if status[k] != OK:
+            continue
         symmetrize_upper(Minv[k])
         status[k] = box_friction(Minv[k], v[k], v_free[k], f_slip[k], slip[k], bound[k], dt,
                                  v_next[k], f[k], held[k], S, Z, guess[k])

@@ -1,6 +1,9 @@
-"""The compiled G(q) kernel against Pinocchio's computeGeneralizedGravity (the oracle)."""
+"""The compiled G(q) and M(q)^-1 kernels against Pinocchio (the oracle):
+computeGeneralizedGravity, crba and computeMinverse."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -10,7 +13,10 @@ from conftest import ROBOT_NAMES, load_robot
 from stickslip import Robot
 from stickslip.chain import write_chain_urdf
 from stickslip.simulation.batch_terms import Pools
-from stickslip.simulation.gravity_kernel import gravity_rows, pack_gravity
+from stickslip.simulation.tree_kernel import gravity_rows, inverse_inertia_many, pack_tree
+
+# a revolute and a prismatic joint about tilted axes, with off-centre, rotated inertias
+TILTED = Path(__file__).parent / "data" / "tilted.urdf"
 
 
 def _configurations(model: pin.Model, rng: np.random.Generator, n: int) -> np.ndarray:
@@ -24,7 +30,7 @@ def _oracle(model: pin.Model, Q: np.ndarray) -> np.ndarray:
 
 
 def _kernel(model: pin.Model, Q: np.ndarray, threads: int = 1) -> np.ndarray:
-    pack = pack_gravity(model)
+    pack = pack_tree(model)
     assert pack is not None
     return gravity_rows(pack, model.gravity.linear, Q, np.empty((len(Q), model.nv)), threads)
 
@@ -54,21 +60,7 @@ def test_kernel_on_a_32_joint_chain_and_unaligned_axes(tmp_path, rng):
     np.testing.assert_allclose(_kernel(chain.model, Q), expected, rtol=0,
                                atol=1e-11 * np.abs(expected).max())
     # a revolute and a prismatic joint about tilted axes, off-centre masses
-    urdf = tmp_path / "tilted.urdf"
-    urdf.write_text("""<robot name="tilted">
-  <link name="base"/>
-  <link name="a"><inertial><origin xyz="0.1 0.2 -0.3" rpy="0.3 0.2 0.1"/><mass value="1.5"/>
-    <inertia ixx="0.1" iyy="0.2" izz="0.3" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <link name="b"><inertial><origin xyz="-0.2 0.1 0.05"/><mass value="0.7"/>
-    <inertia ixx="0.01" iyy="0.02" izz="0.03" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <joint name="r" type="revolute"><parent link="base"/><child link="a"/>
-    <origin xyz="0.1 -0.2 0.3" rpy="0.5 -0.4 0.3"/><axis xyz="0.48 0.6 0.64"/>
-    <limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
-  <joint name="p" type="prismatic"><parent link="a"/><child link="b"/>
-    <origin xyz="0.3 0 0" rpy="0 0.7 0"/><axis xyz="0 0.6 -0.8"/>
-    <limit lower="-1" upper="1" effort="10" velocity="1"/></joint>
-</robot>""")
-    tilted = Robot.from_urdf(urdf)
+    tilted = Robot.from_urdf(TILTED)
     kinds = [j.shortname() for j in tilted.model.joints][1:]
     assert kinds == ["JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned"]
     Q = _configurations(tilted.model, rng, 100)
@@ -85,7 +77,7 @@ def test_threads_split_the_rows_without_changing_them(rng):
 def test_other_joints_are_declined_and_pools_fall_back_to_rnea(rng):
     ur5 = load_robot("ur5")
     floating = pin.buildModelFromUrdf(str(ur5.source.urdf), pin.JointModelFreeFlyer())
-    assert pack_gravity(floating) is None  # a free flyer is not a 1-DOF joint
+    assert pack_tree(floating) is None  # a free flyer is not a 1-DOF joint
     Q = np.array([pin.randomConfiguration(floating, -np.ones(floating.nq),
                                           np.ones(floating.nq)) for _ in range(20)])
     G = Pools(1).gravity(floating, Q)
@@ -94,3 +86,58 @@ def test_other_joints_are_declined_and_pools_fall_back_to_rnea(rng):
     Q = _configurations(ur5.model, rng, 30)
     np.testing.assert_allclose(Pools(2).gravity(ur5.model, Q), _oracle(ur5.model, Q),
                                rtol=0, atol=1e-11)
+
+
+def _inverse_inertia(model: pin.Model, Q: np.ndarray, rows=None) -> tuple[np.ndarray, np.ndarray]:
+    pack = pack_tree(model)
+    assert pack is not None
+    rows = np.arange(len(Q)) if rows is None else np.asarray(rows)
+    Minv, ok = np.empty((len(rows), model.nv, model.nv)), np.zeros(len(rows), bool)
+    inverse_inertia_many(*pack, Q, rows, Minv, ok)
+    return Minv, ok
+
+
+def _pinocchio_minv(model: pin.Model, Q: np.ndarray) -> np.ndarray:
+    data = model.createData()
+    out = []
+    for q in Q:
+        upper = np.triu(pin.computeMinverse(model, data, q))  # Pinocchio fills the upper
+        out.append(upper + np.triu(upper, 1).T)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("name", ROBOT_NAMES)
+def test_inverse_inertia_equals_pinocchio_on_every_robot(name, rng):
+    model = load_robot(name).model
+    Q = _configurations(model, rng, 100)
+    Minv, ok = _inverse_inertia(model, Q)
+    assert ok.all()
+    expected = _pinocchio_minv(model, Q)
+    np.testing.assert_allclose(Minv, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+    # and M itself, from the inverse, against CRBA
+    data = model.createData()
+    M = pin.crba(model, data, Q[0])
+    M = np.triu(M) + np.triu(M, 1).T
+    np.testing.assert_allclose(np.linalg.inv(Minv[0]), M, rtol=0, atol=1e-9 * np.abs(M).max())
+
+
+def test_inverse_inertia_of_chosen_rows_with_armature_and_tilted_axes(tmp_path, rng):
+    model = Robot.from_urdf(write_chain_urdf(32, tmp_path), name="chain32").model.copy()
+    model.armature = rng.uniform(0.0, 0.5, model.nv)  # rotor inertia on the diagonal
+    Q = _configurations(model, rng, 10)
+    Minv, ok = _inverse_inertia(model, Q, rows=[7, 2, 2])
+    assert ok.all()
+    expected = _pinocchio_minv(model, Q[[7, 2, 2]])
+    np.testing.assert_allclose(Minv, expected, rtol=0, atol=1e-8 * np.abs(expected).max())
+    tilted = Robot.from_urdf(TILTED).model
+    Q = _configurations(tilted, rng, 50)
+    np.testing.assert_allclose(_inverse_inertia(tilted, Q)[0], _pinocchio_minv(tilted, Q),
+                               rtol=0, atol=1e-10)
+
+
+def test_a_massless_configuration_is_reported_not_inverted(rng):
+    model = load_robot("ur5").model.copy()
+    for i in range(1, model.njoints):  # nothing moves any mass or inertia
+        model.inertias[i] = pin.Inertia.Zero()
+    Minv, ok = _inverse_inertia(model, _configurations(model, rng, 3))
+    assert not ok.any()
