@@ -36,7 +36,7 @@ from .box_kernel import MESSAGES, NOT_SPD, OK, box_friction_many
 from .closed_loop import ClosedLoop
 from .model_kernels import cancels_gravity, without_gravity
 from .options import SimulationOptions
-from .tree_kernel import compiled_tree, inverse_inertia_many
+from .tree_kernel import inverse_inertia_many
 
 #: controllers whose torque law broadcasts over (B, nv) with the batch's dynamics terms
 #: (G by Pools.gravity, nle by rneaInParallel; the tracking family's matrices M, C and the computed
@@ -88,7 +88,10 @@ def simulate_batch(loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
     start = time.perf_counter()
     batch = _BatchRun(loop, np.asarray(q0, float), np.asarray(v0, float), options,
                       int(threads), bool(record_torques))
-    traj = batch.run()
+    try:
+        traj = batch.run()
+    finally:
+        batch.pools.close()
     traj.params = dict(params or {})
     traj.stats["wall_time_s"] = time.perf_counter() - start
     return traj
@@ -113,7 +116,7 @@ class _BatchRun:
         self.cancel = cancels_gravity(loop)
         self.model = without_gravity(loop.robot.model) if self.cancel else loop.robot.model
         self.data = self.model.createData()
-        self.tree = compiled_tree(self.model)  # M^-1 for the box solves, if it applies
+        self.tree = self.pools.tree(self.model)  # M^-1 for the box solves, if it applies
 
     def _hold_rest(self, rows: np.ndarray, tau: np.ndarray,
                    bound: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -127,22 +130,29 @@ class _BatchRun:
     def _box(self, rows, v_free, f_slip, slip, bound, v_next, f, held, alive, messages,
              guess):
         """Box solves of the copies in ``rows``, written into ``v_next, f, held``."""
-        K, nv = rows.size, self.nv
+        K, nv, dt = rows.size, self.nv, self.opts.dt
         Minv = np.empty((K, nv, nv))
         status = np.zeros(K, np.int64)
-        if self.tree is not None:  # compiled, one call for all K
-            spd = np.empty(K, bool)
-            inverse_inertia_many(*self.tree, self.q, rows, Minv, spd)
-            status[~spd] = NOT_SPD
-        else:
+        vk, vf, fs, sl, bd = (x[rows] for x in (self.v, v_free, f_slip, slip, bound))
+        gk = guess[rows].astype(float)
+        vn, fk = np.zeros((K, nv)), np.zeros((K, nv))
+        hk = np.zeros((K, nv), bool)
+        if self.tree is None:
             minv, model, data, q = pin.computeMinverse, self.model, self.data, self.q
             for i, b in enumerate(rows):
                 Minv[i] = minv(model, data, q[b])
-        vn, fk = np.zeros((K, nv)), np.zeros((K, nv))
-        hk = np.zeros((K, nv), bool)
-        box_friction_many(Minv, self.v[rows], v_free[rows], f_slip[rows], slip[rows],
-                          bound[rows], self.opts.dt, vn, fk, hk, status,
-                          guess[rows].astype(float))
+            box_friction_many(Minv, vk, vf, fs, sl, bd, dt, vn, fk, hk, status, gk)
+        else:  # compiled throughout: the threads each take a slice of the copies
+            spd = np.empty(K, bool)
+            tree, q = self.tree, self.q
+
+            def solve(a: int, b: int) -> None:
+                inverse_inertia_many(*tree, q, rows[a:b], Minv[a:b], spd[a:b])
+                status[a:b][~spd[a:b]] = NOT_SPD
+                box_friction_many(Minv[a:b], vk[a:b], vf[a:b], fs[a:b], sl[a:b], bd[a:b], dt,
+                                  vn[a:b], fk[a:b], hk[a:b], status[a:b], gk[a:b])
+
+            self.pools.chunks(solve, K)
         v_next[rows], f[rows], held[rows] = vn, fk, hk
         for i in np.flatnonzero(status != OK):
             b = rows[i]

@@ -327,21 +327,10 @@ def compiled_tree(model: pin.Model) -> TreePack | None:
     return pack_tree(model) if HAVE_NUMBA else None
 
 
-def gravity_rows(pack: TreePack, gravity: np.ndarray, Q: np.ndarray, out: np.ndarray,
-                 threads: int = 1) -> np.ndarray:
+def gravity_rows(pack: TreePack, gravity: np.ndarray, Q: np.ndarray,
+                 out: np.ndarray) -> np.ndarray:
     """``G`` of every row of ``Q`` (N, nq) under the gravity vector ``gravity`` (3,),
-    into ``out`` (N, nv, C order), on ``threads`` threads (the kernel releases the GIL)."""
-    Q = np.ascontiguousarray(Q, dtype=float)
-    gravity = np.array(gravity, dtype=float)
-    if threads <= 1 or Q.shape[0] < 2 * threads:
-        gravity_many(*pack, gravity, Q, out)
-        return out
-    from concurrent.futures import ThreadPoolExecutor
-
-    bounds = np.linspace(0, Q.shape[0], threads + 1).astype(int)
-    with ThreadPoolExecutor(max_workers=threads) as ex:
-        jobs = [ex.submit(gravity_many, *pack, gravity, Q[a:b], out[a:b])
-                for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
-        for job in jobs:
-            job.result()
+    into ``out`` (N, nv, C order). The kernel releases the GIL: threads may each take a
+    slice of the rows."""
+    gravity_many(*pack, np.array(gravity, dtype=float), Q, out)
     return out
