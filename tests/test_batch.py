@@ -81,6 +81,33 @@ def test_nominal_model_copies_threads_and_decimation(rng):
         assert_copy_matches_single(one_thread, b, single)
 
 
+
+def test_two_threads_split_the_box_solves_and_gravity_without_changing_a_bit(monkeypatch,
+                                                                           rng):
+    from stickslip.simulation.batch_terms import Pools
+
+    sizes = []
+    chunks = Pools.chunks
+
+    def spy(self, fn, n, min_rows=16):
+        sizes.append((self.threads, n))
+        return chunks(self, fn, n, min_rows)
+
+    monkeypatch.setattr(Pools, "chunks", spy)
+    scenario = ur5_scenario(duration=0.2)
+    B = 256
+    q0 = rng.uniform(-1.0, 1.0, (B, 6))
+    v0 = np.where(rng.random((B, 6)) < 0.5, 0.0, rng.normal(0.0, 0.3, (B, 6)))
+    one, two = (scenario.run_batch(q0=q0, v0=v0, threads=th) for th in (1, 2))
+    # the compiled box path and G ran in slices on both threads
+    assert any(th == 2 and n >= 64 for th, n in sizes[len(sizes) // 2:])
+    for name in ("q", "v", "tau", "tau_friction", "stuck"):
+        np.testing.assert_array_equal(getattr(one, name), getattr(two, name), err_msg=name)
+    assert one.stats["friction_solves"] == two.stats["friction_solves"]
+    for b in (0, 17, B - 1):
+        single = simulate(scenario.loop, q0[b], v0[b], scenario.options)
+        assert_copy_matches_single(two, b, single)
+
 def test_diverging_copy_stops_alone():
     scenario = Scenario.from_dict({
         "robot": {"name": "slider_1dof"}, "friction": {"model": "coulomb", "a": 0.1},
