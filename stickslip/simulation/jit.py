@@ -37,6 +37,14 @@ def njit(func: F) -> F:
     return _numba.njit(cache=True, nogil=True)(func)  # type: ignore[no-any-return]
 
 
+def njit_inline(func: F) -> F:
+    """:func:`njit`, inlined into the kernels that call it (a small helper called per
+    configuration, where a call's cost would show)."""
+    if _numba is None:
+        return func
+    return _numba.njit(cache=True, nogil=True, inline="always")(func)  # type: ignore[no-any-return]
+
+
 def python_version(func: Any) -> Any:
     """The plain-Python function behind a kernel (itself without numba)."""
     return getattr(func, "py_func", func)

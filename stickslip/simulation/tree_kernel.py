@@ -33,7 +33,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from .jit import HAVE_NUMBA, njit
+from .jit import HAVE_NUMBA, njit, njit_inline
 
 REVOLUTE, PRISMATIC = 0, 1
 _TEST_ANGLE = 0.7  # [rad or m] where each joint's transform is checked against the formula
@@ -119,7 +119,7 @@ def pack_tree(model: pin.Model) -> TreePack | None:
                     idx_q, idx_v)
 
 
-@njit
+@njit_inline
 def _place(parent, kind, axis, R_place, t_place, q, idx_q, R, p, A, Rj, t) -> None:
     """World rotation ``R[i]`` and origin ``p[i]`` of every joint frame at ``q``
     (``R[0]``, ``p[0]``: the world; ``A``, ``Rj``, ``t``: work arrays)."""
@@ -203,7 +203,7 @@ def gravity_many(parent, kind, axis, R_place, t_place, mass, lever, inertia, arm
                     h[lam, r] += h[i, r]
 
 
-@njit
+@njit_inline
 def _mass_matrix(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature,
                  idx_q, idx_v, q, M, R, p, A, Rj, t, m, h, J, S) -> None:
     """``M(q)`` into ``M`` (nv, nv), full, by the composite-rigid-body algorithm."""
@@ -267,7 +267,7 @@ def _mass_matrix(parent, kind, axis, R_place, t_place, mass, lever, inertia, arm
                     J[lam, r, k] += J[i, r, k]
 
 
-@njit
+@njit_inline
 def _spd_inverse(M, out, L) -> bool:
     """``out = M^-1`` by Cholesky (``M`` symmetric, n x n; ``L`` work); False if ``M`` is
     not positive definite."""
