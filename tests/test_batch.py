@@ -82,31 +82,73 @@ def test_nominal_model_copies_threads_and_decimation(rng):
 
 
 
-def test_two_threads_split_the_box_solves_and_gravity_without_changing_a_bit(monkeypatch,
-                                                                           rng):
-    from stickslip.simulation.batch_terms import Pools
+def _numpy_path(monkeypatch):
+    """Run batches through the numpy path, as for laws without compiled versions."""
+    from stickslip.simulation.batch import _BatchRun
 
-    sizes = []
-    chunks = Pools.chunks
+    monkeypatch.setattr(_BatchRun, "_kernels", lambda self: None)
 
-    def spy(self, fn, n, min_rows=16):
-        sizes.append((self.threads, n))
-        return chunks(self, fn, n, min_rows)
 
-    monkeypatch.setattr(Pools, "chunks", spy)
+@pytest.mark.parametrize("path", ["compiled", "numpy"])
+def test_two_threads_split_the_copies_without_changing_a_bit(path, monkeypatch, rng):
+    if path == "numpy":
+        _numpy_path(monkeypatch)
     scenario = ur5_scenario(duration=0.2)
     B = 256
     q0 = rng.uniform(-1.0, 1.0, (B, 6))
     v0 = np.where(rng.random((B, 6)) < 0.5, 0.0, rng.normal(0.0, 0.3, (B, 6)))
     one, two = (scenario.run_batch(q0=q0, v0=v0, threads=th) for th in (1, 2))
-    # the compiled box path and G ran in slices on both threads
-    assert any(th == 2 and n >= 64 for th, n in sizes[len(sizes) // 2:])
+    from stickslip.simulation.jit import HAVE_NUMBA
+
+    assert two.stats["compiled"] == (path == "compiled" and HAVE_NUMBA)
+    assert two.stats["threads"] == 2
     for name in ("q", "v", "tau", "tau_friction", "stuck"):
         np.testing.assert_array_equal(getattr(one, name), getattr(two, name), err_msg=name)
     assert one.stats["friction_solves"] == two.stats["friction_solves"]
+    assert np.array_equal(one.event_t, two.event_t)
     for b in (0, 17, B - 1):
         single = simulate(scenario.loop, q0[b], v0[b], scenario.options)
         assert_copy_matches_single(two, b, single)
+
+
+@pytest.mark.parametrize("controller", ["pd", "cai_song_regulator"])
+def test_compiled_and_numpy_paths_agree(controller, monkeypatch, rng):
+    from stickslip.simulation.jit import HAVE_NUMBA
+
+    if not HAVE_NUMBA:
+        pytest.skip("the compiled path needs numba")
+    # the two-link arm in its vertical plane: PD holds against G(q) (the compiled
+    # G kernel), the regulator cancels it; exponential friction, per-copy parameters
+    ctrl = {"type": controller, "kp": 40.0, "kv": 3.0}
+    if controller == "cai_song_regulator":
+        ctrl.update(eps=0.05, alpha=1e3, tau_max=[1.0, 0.75])
+    scenario = Scenario.from_dict({
+        "robot": {"name": "cai_song_2link"},
+        "friction": {"model": "exponential_viscous", "tau_max": [1.0, 0.75],
+                     "tau_a": [0.5, 0.325], "qdot0": 10.0, "k_v": 0.5},
+        "controller": ctrl,
+        "simulation": {"duration": 1.5, "method": "timestep", "dt": 1e-3, "output_dt": 2e-3},
+    })
+    B = 64
+    q0 = rng.uniform(-1.0, 1.0, (B, 2))
+    params = {"friction.tau_max": rng.uniform(0.5, 8.0, (B, 2)),
+              "controller.kp": rng.uniform(5.0, 60.0, B)}
+    compiled = scenario.run_batch(q0=q0, params=params, threads=2)
+    assert compiled.stats["compiled"]
+    _numpy_path(monkeypatch)
+    plain = scenario.run_batch(q0=q0, params=params)
+    assert not plain.stats["compiled"]
+    assert compiled.stuck.any() and (~compiled.stuck).any() and compiled.event_t.size
+    for name in ("q", "v", "tau", "tau_friction"):
+        np.testing.assert_allclose(getattr(compiled, name), getattr(plain, name), rtol=0,
+                                   atol=1e-9, err_msg=name)
+    np.testing.assert_array_equal(compiled.stuck, plain.stuck)
+    for name in ("event_copy", "event_joint", "event_kind"):
+        np.testing.assert_array_equal(getattr(compiled, name), getattr(plain, name), name)
+    np.testing.assert_allclose(compiled.event_t, plain.event_t, rtol=0, atol=1e-12)
+    assert compiled.stats["friction_solves"] == plain.stats["friction_solves"]
+    assert compiled.n_samples.tolist() == plain.n_samples.tolist()
+
 
 def test_diverging_copy_stops_alone():
     scenario = Scenario.from_dict({

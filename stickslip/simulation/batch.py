@@ -20,6 +20,13 @@ When the controller compensates gravity with the plant's own model (``pd_gravity
 model and ``G`` is added to the recorded torques afterwards, in one call
 (:meth:`~.batch_terms.Pools.gravity`), as in the single-robot fast loop. Each copy
 follows the same steps, to rounding, as a single ``timestep`` run with its parameters.
+
+Two paths run these steps. Where numba is installed, the friction model and the
+controller have compiled versions (the laws of the single fast loop) and the
+controller's gravity term cancels or is absent, every step but ``abaInParallel`` runs
+compiled (:mod:`.batch_kernel`), the copies split over the threads by numba's
+``prange``; ``stats["compiled"]`` says so. Elsewhere the numpy path above runs, with
+its box solves and ``G`` compiled where the tree packs. Tests check the two agree.
 """
 
 from __future__ import annotations
@@ -31,10 +38,18 @@ import pinocchio as pin
 
 from ..batch_trajectory import BatchTrajectory
 from ..exceptions import DivergenceError, ParameterError
+from . import batch_kernel as BK
 from .batch_terms import BatchTerms, Pools
 from .box_kernel import MESSAGES, NOT_SPD, OK, box_friction_many
 from .closed_loop import ClosedLoop
-from .model_kernels import cancels_gravity, without_gravity
+from .jit import threading_layer, use_threads
+from .model_kernels import (
+    GRAVITY_CONTROLLERS,
+    cancels_gravity,
+    pack_controller,
+    pack_friction,
+    without_gravity,
+)
 from .options import SimulationOptions
 from .tree_kernel import inverse_inertia_many
 
@@ -117,6 +132,22 @@ class _BatchRun:
         self.model = without_gravity(loop.robot.model) if self.cancel else loop.robot.model
         self.data = self.model.createData()
         self.tree = self.pools.tree(self.model)  # M^-1 for the box solves, if it applies
+        self.kernels = self._kernels()
+
+    def _kernels(self) -> tuple[int, np.ndarray, int, np.ndarray] | None:
+        """The compiled step's packed controller and friction, or None where it does not
+        apply: no tree pack (or no numba), a law without a compiled version, or a
+        controller whose gravity term neither cancels nor is absent."""
+        loop = self.loop
+        if self.tree is None:
+            return None
+        ctrl = pack_controller(loop.controller, self.nv, self.B)
+        fric = pack_friction(loop.friction, self.nv, self.B)
+        if ctrl is None or fric is None:
+            return None
+        if isinstance(loop.controller, GRAVITY_CONTROLLERS) and not self.cancel:
+            return None
+        return (*ctrl, *fric)
 
     def _hold_rest(self, rows: np.ndarray, tau: np.ndarray,
                    bound: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -160,6 +191,88 @@ class _BatchRun:
             messages[b] = MESSAGES[int(status[i])]
 
     def run(self) -> BatchTrajectory:
+        return self._run_numpy() if self.kernels is None else self._run_compiled()
+
+    def _run_compiled(self) -> BatchTrajectory:
+        """The steps of :meth:`_run_numpy` with all but ``abaInParallel`` compiled
+        (:mod:`.batch_kernel`), the copies split over the batch's threads."""
+        loop, opts, B, nv = self.loop, self.opts, self.B, self.nv
+        dt, every, n_steps = opts.dt, opts.record_every, opts.n_steps
+        n_rec = 1 + n_steps // every + (1 if n_steps % every else 0)
+        ckind, Pc, fkind, Pf = self.kernels  # type: ignore[misc]
+        X = np.zeros((BK.N_X, B, nv))
+        X[BK.X_Q], X[BK.X_V] = self.q, self.v
+        REC = np.full((6, n_rec, B, nv), np.nan)
+        C = np.zeros((4, B), np.int64)
+        C[BK.C_ALIVE] = 1
+        vmax = np.zeros(B)
+        t_rec, q_ref, v_ref = np.zeros(n_rec), np.zeros((n_rec, nv)), np.zeros((n_rec, nv))
+        messages = [""] * B
+        failed_at = np.full(B, np.nan)
+        events: list[tuple[np.ndarray, ...]] = []
+        tree, gravity = self.tree, self.model.gravity.linear.copy()
+        flags = (loop.set_valued, not self.cancel)  # set-valued; holding needs G
+        torques, max_velocity = self.record_torques, opts.max_velocity
+        slices = use_threads(self.pools.threads) if self.pools.threads > 1 else 1
+        if slices > 1:
+            def pre(*args):
+                BK.batch_pre_threads(*args, slices)
+
+            def post(*args):
+                BK.batch_post_threads(*args, slices)
+        else:
+            def pre(*args):
+                BK.batch_pre(*args, 0, B)
+
+            def post(*args):
+                BK.batch_post(*args, 0, B)
+        q, v, acc = X[BK.X_Q], X[BK.X_V], X[BK.X_ACC]
+        row = 1
+        for k in range(n_steps):
+            t = k * dt
+            ref = loop.reference.sample(t)
+            qref = np.ascontiguousarray(np.broadcast_to(ref.q, (nv,)), dtype=float)
+            vref = np.ascontiguousarray(np.broadcast_to(ref.v, (nv,)), dtype=float)
+            if k == 0:
+                t_rec[0], q_ref[0], v_ref[0] = t, qref, vref
+            pre(ckind, Pc, fkind, Pf, X, qref, vref)
+            self.pools.aba(self.model, q, v, X[BK.X_TAU_IN], acc)
+            v_before = v.copy() if k else v
+            rec_row = row if ((k + 1) % every == 0 or k + 1 == n_steps) else -1
+            post(*tree, gravity, X, REC, C, vmax, dt, max_velocity, *flags, k == 0, rec_row,
+                 torques)
+            status = C[BK.C_STATUS]
+            failed = np.flatnonzero(status)
+            for b in failed:
+                if status[b] == BK.DIVERGED:
+                    messages[b] = str(DivergenceError.too_fast(t + dt, float(vmax[b]),
+                                                               max_velocity))
+                    failed_at[b] = t + dt
+                else:  # the box solve failed
+                    messages[b] = MESSAGES[int(status[b])]
+                    failed_at[b] = t
+            E = X[BK.X_EVENT]
+            if k and E.any():  # as _events orders them: held changes, then reversals
+                b, j = np.nonzero(E)
+                kind = E[b, j].astype(int)
+                for group in (kind != BK.EV_REVERSE, kind == BK.EV_REVERSE):
+                    if group.any():
+                        bg, jg, kg = b[group], j[group], kind[group]
+                        late = (kg == BK.EV_STICK) & (v_before[bg, jg] != 0.0)
+                        events.append((bg, np.where(late, t + dt, t), jg, kg - 1))
+            X[BK.X_HELD_PREV] = X[BK.X_HELD]
+            if rec_row >= 0:
+                ref_next = loop.reference.sample(t + dt)
+                t_rec[row], q_ref[row], v_ref[row] = t + dt, ref_next.q, ref_next.v
+                row += 1
+            if not C[BK.C_ALIVE].any():
+                break
+        return self._result(REC[BK.REC_Q], REC[BK.REC_V], REC[BK.REC_TAU], REC[BK.REC_F],
+                            REC[BK.REC_STUCK] == 1.0, REC[BK.REC_QSTEP], t_rec, q_ref, v_ref,
+                            C[BK.C_SAMPLES].copy(), C[BK.C_ALIVE] != 0, messages, events,
+                            C[BK.C_SOLVES].copy(), failed_at)
+
+    def _run_numpy(self) -> BatchTrajectory:
         loop, opts, B, nv = self.loop, self.opts, self.B, self.nv
         dt, every = opts.dt, opts.record_every
         n_steps = opts.n_steps
@@ -259,21 +372,31 @@ class _BatchRun:
                 row += 1
             if not alive.any():
                 break
-        if self.cancel and torques:
+        return self._result(Q, V, TAU, F, STUCK, QSTEP, t_rec, q_ref, v_ref, n_samples,
+                            alive, messages, events, solves, failed_at)
+
+    def _result(self, Q, V, TAU, F, STUCK, QSTEP, t_rec, q_ref, v_ref, n_samples, alive,
+                messages, events, solves, failed_at) -> BatchTrajectory:
+        """The run's :class:`BatchTrajectory` from its sample-major (N, B, nv) buffers."""
+        if self.cancel and self.record_torques:
             self._add_gravity(TAU, QSTEP)
         # (B, N, nv) views of the sample-major buffers (no copy)
         Q, V, TAU, F, STUCK = (X.transpose(1, 0, 2) for X in (Q, V, TAU, F, STUCK))
         ev = [np.concatenate(parts) if parts else np.zeros(0)
               for parts in zip(*events, strict=True)] if events else [np.zeros(0)] * 4
         order = np.argsort(ev[1], kind="stable")
+        stats = {"steps": self.opts.n_steps, "friction_solves": solves.tolist(),
+                 "loop": "batch", "compiled": self.kernels is not None,
+                 "threads": self.pools.threads, "batch": self.B,
+                 "record_torques": self.record_torques,
+                 "failed_at": [None if np.isnan(x) else float(x) for x in failed_at]}
+        if self.kernels is not None:
+            stats["threading_layer"] = threading_layer()
         return BatchTrajectory(
             t_rec, Q, V, TAU, F, STUCK, q_ref, v_ref, n_samples, alive.copy(),
             message=messages, event_copy=ev[0][order].astype(int), event_t=ev[1][order],
             event_joint=ev[2][order].astype(int), event_kind=ev[3][order].astype(int),
-            joint_names=loop.robot.joint_names,
-            stats={"steps": n_steps, "friction_solves": solves.tolist(), "loop": "batch",
-                   "threads": self.pools.threads, "batch": B, "record_torques": torques,
-                   "failed_at": [None if np.isnan(x) else float(x) for x in failed_at]})
+            joint_names=self.loop.robot.joint_names, stats=stats)
 
     def _events(self, events, t, held_prev, held, v, v_next, alive) -> None:
         changed = (held != held_prev) & alive[:, None]

@@ -45,6 +45,36 @@ def njit_inline(func: F) -> F:
     return _numba.njit(cache=True, nogil=True, inline="always")(func)  # type: ignore[no-any-return]
 
 
+def njit_threads(func: F) -> F:
+    """:func:`njit` with numba's ``prange`` loops run on its threads (``parallel``)."""
+    if _numba is None:
+        return func
+    return _numba.njit(cache=True, nogil=True, parallel=True)(func)  # type: ignore[no-any-return]
+
+
+prange = range if _numba is None else _numba.prange
+
+
+def use_threads(n: int) -> int:
+    """Let numba's parallel loops use ``n`` threads (at most the ones it started);
+    returns how many they will use."""
+    if _numba is None:
+        return 1
+    n = max(1, min(int(n), _numba.config.NUMBA_NUM_THREADS))
+    _numba.set_num_threads(n)
+    return n
+
+
+def threading_layer() -> str | None:
+    """The threading layer numba's parallel loops run on (None before the first one)."""
+    if _numba is None:
+        return None
+    try:
+        return str(_numba.threading_layer())
+    except ValueError:  # no parallel function has run yet
+        return None
+
+
 def python_version(func: Any) -> Any:
     """The plain-Python function behind a kernel (itself without numba)."""
     return getattr(func, "py_func", func)

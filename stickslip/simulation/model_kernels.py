@@ -94,38 +94,45 @@ def without_gravity(model):
     return free
 
 
-def _pack(rows: list, nv: int, n_rows: int, lead: tuple[int, ...]) -> np.ndarray:
-    out = np.zeros(lead + (n_rows, nv))
+def _pack(rows: list, nv: int, n_rows: int, batch: int | None) -> np.ndarray:
+    """Parameter rows, (n_rows, nv); with ``batch``, (batch, n_rows, nv), a value then
+    being a scalar, (nv,), or per copy (batch, 1) or (batch, nv)."""
+    if batch is None:
+        out = np.zeros((n_rows, nv))
+        for i, value in enumerate(rows):
+            out[i, :] = np.asarray(value, dtype=float)
+        return out
+    out = np.zeros((batch, n_rows, nv))
     for i, value in enumerate(rows):
         arr = np.asarray(value, dtype=float)
-        if arr.ndim == 2:  # (B, nv) or (B, 1): per-copy values
-            arr = arr[:, None, :]
-        out[..., i, :] = arr
+        out[:, i, :] = arr if arr.ndim == 2 else np.broadcast_to(arr, (nv,))
     return out
 
 
-def pack_friction(friction: Friction, nv: int) -> tuple[int, np.ndarray] | None:
-    """``(kind, rows (FRICTION_ROWS, nv))`` for a supported model, else None."""
-    entry = FRICTION_KERNELS.get(type(friction))
+def _kernel_rows(table: dict, obj, nv: int, n_rows: int,
+                 batch: int | None) -> tuple[int, np.ndarray] | None:
+    entry = table.get(type(obj))
     if entry is None:
         return None
     kind, rows = entry
-    values = rows(friction)
-    if any(np.ndim(v) > 1 for v in values):
+    values = rows(obj)
+    if any(np.ndim(v) > 1 for v in values) and batch is None:
         return None  # per-copy parameters: only the batch path takes them
-    return kind, _pack(values, nv, FRICTION_ROWS, ())
+    return kind, _pack(values, nv, n_rows, batch)
 
 
-def pack_controller(controller: Controller, nv: int) -> tuple[int, np.ndarray] | None:
-    """``(kind, rows (CTRL_ROWS, nv))`` for a supported controller, else None."""
-    entry = CONTROLLER_KERNELS.get(type(controller))
-    if entry is None:
-        return None
-    kind, rows = entry
-    values = rows(controller)
-    if any(np.ndim(v) > 1 for v in values):
-        return None
-    return kind, _pack(values, nv, CTRL_ROWS, ())
+def pack_friction(friction: Friction, nv: int,
+                  batch: int | None = None) -> tuple[int, np.ndarray] | None:
+    """``(kind, rows (FRICTION_ROWS, nv))`` for a supported model, else None; with
+    ``batch`` = B, rows (B, FRICTION_ROWS, nv), per-copy parameters allowed."""
+    return _kernel_rows(FRICTION_KERNELS, friction, nv, FRICTION_ROWS, batch)
+
+
+def pack_controller(controller: Controller, nv: int,
+                    batch: int | None = None) -> tuple[int, np.ndarray] | None:
+    """``(kind, rows (CTRL_ROWS, nv))`` for a supported controller, else None; with
+    ``batch`` = B, rows (B, CTRL_ROWS, nv), per-copy parameters allowed."""
+    return _kernel_rows(CONTROLLER_KERNELS, controller, nv, CTRL_ROWS, batch)
 
 
 # ------------------------------------------------------------------ kernels

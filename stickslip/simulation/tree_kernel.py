@@ -166,6 +166,38 @@ def _work(nj: int):
     return R, np.zeros((nj, 3)), np.zeros((3, 3)), np.zeros((3, 3)), np.zeros(3)
 
 
+@njit_inline
+def gravity_one(parent, kind, axis, R_place, t_place, mass, lever, idx_q, idx_v, gravity,
+                q, out, R, p, A, Rj, t, h, m) -> None:
+    """``out = G(q)`` (nv,), as :func:`gravity_many` computes it (the others are work
+    arrays: those of :func:`_work`, ``h`` (nj, 3) and ``m`` (nj,))."""
+    nj = parent.shape[0]
+    gx, gy, gz = gravity[0], gravity[1], gravity[2]
+    _place(parent, kind, axis, R_place, t_place, q, idx_q, R, p, A, Rj, t)
+    for i in range(1, nj):
+        m[i] = mass[i]
+        for r in range(3):
+            h[i, r] = mass[i] * (p[i, r] + R[i, r, 0] * lever[i, 0] + R[i, r, 1] * lever[i, 1]
+                                 + R[i, r, 2] * lever[i, 2])
+    for i in range(nj - 1, 0, -1):
+        wx = R[i, 0, 0] * axis[i, 0] + R[i, 0, 1] * axis[i, 1] + R[i, 0, 2] * axis[i, 2]
+        wy = R[i, 1, 0] * axis[i, 0] + R[i, 1, 1] * axis[i, 1] + R[i, 1, 2] * axis[i, 2]
+        wz = R[i, 2, 0] * axis[i, 0] + R[i, 2, 1] * axis[i, 1] + R[i, 2, 2] * axis[i, 2]
+        if kind[i] == REVOLUTE:
+            rx = h[i, 0] - m[i] * p[i, 0]
+            ry = h[i, 1] - m[i] * p[i, 1]
+            rz = h[i, 2] - m[i] * p[i, 2]
+            out[idx_v[i]] = -(wx * (ry * gz - rz * gy) + wy * (rz * gx - rx * gz)
+                              + wz * (rx * gy - ry * gx))
+        else:
+            out[idx_v[i]] = -m[i] * (gx * wx + gy * wy + gz * wz)
+        lam = parent[i]
+        if lam > 0:
+            m[lam] += m[i]
+            for r in range(3):
+                h[lam, r] += h[i, r]
+
+
 @njit
 def gravity_many(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature,
                  idx_q, idx_v, gravity, Q, out) -> None:
@@ -303,6 +335,16 @@ def _spd_inverse(M, out, L) -> bool:
             out[i, j] = L[i, j]
             out[j, i] = L[i, j]
     return True
+
+
+@njit_inline
+def inverse_inertia_one(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature,
+                        idx_q, idx_v, q, Minv, M, L, R, p, A, Rj, t, m, h, J, S) -> bool:
+    """``Minv = M(q)^-1`` (nv, nv), full; False if ``M`` is not positive definite (the
+    others are work arrays, as in :func:`inverse_inertia_many`)."""
+    _mass_matrix(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature,
+                 idx_q, idx_v, q, M, R, p, A, Rj, t, m, h, J, S)
+    return _spd_inverse(M, Minv, L)
 
 
 @njit
