@@ -191,9 +191,12 @@ class _BatchRun:
             messages[b] = MESSAGES[int(status[i])]
 
     def run(self) -> BatchTrajectory:
-        return self._run_numpy() if self.kernels is None else self._run_compiled()
+        if self.kernels is None:
+            return self._run_numpy()
+        with use_threads(self.pools.threads) as threads:
+            return self._run_compiled(threads)
 
-    def _run_compiled(self) -> BatchTrajectory:
+    def _run_compiled(self, threads: int) -> BatchTrajectory:
         """The steps of :meth:`_run_numpy` with all but ``abaInParallel`` compiled
         (:mod:`.batch_kernel`), the copies split over the batch's threads."""
         loop, opts, B, nv = self.loop, self.opts, self.B, self.nv
@@ -213,7 +216,7 @@ class _BatchRun:
         tree, gravity = self.tree, self.model.gravity.linear.copy()
         flags = (loop.set_valued, not self.cancel)  # set-valued; holding needs G
         torques, max_velocity = self.record_torques, opts.max_velocity
-        slices = use_threads(self.pools.threads) if self.pools.threads > 1 else 1
+        slices = threads  # one slice of copies per thread of numba's prange
         if slices > 1:
             def pre(*args):
                 BK.batch_pre_threads(*args, slices)

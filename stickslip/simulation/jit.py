@@ -12,7 +12,8 @@ it is installed (to check the fallback).
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any, TypeVar
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -55,14 +56,20 @@ def njit_threads(func: F) -> F:
 prange = range if _numba is None else _numba.prange
 
 
-def use_threads(n: int) -> int:
-    """Let numba's parallel loops use ``n`` threads (at most the ones it started);
-    returns how many they will use."""
+@contextmanager
+def use_threads(n: int) -> Iterator[int]:
+    """Within the block, numba's parallel loops use ``n`` threads (at most the ones it
+    started; yields how many); the caller's own setting is restored after."""
     if _numba is None:
-        return 1
+        yield 1
+        return
+    previous = _numba.get_num_threads()
     n = max(1, min(int(n), _numba.config.NUMBA_NUM_THREADS))
     _numba.set_num_threads(n)
-    return n
+    try:
+        yield n
+    finally:
+        _numba.set_num_threads(previous)
 
 
 def threading_layer() -> str | None:
