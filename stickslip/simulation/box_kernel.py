@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .jit import njit
+from .jit import njit, njit_inline
 
 OK = 0
 NOT_CONVERGED = 1
@@ -44,16 +44,10 @@ def symmetrize_upper(A: np.ndarray) -> None:
             A[i, j] = A[j, i]
 
 
-@njit
-def solve_spd(A, b, x, L, y) -> bool:
-    """Solve ``A x = b`` by Cholesky (``A`` symmetric positive definite, n x n; ``L`` and
-    ``y`` are work arrays of at least that size); False if ``A`` is not SPD."""
-    n = b.shape[0]
-    if n == 1:
-        if not A[0, 0] > 0.0:
-            return False
-        x[0] = b[0] / A[0, 0]
-        return True
+@njit_inline
+def cholesky(A, L, n) -> bool:
+    """``A[:n, :n] = L L^T`` into the lower triangle of ``L`` (``A`` symmetric; only its
+    lower triangle is read); False if ``A`` is not positive definite."""
     for j in range(n):
         s = A[j, j]
         for k in range(j):
@@ -66,6 +60,21 @@ def solve_spd(A, b, x, L, y) -> bool:
             for k in range(j):
                 s -= L[i, k] * L[j, k]
             L[i, j] = s / L[j, j]
+    return True
+
+
+@njit
+def solve_spd(A, b, x, L, y) -> bool:
+    """Solve ``A x = b`` by Cholesky (``A`` symmetric positive definite, n x n; ``L`` and
+    ``y`` are work arrays of at least that size); False if ``A`` is not SPD."""
+    n = b.shape[0]
+    if n == 1:
+        if not A[0, 0] > 0.0:
+            return False
+        x[0] = b[0] / A[0, 0]
+        return True
+    if not cholesky(A, L, n):
+        return False
     for i in range(n):
         s = b[i]
         for k in range(i):

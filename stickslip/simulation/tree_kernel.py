@@ -33,6 +33,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from .box_kernel import cholesky
 from .jit import HAVE_NUMBA, njit, njit_inline
 
 REVOLUTE, PRISMATIC = 0, 1
@@ -204,35 +205,10 @@ def gravity_many(parent, kind, axis, R_place, t_place, mass, lever, inertia, arm
     """``out[n] = G(Q[n])`` for every row of ``Q`` (N, nq); ``out`` is (N, nv)."""
     nj = parent.shape[0]
     R, p, A, Rj, t = _work(nj)
-    h = np.zeros((nj, 3))
-    m = np.zeros(nj)
-    gx, gy, gz = gravity[0], gravity[1], gravity[2]
+    h, m = np.zeros((nj, 3)), np.zeros(nj)
     for n in range(Q.shape[0]):
-        _place(parent, kind, axis, R_place, t_place, Q[n], idx_q, R, p, A, Rj, t)
-        for i in range(1, nj):
-            m[i] = mass[i]
-            for r in range(3):
-                com = p[i, r] + R[i, r, 0] * lever[i, 0] + R[i, r, 1] * lever[i, 1] \
-                    + R[i, r, 2] * lever[i, 2]
-                h[i, r] = mass[i] * com
-        # backward: subtree masses and first moments, and each joint's torque
-        for i in range(nj - 1, 0, -1):
-            wx = R[i, 0, 0] * axis[i, 0] + R[i, 0, 1] * axis[i, 1] + R[i, 0, 2] * axis[i, 2]
-            wy = R[i, 1, 0] * axis[i, 0] + R[i, 1, 1] * axis[i, 1] + R[i, 1, 2] * axis[i, 2]
-            wz = R[i, 2, 0] * axis[i, 0] + R[i, 2, 1] * axis[i, 1] + R[i, 2, 2] * axis[i, 2]
-            if kind[i] == REVOLUTE:
-                rx = h[i, 0] - m[i] * p[i, 0]
-                ry = h[i, 1] - m[i] * p[i, 1]
-                rz = h[i, 2] - m[i] * p[i, 2]
-                out[n, idx_v[i]] = -(wx * (ry * gz - rz * gy) + wy * (rz * gx - rx * gz)
-                                     + wz * (rx * gy - ry * gx))
-            else:
-                out[n, idx_v[i]] = -m[i] * (gx * wx + gy * wy + gz * wz)
-            lam = parent[i]
-            if lam > 0:
-                m[lam] += m[i]
-                for r in range(3):
-                    h[lam, r] += h[i, r]
+        gravity_one(parent, kind, axis, R_place, t_place, mass, lever, idx_q, idx_v, gravity,
+                    Q[n], out[n], R, p, A, Rj, t, h, m)
 
 
 @njit_inline
@@ -304,18 +280,8 @@ def _spd_inverse(M, out, L) -> bool:
     """``out = M^-1`` by Cholesky (``M`` symmetric, n x n; ``L`` work); False if ``M`` is
     not positive definite."""
     n = M.shape[0]
-    for j in range(n):
-        s = M[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        if not s > 0.0:
-            return False
-        L[j, j] = np.sqrt(s)
-        for i in range(j + 1, n):
-            s = M[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s / L[j, j]
+    if not cholesky(M, L, n):
+        return False
     # out = L^-T L^-1: invert L in place of out's lower triangle, then multiply
     for j in range(n):
         out[j, j] = 1.0 / L[j, j]
