@@ -14,6 +14,8 @@ def ur5_scenario(controller="pd_gravity", **extra):
     if controller == "cai_song_regulator":
         ctrl = {"type": controller, "kp": 50.0, "kv": 5.0, "eps": 0.1, "alpha": 1e3,
                 "tau_max": 1.5}
+    if controller == "bang_bang":
+        ctrl.update(eps=0.1, tau_max=1.5)
     ctrl.update(extra.pop("controller", {}))
     return Scenario.from_dict({
         "robot": {"name": "ur5"},
@@ -82,18 +84,9 @@ def test_nominal_model_copies_threads_and_decimation(rng):
 
 
 
-def _numpy_path(monkeypatch):
-    """Run batches through the numpy path, as for laws without compiled versions."""
-    from stickslip.simulation.batch import _BatchRun
-
-    monkeypatch.setattr(_BatchRun, "_kernels", lambda self: None)
-
-
 @pytest.mark.parametrize("path", ["compiled", "numpy"])
-def test_two_threads_split_the_copies_without_changing_a_bit(path, monkeypatch, rng):
-    if path == "numpy":
-        _numpy_path(monkeypatch)
-    scenario = ur5_scenario(duration=0.2)
+def test_two_threads_split_the_copies_without_changing_a_bit(path, rng):
+    scenario = ur5_scenario(duration=0.2, loop="auto" if path == "compiled" else "general")
     B = 256
     q0 = rng.uniform(-1.0, 1.0, (B, 6))
     v0 = np.where(rng.random((B, 6)) < 0.5, 0.0, rng.normal(0.0, 0.3, (B, 6)))
@@ -112,7 +105,7 @@ def test_two_threads_split_the_copies_without_changing_a_bit(path, monkeypatch, 
 
 
 @pytest.mark.parametrize("controller", ["pd", "cai_song_regulator"])
-def test_compiled_and_numpy_paths_agree(controller, monkeypatch, rng):
+def test_compiled_and_numpy_paths_agree(controller, rng):
     from stickslip.simulation.jit import HAVE_NUMBA
 
     if not HAVE_NUMBA:
@@ -133,10 +126,11 @@ def test_compiled_and_numpy_paths_agree(controller, monkeypatch, rng):
     q0 = rng.uniform(-1.0, 1.0, (B, 2))
     params = {"friction.tau_max": rng.uniform(0.5, 8.0, (B, 2)),
               "controller.kp": rng.uniform(5.0, 60.0, B)}
-    compiled = scenario.run_batch(q0=q0, params=params, threads=2)
+    compiled = scenario.with_values({"simulation.loop": "fast"}).run_batch(
+        q0=q0, params=params, threads=2)
     assert compiled.stats["compiled"]
-    _numpy_path(monkeypatch)
-    plain = scenario.run_batch(q0=q0, params=params)
+    plain = scenario.with_values({"simulation.loop": "general"}).run_batch(q0=q0,
+                                                                          params=params)
     assert not plain.stats["compiled"]
     assert compiled.stuck.any() and (~compiled.stuck).any() and compiled.event_t.size
     for name in ("q", "v", "tau", "tau_friction"):
@@ -148,6 +142,17 @@ def test_compiled_and_numpy_paths_agree(controller, monkeypatch, rng):
     np.testing.assert_allclose(compiled.event_t, plain.event_t, rtol=0, atol=1e-12)
     assert compiled.stats["friction_solves"] == plain.stats["friction_solves"]
     assert compiled.n_samples.tolist() == plain.n_samples.tolist()
+
+
+def test_loop_fast_says_why_a_batch_cannot_compile():
+    from stickslip.simulation.jit import HAVE_NUMBA
+
+    scenario = ur5_scenario(controller="bang_bang", loop="fast")
+    why = "controller BangBang has no compiled kernel" if HAVE_NUMBA else "numba is not"
+    with pytest.raises(ParameterError, match=f"loop = 'fast' is not available: {why}"):
+        scenario.run_batch(q0=np.zeros((2, 6)))
+    assert not ur5_scenario(controller="bang_bang").run_batch(
+        q0=np.zeros((2, 6))).stats["compiled"]
 
 
 def test_diverging_copy_stops_alone():

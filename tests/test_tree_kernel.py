@@ -32,11 +32,7 @@ def _oracle(model: pin.Model, Q: np.ndarray) -> np.ndarray:
 def _kernel(model: pin.Model, Q: np.ndarray, threads: int = 1) -> np.ndarray:
     pack = pack_tree(model)
     assert pack is not None
-    out = np.empty((len(Q), model.nv))
-    with Pools(threads) as pools:  # each thread takes a slice of the rows
-        pools.chunks(lambda a, b: gravity_rows(pack, model.gravity.linear, Q[a:b], out[a:b]),
-                     len(Q))
-    return out
+    return gravity_rows(pack, model.gravity.linear, Q, np.empty((len(Q), model.nv)), threads)
 
 
 @pytest.mark.parametrize("name", ROBOT_NAMES)

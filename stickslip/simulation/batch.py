@@ -25,8 +25,10 @@ Two paths run these steps. Where numba is installed, the friction model and the
 controller have compiled versions (the laws of the single fast loop) and the
 controller's gravity term cancels or is absent, every step but ``abaInParallel`` runs
 compiled (:mod:`.batch_kernel`), the copies split over the threads by numba's
-``prange``; ``stats["compiled"]`` says so. Elsewhere the numpy path above runs, with
-its box solves and ``G`` compiled where the tree packs. Tests check the two agree.
+``prange``; ``stats["compiled"]`` says so. Elsewhere, or with ``simulation.loop =
+"general"``, the numpy path above runs, with its box solves and ``G`` compiled where the
+tree packs (``loop = "fast"`` asks for the compiled step or an error saying why not).
+Tests check the two paths agree.
 """
 
 from __future__ import annotations
@@ -40,9 +42,9 @@ from ..batch_trajectory import BatchTrajectory
 from ..exceptions import DivergenceError, ParameterError
 from . import batch_kernel as BK
 from .batch_terms import BatchTerms, Pools
-from .box_kernel import MESSAGES, NOT_SPD, OK, box_friction_many
+from .box_kernel import MESSAGES, OK, box_friction_many
 from .closed_loop import ClosedLoop
-from .jit import threading_layer, use_threads
+from .jit import HAVE_NUMBA, threading_layer, use_threads
 from .model_kernels import (
     GRAVITY_CONTROLLERS,
     cancels_gravity,
@@ -51,7 +53,6 @@ from .model_kernels import (
     without_gravity,
 )
 from .options import SimulationOptions
-from .tree_kernel import inverse_inertia_many
 
 #: controllers whose torque law broadcasts over (B, nv) with the batch's dynamics terms
 #: (G by Pools.gravity, nle by rneaInParallel; the tracking family's matrices M, C and the computed
@@ -103,10 +104,7 @@ def simulate_batch(loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
     start = time.perf_counter()
     batch = _BatchRun(loop, np.asarray(q0, float), np.asarray(v0, float), options,
                       int(threads), bool(record_torques))
-    try:
-        traj = batch.run()
-    finally:
-        batch.pools.close()
+    traj = batch.run()
     traj.params = dict(params or {})
     traj.stats["wall_time_s"] = time.perf_counter() - start
     return traj
@@ -135,19 +133,31 @@ class _BatchRun:
         self.kernels = self._kernels()
 
     def _kernels(self) -> tuple[int, np.ndarray, int, np.ndarray] | None:
-        """The compiled step's packed controller and friction, or None where it does not
-        apply: no tree pack (or no numba), a law without a compiled version, or a
-        controller whose gravity term neither cancels nor is absent."""
+        """The compiled step's packed controller and friction, or None for the numpy
+        path: ``simulation.loop = "general"``, or the compiled step does not apply (then
+        ``loop = "fast"`` is an error saying why)."""
+        if self.opts.loop == "general":
+            return None
+        packs, why = self._compiled_packs()
+        if why is not None and self.opts.loop == "fast":
+            raise ParameterError(f"batch runs: loop = 'fast' is not available: {why}; "
+                                 "use loop = 'auto' or 'general'")
+        return packs
+
+    def _compiled_packs(self) -> tuple[tuple | None, str | None]:
         loop = self.loop
         if self.tree is None:
-            return None
+            return None, ("numba is not installed" if not HAVE_NUMBA else
+                          "the model has joints other than 1-DOF revolute and prismatic")
         ctrl = pack_controller(loop.controller, self.nv, self.B)
+        if ctrl is None:
+            return None, f"controller {type(loop.controller).__name__} has no compiled kernel"
         fric = pack_friction(loop.friction, self.nv, self.B)
-        if ctrl is None or fric is None:
-            return None
+        if fric is None:
+            return None, f"friction {type(loop.friction).__name__} has no compiled kernel"
         if isinstance(loop.controller, GRAVITY_CONTROLLERS) and not self.cancel:
-            return None
-        return (*ctrl, *fric)
+            return None, "the controller compensates gravity with a model other than the plant's"
+        return (*ctrl, *fric), None
 
     def _hold_rest(self, rows: np.ndarray, tau: np.ndarray,
                    bound: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -173,17 +183,11 @@ class _BatchRun:
             for i, b in enumerate(rows):
                 Minv[i] = minv(model, data, q[b])
             box_friction_many(Minv, vk, vf, fs, sl, bd, dt, vn, fk, hk, status, gk)
-        else:  # compiled throughout: the threads each take a slice of the copies
+        else:  # compiled throughout, on numba's threads
             spd = np.empty(K, bool)
-            tree, q = self.tree, self.q
-
-            def solve(a: int, b: int) -> None:
-                inverse_inertia_many(*tree, q, rows[a:b], Minv[a:b], spd[a:b])
-                status[a:b][~spd[a:b]] = NOT_SPD
-                box_friction_many(Minv[a:b], vk[a:b], vf[a:b], fs[a:b], sl[a:b], bd[a:b], dt,
-                                  vn[a:b], fk[a:b], hk[a:b], status[a:b], gk[a:b])
-
-            self.pools.chunks(solve, K)
+            with use_threads(self.pools.threads) as n:
+                BK.box_rows_threads(*self.tree, self.q, rows, Minv, spd, status, vk, vf, fs,
+                                    sl, bd, dt, vn, fk, hk, gk, n)
         v_next[rows], f[rows], held[rows] = vn, fk, hk
         for i in np.flatnonzero(status != OK):
             b = rows[i]

@@ -27,10 +27,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .box_kernel import NOT_SPD, OK, box_friction
+from .box_kernel import NOT_SPD, OK, box_friction, box_friction_many
 from .jit import njit, njit_inline, njit_threads, prange
 from .model_kernels import control_eval, friction_eval
-from .tree_kernel import gravity_one, inverse_inertia_one
+from .tree_kernel import gravity_one, inverse_inertia_many, inverse_inertia_one
 
 # rows of X
 X_Q, X_V, X_U, X_SLIP, X_FSLIP, X_BOUND, X_TAU_IN, X_ACC, X_VNEXT, X_F, X_HELD, \
@@ -235,3 +235,22 @@ def batch_post_threads(parent, kind, axis, R_place, t_place, mass, lever, inerti
                    idx_q, idx_v, gravity, X, REC, C, vmax, dt, max_velocity, set_valued,
                    hold_gravity, first, rec_row, torques, k * B // slices,
                    (k + 1) * B // slices)
+
+
+@njit_threads
+def box_rows_threads(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature,
+                     idx_q, idx_v, q, rows, Minv, spd, status, v, v_free, f_slip, slip,
+                     bound, dt, v_next, f, held, guess, slices) -> None:
+    """The numpy path's box solves of copies ``rows`` (see :meth:`.batch._BatchRun._box`):
+    ``M^-1`` and :func:`~.box_kernel.box_friction_many`, one slice per ``prange``
+    thread; the other arrays are those copies' rows, (K, ...)."""
+    K = rows.shape[0]
+    for k in prange(slices):
+        a, b = k * K // slices, (k + 1) * K // slices
+        inverse_inertia_many(parent, kind, axis, R_place, t_place, mass, lever, inertia,
+                             armature, idx_q, idx_v, q, rows[a:b], Minv[a:b], spd[a:b])
+        for i in range(a, b):
+            if not spd[i]:
+                status[i] = NOT_SPD
+        box_friction_many(Minv[a:b], v[a:b], v_free[a:b], f_slip[a:b], slip[a:b], bound[a:b],
+                          dt, v_next[a:b], f[a:b], held[a:b], status[a:b], guess[a:b])

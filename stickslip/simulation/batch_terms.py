@@ -9,9 +9,6 @@ computed over a ``pin.ModelPool``: ``nle = rnea(q, v, 0)`` by ``rneaInParallel``
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
 import pinocchio as pin
 
@@ -21,45 +18,13 @@ from .tree_kernel import TreePack, compiled_tree, gravity_rows
 
 class Pools:
     """One ``pin.ModelPool`` per model, sized for ``threads`` (a pool must be at least
-    as large as the number of threads that use it), and the threads that run the
-    compiled kernels (which release the GIL) on slices of a batch.
-
-    Use as a context manager, or call :meth:`close`, to stop those threads.
-    """
+    as large as the number of threads that use it), and the packed trees of the
+    compiled kernels."""
 
     def __init__(self, threads: int) -> None:
         self.threads = max(1, int(threads))
         self._pools: dict[int, tuple[pin.Model, pin.ModelPool]] = {}
         self._packs: dict[int, tuple[pin.Model, TreePack | None]] = {}
-        self._executor: ThreadPoolExecutor | None = None
-
-    def chunks(self, fn: Callable[[int, int], None], n: int, min_rows: int = 16) -> None:
-        """Call ``fn(start, stop)`` on contiguous slices covering ``range(n)``, one per
-        thread (the calling thread takes the first); fewer slices for small ``n``."""
-        parts = min(self.threads, max(1, n // min_rows))
-        if parts <= 1:
-            fn(0, n)
-            return
-        if self._executor is None:
-            self._executor = ThreadPoolExecutor(max_workers=self.threads - 1,
-                                                thread_name_prefix="stickslip-batch")
-        bounds = np.linspace(0, n, parts + 1).astype(int)
-        jobs = [self._executor.submit(fn, int(a), int(b))
-                for a, b in zip(bounds[1:-1], bounds[2:], strict=True)]
-        fn(0, int(bounds[1]))
-        for job in jobs:
-            job.result()
-
-    def close(self) -> None:
-        if self._executor is not None:
-            self._executor.shutdown(wait=True)
-            self._executor = None
-
-    def __enter__(self) -> Pools:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
     def pool(self, model: pin.Model) -> pin.ModelPool:
         key = id(model)
@@ -87,11 +52,8 @@ class Pools:
         revolute and prismatic joints, else ``rneaInParallel(q, 0, 0)``."""
         pack = self.tree(model)
         if pack is not None:
-            q = np.ascontiguousarray(q, dtype=float)
-            out = np.empty((q.shape[0], model.nv))
-            g = model.gravity.linear.copy()
-            self.chunks(lambda a, b: gravity_rows(pack, g, q[a:b], out[a:b]), q.shape[0])
-            return out
+            return gravity_rows(pack, model.gravity.linear, q,
+                                np.empty((q.shape[0], model.nv)), self.threads)
         zero = np.zeros((q.shape[0], model.nv))
         return self.rnea(model, q, zero, zero)
 

@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from .box_kernel import cholesky
-from .jit import HAVE_NUMBA, njit, njit_inline
+from .jit import HAVE_NUMBA, njit, njit_inline, njit_threads, prange, use_threads
 
 REVOLUTE, PRISMATIC = 0, 1
 _TEST_ANGLE = 0.7  # [rad or m] where each joint's transform is checked against the formula
@@ -211,6 +211,17 @@ def gravity_many(parent, kind, axis, R_place, t_place, mass, lever, inertia, arm
                     Q[n], out[n], R, p, A, Rj, t, h, m)
 
 
+@njit_threads
+def gravity_many_threads(parent, kind, axis, R_place, t_place, mass, lever, inertia,
+                         armature, idx_q, idx_v, gravity, Q, out, slices) -> None:
+    """:func:`gravity_many` on ``slices`` slices of the rows, one per ``prange`` thread."""
+    N = Q.shape[0]
+    for k in prange(slices):
+        a, b = k * N // slices, (k + 1) * N // slices
+        gravity_many(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature,
+                     idx_q, idx_v, gravity, Q[a:b], out[a:b])
+
+
 @njit_inline
 def _mass_matrix(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature,
                  idx_q, idx_v, q, M, R, p, A, Rj, t, m, h, J, S) -> None:
@@ -335,10 +346,16 @@ def compiled_tree(model: pin.Model) -> TreePack | None:
     return pack_tree(model) if HAVE_NUMBA else None
 
 
-def gravity_rows(pack: TreePack, gravity: np.ndarray, Q: np.ndarray,
-                 out: np.ndarray) -> np.ndarray:
+def gravity_rows(pack: TreePack, gravity: np.ndarray, Q: np.ndarray, out: np.ndarray,
+                 threads: int = 1) -> np.ndarray:
     """``G`` of every row of ``Q`` (N, nq) under the gravity vector ``gravity`` (3,),
-    into ``out`` (N, nv, C order). The kernel releases the GIL: threads may each take a
-    slice of the rows."""
-    gravity_many(*pack, np.array(gravity, dtype=float), Q, out)
+    into ``out`` (N, nv, C order), on up to ``threads`` of numba's threads."""
+    Q = np.ascontiguousarray(Q, dtype=float)
+    gravity = np.array(gravity, dtype=float)
+    if threads > 1 and Q.shape[0] >= 2 * threads:
+        with use_threads(threads) as n:
+            if n > 1:
+                gravity_many_threads(*pack, gravity, Q, out, n)
+                return out
+    gravity_many(*pack, gravity, Q, out)
     return out
