@@ -108,9 +108,12 @@ def test_a_viewer_that_dies_mid_run_leaves_the_run_alone():
                 self.viewer.server.process.kill()
                 self.viewer.server.process.wait()
 
-    with MeshcatViewer(fps=50, rate=0, timeout=2) as viewer:
-        with pytest.warns(ViewerWarning, match="MeshCat server exited"):
-            traj = scenario.run(observers=[viewer, Killer(viewer)])
+    viewer = MeshcatViewer(fps=50, rate=0, timeout=5)
+    with pytest.warns(ViewerWarning, match="MeshCat server exited"):
+        traj = scenario.run(observers=[viewer, Killer(viewer)])
+    start = time.monotonic()
+    viewer.close()  # does not wait out the timeout for a server known to be gone
+    assert time.monotonic() - start < 2.5
     assert traj.success
     np.testing.assert_array_equal(traj.q, plain.q)
     assert "exited" in viewer.error

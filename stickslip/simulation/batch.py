@@ -188,8 +188,9 @@ class _BatchRun:
             with use_threads(self.pools.threads) as n:
                 BK.box_rows_threads(*self.tree, self.q, rows, Minv, spd, status, vk, vf, fs,
                                     sl, bd, dt, vn, fk, hk, gk, n)
-        v_next[rows], f[rows], held[rows] = vn, fk, hk
-        for i in np.flatnonzero(status != OK):
+        ok = status == OK  # a copy whose solve failed keeps its slip step, as compiled
+        v_next[rows[ok]], f[rows[ok]], held[rows[ok]] = vn[ok], fk[ok], hk[ok]
+        for i in np.flatnonzero(~ok):
             b = rows[i]
             alive[b] = False
             messages[b] = MESSAGES[int(status[i])]

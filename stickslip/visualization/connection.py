@@ -58,6 +58,10 @@ class Recording:
         self.messages.append(pack(command))
 
 
+#: the longest :meth:`Connection.close` waits for the server to take what was sent [s]
+CLOSE_WAIT = 5.0
+
+
 class Connection:
     """A ZeroMQ link to a running MeshCat server: pipelined, with timeouts.
 
@@ -165,15 +169,17 @@ class Connection:
     def close(self, flush: bool = True) -> None:
         """Disconnect (idempotent).
 
-        With ``flush``, first wait (up to ``timeout``) until the server has taken every
-        command sent: the socket drops what is still queued when it closes, so a
-        command sent just before closing would otherwise be lost.
+        With ``flush``, first wait until the server has taken every command sent (up to
+        ``timeout``, and never more than :data:`CLOSE_WAIT`): the socket drops what is
+        still queued when it closes, so a command sent just before closing would
+        otherwise be lost. Pass ``flush=False`` when the server is known to be gone.
         """
         if self._socket is None:
             return
         if flush and self._pending:
+            wait = CLOSE_WAIT if self.timeout < 0 else min(self.timeout, CLOSE_WAIT)
             try:
-                self._collect(0, self.timeout)
+                self._collect(0, wait)
             except ViewerError:
                 pass  # the server is gone or refused; closing is all that is left to do
         if self._socket is not None:

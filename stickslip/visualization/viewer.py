@@ -222,8 +222,9 @@ class MeshcatViewer:
     def close(self) -> None:
         """Disconnect, and stop the server if this viewer started it (idempotent)."""
         connection = getattr(self, "connection", None)
-        if connection is not None:
-            connection.close()
+        if connection is not None:  # no waiting on a server known to have failed
+            alive = self.error is None and (self.server is None or self.server.running)
+            connection.close(flush=alive)
         if self.server is not None:
             self.server.close()
 
