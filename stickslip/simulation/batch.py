@@ -259,15 +259,8 @@ class _BatchRun:
                 else:  # the box solve failed
                     messages[b] = MESSAGES[int(status[b])]
                     failed_at[b] = t
-            E = X[BK.X_EVENT]
-            if k and E.any():  # as _events orders them: held changes, then reversals
-                b, j = np.nonzero(E)
-                kind = E[b, j].astype(int)
-                for group in (kind != BK.EV_REVERSE, kind == BK.EV_REVERSE):
-                    if group.any():
-                        bg, jg, kg = b[group], j[group], kind[group]
-                        late = (kg == BK.EV_STICK) & (v_before[bg, jg] != 0.0)
-                        events.append((bg, np.where(late, t + dt, t), jg, kg - 1))
+            if k:
+                self._events(events, t, X[BK.X_EVENT], v_before)
             X[BK.X_HELD_PREV] = X[BK.X_HELD]
             if rec_row >= 0:
                 ref_next = loop.reference.sample(t + dt)
@@ -339,7 +332,8 @@ class _BatchRun:
                 n_samples[:] = 1
                 row = 1
             else:
-                self._events(events, t, held_prev, held, v, v_next, alive)
+                self._events(events, t,
+                             self._event_codes(held_prev, held, v, v_next, alive), v)
             held_prev = held
             speed = np.abs(v_next)
             if speed.max() <= opts.max_velocity:  # False if any is NaN
@@ -406,17 +400,28 @@ class _BatchRun:
             event_joint=ev[2][order].astype(int), event_kind=ev[3][order].astype(int),
             joint_names=self.loop.robot.joint_names, stats=stats)
 
-    def _events(self, events, t, held_prev, held, v, v_next, alive) -> None:
+    @staticmethod
+    def _event_codes(held_prev, held, v, v_next, alive) -> np.ndarray:
+        """Each joint's event of the step, as the compiled step codes them (``EV_*``):
+        a held flag that changed (stick or slip), else a reversal."""
+        E = np.zeros(held.shape, np.int8)
+        E[(v * v_next < 0) & ~held & alive[:, None]] = BK.EV_REVERSE
         changed = (held != held_prev) & alive[:, None]
-        if changed.any():
-            b, j = np.nonzero(changed)
-            stick = held[b, j]
-            times = np.where(stick & (v[b, j] != 0.0), t + self.opts.dt, t)
-            events.append((b, times, j, np.where(stick, 0, 1)))
-        rev = (v * v_next < 0) & ~held & alive[:, None]
-        if rev.any():
-            b, j = np.nonzero(rev)
-            events.append((b, np.full(b.size, t), j, np.full(b.size, 2)))
+        E[changed] = np.where(held[changed], BK.EV_STICK, BK.EV_SLIP)
+        return E
+
+    def _events(self, events, t, E, v) -> None:
+        """Append the step's events from their codes ``E`` (B, nv): held changes, then
+        reversals, each in copy and joint order; a stick of a moving joint at ``t + dt``."""
+        if not E.any():
+            return
+        b, j = np.nonzero(E)
+        kind = E[b, j].astype(int)
+        for group in (kind != BK.EV_REVERSE, kind == BK.EV_REVERSE):
+            if group.any():
+                bg, jg, kg = b[group], j[group], kind[group]
+                late = (kg == BK.EV_STICK) & (v[bg, jg] != 0.0)
+                events.append((bg, np.where(late, t + self.opts.dt, t), jg, kg - 1))
 
     def _add_gravity(self, TAU: np.ndarray, QSTEP: np.ndarray) -> None:
         """``TAU += G(QSTEP)`` on every valid sample, in one call (:meth:`Pools.gravity`)."""

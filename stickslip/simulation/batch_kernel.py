@@ -30,7 +30,7 @@ import numpy as np
 from .box_kernel import NOT_SPD, OK, box_friction, box_friction_many
 from .jit import njit, njit_inline, njit_threads, prange
 from .model_kernels import control_eval, friction_eval
-from .tree_kernel import gravity_one, inverse_inertia_many, inverse_inertia_one
+from .tree_kernel import gravity_one, inverse_inertia_many, inverse_inertia_one, work_arrays
 
 # rows of X
 X_Q, X_V, X_U, X_SLIP, X_FSLIP, X_BOUND, X_TAU_IN, X_ACC, X_VNEXT, X_F, X_HELD, \
@@ -97,10 +97,7 @@ def batch_post(parent, kind, axis, R_place, t_place, mass, lever, inertia, armat
     mass, lever, inertia, armature = mass.copy(), lever.copy(), inertia.copy(), armature.copy()
     idx_q, idx_v, gvec = idx_q.copy(), idx_v.copy(), gravity.copy()
     nj = parent.shape[0]
-    R = np.zeros((nj, 3, 3))
-    for i in range(3):
-        R[0, i, i] = 1.0
-    p, A, Rj, t = np.zeros((nj, 3)), np.zeros((3, 3)), np.zeros((3, 3)), np.zeros(3)
+    R, p, A, Rj, t = work_arrays(nj)
     m, h, J, S6 = np.zeros(nj), np.zeros((nj, 3)), np.zeros((nj, 3, 3)), np.zeros((nj, 6))
     Minv, M, L = np.zeros((nv, nv)), np.zeros((nv, nv)), np.zeros((nv, nv))
     S = np.zeros((8 + 3 * nv, max(nv, 1)))

@@ -74,7 +74,7 @@ class FastTimestepSimulator:
     def __init__(self, loop: ClosedLoop, options: SimulationOptions, recorder: Recorder) -> None:
         self.loop, self.opts, self.rec = loop, options, recorder
         self.stats: dict = {"steps": 0, "friction_solves": 0, "events": 0, "loop": "fast"}
-        self._pools: Pools | None = None
+        self._pools = Pools(1)  # caches the model's packed tree for G
 
     def _models(self) -> tuple[int, pin.Model, Robot | None]:
         """Gravity mode, the model the dynamics run on, and the model of the controller's G."""
@@ -197,8 +197,6 @@ class FastTimestepSimulator:
         q, v, tau, f, stuck, q_ref, v_ref, q_step = cols
         tau = tau.copy()
         if gmode == K.G_CANCEL and len(rows) and g_robot is not None:
-            if self._pools is None:  # one per run: it caches the model's packed tree
-                self._pools = Pools(1)
             tau += self._pools.gravity(g_robot.model, q_step)
         self.rec.extend(rows[:, 0], q, v, tau, f, stuck != 0.0, q_ref, v_ref)
 

@@ -160,7 +160,10 @@ def _place(parent, kind, axis, R_place, t_place, q, idx_q, R, p, A, Rj, t) -> No
 
 
 @njit
-def _work(nj: int):
+def work_arrays(nj: int):
+    """Work arrays of the kinematics pass (:func:`_place`) for a tree of ``nj`` joints:
+    ``R`` (nj, 3, 3) with the world's identity at 0, ``p`` (nj, 3), ``A``, ``Rj`` (3, 3),
+    ``t`` (3,)."""
     R = np.zeros((nj, 3, 3))
     for i in range(3):
         R[0, i, i] = 1.0
@@ -171,7 +174,7 @@ def _work(nj: int):
 def gravity_one(parent, kind, axis, R_place, t_place, mass, lever, idx_q, idx_v, gravity,
                 q, out, R, p, A, Rj, t, h, m) -> None:
     """``out = G(q)`` (nv,), as :func:`gravity_many` computes it (the others are work
-    arrays: those of :func:`_work`, ``h`` (nj, 3) and ``m`` (nj,))."""
+    arrays: those of :func:`work_arrays`, ``h`` (nj, 3) and ``m`` (nj,))."""
     nj = parent.shape[0]
     gx, gy, gz = gravity[0], gravity[1], gravity[2]
     _place(parent, kind, axis, R_place, t_place, q, idx_q, R, p, A, Rj, t)
@@ -204,7 +207,7 @@ def gravity_many(parent, kind, axis, R_place, t_place, mass, lever, inertia, arm
                  idx_q, idx_v, gravity, Q, out) -> None:
     """``out[n] = G(Q[n])`` for every row of ``Q`` (N, nq); ``out`` is (N, nv)."""
     nj = parent.shape[0]
-    R, p, A, Rj, t = _work(nj)
+    R, p, A, Rj, t = work_arrays(nj)
     h, m = np.zeros((nj, 3)), np.zeros(nj)
     for n in range(Q.shape[0]):
         gravity_one(parent, kind, axis, R_place, t_place, mass, lever, idx_q, idx_v, gravity,
@@ -331,13 +334,13 @@ def inverse_inertia_many(parent, kind, axis, R_place, t_place, mass, lever, iner
     positive definite."""
     nj = parent.shape[0]
     nv = Minv.shape[1]
-    R, p, A, Rj, t = _work(nj)
+    R, p, A, Rj, t = work_arrays(nj)
     m, h, J, S = np.zeros(nj), np.zeros((nj, 3)), np.zeros((nj, 3, 3)), np.zeros((nj, 6))
     M, L = np.zeros((nv, nv)), np.zeros((nv, nv))
     for k in range(rows.shape[0]):
-        _mass_matrix(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature,
-                     idx_q, idx_v, Q[rows[k]], M, R, p, A, Rj, t, m, h, J, S)
-        ok[k] = _spd_inverse(M, Minv[k], L)
+        ok[k] = inverse_inertia_one(parent, kind, axis, R_place, t_place, mass, lever, inertia,
+                                    armature, idx_q, idx_v, Q[rows[k]], Minv[k], M, L, R, p,
+                                    A, Rj, t, m, h, J, S)
 
 
 def compiled_tree(model: pin.Model) -> TreePack | None:
