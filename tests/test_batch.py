@@ -144,6 +144,22 @@ def test_compiled_and_numpy_paths_agree(controller, rng):
     assert compiled.n_samples.tolist() == plain.n_samples.tolist()
 
 
+@pytest.mark.parametrize("loop", ["auto", "general"])
+def test_a_worker_forked_after_a_single_thread_batch_can_run_one(loop):
+    # numba terminates a forked process that uses its OpenMP layer after the parent
+    # did; single-thread batches (the sweep engines' workers) must keep off it
+    import multiprocessing
+
+    scenario = ur5_scenario(duration=0.05, loop=loop)
+    q0 = np.tile([0.0, -1.0, 1.0, 0.0, 0.5, 0.0], (8, 1))
+    scenario.run_batch(q0=q0)
+    child = multiprocessing.get_context("fork").Process(
+        target=scenario.run_batch, kwargs={"q0": q0})
+    child.start()
+    child.join(120)
+    assert child.exitcode == 0
+
+
 def test_loop_fast_says_why_a_batch_cannot_compile():
     from stickslip.simulation.jit import HAVE_NUMBA
 

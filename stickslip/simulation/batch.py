@@ -183,11 +183,15 @@ class _BatchRun:
             for i, b in enumerate(rows):
                 Minv[i] = minv(model, data, q[b])
             box_friction_many(Minv, vk, vf, fs, sl, bd, dt, vn, fk, hk, status, gk)
-        else:  # compiled throughout, on numba's threads
+        else:  # compiled throughout, on numba's threads (one: see _run_compiled)
             spd = np.empty(K, bool)
+            args = (*self.tree, self.q, rows, Minv, spd, status, vk, vf, fs, sl, bd, dt, vn,
+                    fk, hk, gk)
             with use_threads(self.pools.threads) as n:
-                BK.box_rows_threads(*self.tree, self.q, rows, Minv, spd, status, vk, vf, fs,
-                                    sl, bd, dt, vn, fk, hk, gk, n)
+                if n > 1:
+                    BK.box_rows_threads(*args, n)
+                else:
+                    BK.box_rows(*args, 0, K)
         ok = status == OK  # a copy whose solve failed keeps its slip step, as compiled
         v_next[rows[ok]], f[rows[ok]], held[rows[ok]] = vn[ok], fk[ok], hk[ok]
         for i in np.flatnonzero(~ok):
@@ -221,13 +225,15 @@ class _BatchRun:
         tree, gravity = self.tree, self.model.gravity.linear.copy()
         flags = (loop.set_valued, not self.cancel)  # set-valued; holding needs G
         torques, max_velocity = self.record_torques, opts.max_velocity
-        slices = threads  # one slice of copies per thread of numba's prange
-        if slices > 1:
+        # One thread: the plain kernels, not numba's parallel layer: a worker process
+        # forked after its parent used that layer is terminated if it uses it too, so
+        # single-thread runs (as in the sweep engines' workers) keep off it.
+        if threads > 1:
             def pre(*args):
-                BK.batch_pre_threads(*args, slices)
+                BK.batch_pre_threads(*args, threads)
 
             def post(*args):
-                BK.batch_post_threads(*args, slices)
+                BK.batch_post_threads(*args, threads)
         else:
             def pre(*args):
                 BK.batch_pre(*args, 0, B)

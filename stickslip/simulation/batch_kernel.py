@@ -234,20 +234,29 @@ def batch_post_threads(parent, kind, axis, R_place, t_place, mass, lever, inerti
                    (k + 1) * B // slices)
 
 
+@njit
+def box_rows(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature, idx_q,
+             idx_v, q, rows, Minv, spd, status, v, v_free, f_slip, slip, bound, dt, v_next, f,
+             held, guess, a, b) -> None:
+    """The numpy path's box solves (see :meth:`.batch._BatchRun._box`) of entries
+    ``a..b-1`` of copies ``rows``: ``M^-1`` and :func:`~.box_kernel.box_friction_many`;
+    the other arrays are those copies' rows, (K, ...)."""
+    inverse_inertia_many(parent, kind, axis, R_place, t_place, mass, lever, inertia,
+                         armature, idx_q, idx_v, q, rows[a:b], Minv[a:b], spd[a:b])
+    for i in range(a, b):
+        if not spd[i]:
+            status[i] = NOT_SPD
+    box_friction_many(Minv[a:b], v[a:b], v_free[a:b], f_slip[a:b], slip[a:b], bound[a:b],
+                      dt, v_next[a:b], f[a:b], held[a:b], status[a:b], guess[a:b])
+
+
 @njit_threads
 def box_rows_threads(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature,
                      idx_q, idx_v, q, rows, Minv, spd, status, v, v_free, f_slip, slip,
                      bound, dt, v_next, f, held, guess, slices) -> None:
-    """The numpy path's box solves of copies ``rows`` (see :meth:`.batch._BatchRun._box`):
-    ``M^-1`` and :func:`~.box_kernel.box_friction_many`, one slice per ``prange``
-    thread; the other arrays are those copies' rows, (K, ...)."""
+    """:func:`box_rows` of all ``rows``, one slice per ``prange`` iteration."""
     K = rows.shape[0]
     for k in prange(slices):
-        a, b = k * K // slices, (k + 1) * K // slices
-        inverse_inertia_many(parent, kind, axis, R_place, t_place, mass, lever, inertia,
-                             armature, idx_q, idx_v, q, rows[a:b], Minv[a:b], spd[a:b])
-        for i in range(a, b):
-            if not spd[i]:
-                status[i] = NOT_SPD
-        box_friction_many(Minv[a:b], v[a:b], v_free[a:b], f_slip[a:b], slip[a:b], bound[a:b],
-                          dt, v_next[a:b], f[a:b], held[a:b], status[a:b], guess[a:b])
+        box_rows(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature, idx_q,
+                 idx_v, q, rows, Minv, spd, status, v, v_free, f_slip, slip, bound, dt,
+                 v_next, f, held, guess, k * K // slices, (k + 1) * K // slices)

@@ -360,5 +360,7 @@ def gravity_rows(pack: TreePack, gravity: np.ndarray, Q: np.ndarray, out: np.nda
             if n > 1:
                 gravity_many_threads(*pack, gravity, Q, out, n)
                 return out
+    # one thread: not through numba's parallel layer, whose OpenMP state a process
+    # forked after using it cannot use again (numba then terminates that process)
     gravity_many(*pack, gravity, Q, out)
     return out
