@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from stickslip import Robot, estimate_gravity, make_friction
-from stickslip.gravity_estimation import sample_configurations
+from stickslip.identification.gravity import sample_configurations
 
 ARMS = {
     "cai_song_2link": ("exponential_viscous",

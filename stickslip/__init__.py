@@ -2,55 +2,68 @@
 
 The pieces, in the order data flows through them: :class:`Robot` (Pinocchio's M, C,
 G), a friction model (:mod:`stickslip.friction`), a controller
-(:mod:`stickslip.controllers`), :func:`simulate` with one of three stick/slip
-methods, and the :class:`Trajectory` it returns. :class:`Scenario` reads the whole
-experiment from a TOML file.
+(:mod:`stickslip.controllers`), :func:`simulate` (or :func:`simulate_batch`) with one
+of three stick/slip methods, and the :class:`Trajectory` it returns.
+:class:`Scenario` reads the whole experiment from a TOML file.
+
+The names below are imported on first use, so ``import stickslip`` stays quick; every
+other name lives in its subpackage (``stickslip.exceptions``, ``stickslip.results``,
+``stickslip.identification`` ...).
 """
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 __version__ = "0.1.0"
 
-from . import metrics
-from .batch_trajectory import BatchTrajectory
-from .breakaway import Breakaway, measure_breakaway
-from .controllers import CONTROLLERS, CaiSongRegulator, CaiSongTracking, Controller, make_controller
-from .exceptions import (
-    DivergenceError,
-    OptionalDependencyError,
-    OutputError,
-    ParameterError,
-    RunNotFoundError,
-    SamplingWarning,
-    ScenarioError,
-    SimulationError,
-    StickslipError,
-    StickslipWarning,
-    SweepError,
-    UnknownNameError,
-    URDFError,
-    URDFNotFoundError,
-    ViewerError,
-)
-from .friction import FRICTION_MODELS, Friction, make_friction
-from .gravity_estimation import GravityEstimate, GravityRegressor, estimate_gravity
-from .reference import REFERENCES, Quintic, Reference, RefSample, SetPoint, Sinusoid
-from .robot import Robot, Terms
-from .run_dir import RunRecord, read_run
-from .runner import run_to_dir
-from .scenario import Scenario
-from .simulation import ClosedLoop, SimulationOptions, simulate
-from .summary import summarize
-from .sweeps import SweepResult, sweep
-from .trajectory import Event, Trajectory
+#: public name -> the module that defines it (a module itself where the value is None)
+_EXPORTS: dict[str, tuple[str, str | None]] = {
+    "BatchTrajectory": ("stickslip.results", "BatchTrajectory"),
+    "CONTROLLERS": ("stickslip.controllers", "CONTROLLERS"),
+    "ClosedLoop": ("stickslip.simulation", "ClosedLoop"),
+    "Controller": ("stickslip.controllers", "Controller"),
+    "FRICTION_MODELS": ("stickslip.friction", "FRICTION_MODELS"),
+    "Friction": ("stickslip.friction", "Friction"),
+    "Quintic": ("stickslip.reference", "Quintic"),
+    "Reference": ("stickslip.reference", "Reference"),
+    "Robot": ("stickslip.robot", "Robot"),
+    "Scenario": ("stickslip.scenario", "Scenario"),
+    "SetPoint": ("stickslip.reference", "SetPoint"),
+    "SimulationOptions": ("stickslip.simulation", "SimulationOptions"),
+    "Sinusoid": ("stickslip.reference", "Sinusoid"),
+    "StickslipError": ("stickslip.exceptions", "StickslipError"),
+    "StickslipWarning": ("stickslip.exceptions", "StickslipWarning"),
+    "Trajectory": ("stickslip.results", "Trajectory"),
+    "estimate_gravity": ("stickslip.identification", "estimate_gravity"),
+    "make_controller": ("stickslip.controllers", "make_controller"),
+    "make_friction": ("stickslip.friction", "make_friction"),
+    "metrics": ("stickslip.results.metrics", None),
+    "paper": ("stickslip.paper", None),
+    "read_run": ("stickslip.run_dir", "read_run"),
+    "run_to_dir": ("stickslip.runner", "run_to_dir"),
+    "simulate": ("stickslip.simulation", "simulate"),
+    "simulate_batch": ("stickslip.simulation", "simulate_batch"),
+    "summarize": ("stickslip.results.summary", "summarize"),
+    "sweep": ("stickslip.sweeps", "sweep"),
+}
 
-__all__ = [
-    "BatchTrajectory", "Breakaway", "CONTROLLERS", "CaiSongRegulator", "CaiSongTracking",
-    "ClosedLoop", "Controller", "DivergenceError", "Event", "FRICTION_MODELS", "Friction",
-    "GravityEstimate", "GravityRegressor", "OptionalDependencyError", "OutputError",
-    "ParameterError", "Quintic", "REFERENCES", "RefSample", "Reference", "Robot",
-    "RunNotFoundError", "RunRecord", "SamplingWarning", "Scenario", "ScenarioError", "SetPoint",
-    "SimulationError", "SimulationOptions", "Sinusoid", "StickslipError", "StickslipWarning",
-    "SweepError", "SweepResult", "Terms", "Trajectory", "URDFError", "URDFNotFoundError",
-    "UnknownNameError", "ViewerError", "__version__", "estimate_gravity", "make_controller",
-    "make_friction", "measure_breakaway", "metrics", "read_run", "run_to_dir", "simulate",
-    "summarize", "sweep",
-]
+__all__ = sorted([*_EXPORTS, "__version__"])
+
+
+def __getattr__(name: str) -> Any:
+    """Import a public name on first use (PEP 562)."""
+    try:
+        module, attr = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module 'stickslip' has no attribute {name!r}") from None
+    value = importlib.import_module(module)
+    if attr is not None:
+        value = getattr(value, attr)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__

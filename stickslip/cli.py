@@ -300,7 +300,7 @@ def _add_robots(sub) -> None:
 
 
 def _cmd_robots(args) -> int:
-    from .catalog import erd_robots, robots_dir, shipped_robots
+    from .robot.catalog import erd_robots, robots_dir, shipped_robots
 
     print(f"robots/ ({robots_dir()}):")
     for name in shipped_robots():

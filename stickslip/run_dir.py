@@ -14,11 +14,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .catalog import RobotSource
+from .robot.catalog import RobotSource
 from .exceptions import RunNotFoundError, StickslipError, URDFNotFoundError
 from .robot import Robot
 from .scenario import tomllib
-from .trajectory import Trajectory
+from .results import Trajectory
 
 
 @dataclass

@@ -12,10 +12,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .exceptions import OutputError
-from .io import write_json, write_text
+from .results.io import write_json, write_text
 from .scenario import Scenario
-from .summary import summarize
-from .trajectory import Trajectory
+from .results.summary import summarize
+from .results import Trajectory
 
 
 def run_to_dir(scenario: Scenario, out_dir: str | os.PathLike,

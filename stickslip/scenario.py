@@ -32,10 +32,10 @@ from .params import Param, joint_vector
 from .reference import REFERENCES, Reference
 from .robot import Robot
 from .simulation import ClosedLoop, SimulationOptions, simulate
-from .trajectory import Trajectory
+from .results import Trajectory
 
 if TYPE_CHECKING:
-    from .batch_trajectory import BatchTrajectory
+    from .results import BatchTrajectory
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -160,7 +160,7 @@ class Scenario:
             **overrides: ``[simulation]`` options (``duration``, ``dt``, ``output_dt``).
 
         Returns:
-            A :class:`~stickslip.batch_trajectory.BatchTrajectory` (leading batch axis).
+            A :class:`~stickslip.results.batch_trajectory.BatchTrajectory` (leading batch axis).
             The run uses ``method = "timestep"`` whatever the scenario's method.
         """
         from .simulation.batch import simulate_batch
@@ -332,7 +332,7 @@ def _set_gravity(controller: Controller, gravity: Any, estimation: Any, robot: R
         estimation = {}
     if not isinstance(estimation, dict):
         raise ScenarioError(f"'gravity_estimation' must be a table, got {estimation!r}")
-    from .gravity_estimation import estimate_gravity
+    from .identification.gravity import estimate_gravity
 
     controller.gravity_model = estimate_gravity(robot, friction, model=controller.model,
                                                 **estimation)

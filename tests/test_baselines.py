@@ -5,16 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stickslip import (
-    ClosedLoop,
-    ParameterError,
-    Robot,
-    Scenario,
-    SetPoint,
-    SimulationError,
-    SimulationOptions,
-    simulate,
-)
+from stickslip import ClosedLoop, Robot, Scenario, SetPoint, SimulationOptions, simulate
+from stickslip.exceptions import ParameterError, SimulationError
 from stickslip.controllers import CONTROLLERS, make_controller
 from stickslip.friction import make_friction
 from stickslip.reference import Reference, RefSample

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stickslip import BatchTrajectory, Scenario, ScenarioError, simulate, summarize
+from stickslip import BatchTrajectory, Scenario, simulate, summarize
+from stickslip.exceptions import ScenarioError
 from stickslip.exceptions import ParameterError
 
 
@@ -233,7 +234,7 @@ def test_state_only_recording_keeps_the_state(rng):
 
 
 def test_controllers_that_do_not_batch_are_refused_by_name():
-    from stickslip import ParameterError
+    from stickslip.exceptions import ParameterError
 
     scenario = ur5_scenario("pd").with_values({
         "controller.type": "computed_torque", "controller.kp": 100.0, "controller.kv": 20.0})

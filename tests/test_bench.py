@@ -6,12 +6,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from stickslip import ParameterError, Robot
+from stickslip import Robot
+from stickslip.exceptions import ParameterError
 from stickslip.bench import bars, cases, speed
 from stickslip.bench.accuracy import coulomb_oscillator, holding, single_solves
 from stickslip.bench.report import markdown
 from stickslip.bench.timing import interleaved
-from stickslip.chain import chain_urdf, load_chain
+from stickslip.robot.chain import chain_urdf, load_chain
 from stickslip.cli import main
 
 

@@ -20,24 +20,8 @@ import numpy as np
 import pytest
 
 import stickslip
-from stickslip import (
-    CONTROLLERS,
-    FRICTION_MODELS,
-    ClosedLoop,
-    ParameterError,
-    Robot,
-    Scenario,
-    SetPoint,
-    SimulationError,
-    SimulationOptions,
-    StickslipError,
-    Trajectory,
-    URDFError,
-    URDFNotFoundError,
-    make_controller,
-    make_friction,
-    simulate,
-)
+from stickslip import CONTROLLERS, FRICTION_MODELS, ClosedLoop, Robot, Scenario, SetPoint, SimulationOptions, StickslipError, Trajectory, make_controller, make_friction, simulate
+from stickslip.exceptions import ParameterError, SimulationError, URDFError, URDFNotFoundError
 from stickslip.cli import main
 from stickslip.controllers import PD
 from stickslip.exceptions import OutputError
@@ -380,7 +364,7 @@ def test_interrupt_while_writing_leaves_no_partial_files(tmp_path, monkeypatch, 
     def interrupted_dumps(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("stickslip.io.to_jsonable", interrupted_dumps)
+    monkeypatch.setattr("stickslip.results.io.to_jsonable", interrupted_dumps)
     assert main(["run", str(scenario), "--out", str(out)]) == 130
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "interrupted" in err
@@ -389,7 +373,7 @@ def test_interrupt_while_writing_leaves_no_partial_files(tmp_path, monkeypatch, 
 
 
 def test_atomic_writes_keep_the_old_file_and_plain_permissions(tmp_path, monkeypatch):
-    from stickslip.io import write_json
+    from stickslip.results.io import write_json
 
     target = tmp_path / "summary.json"
     write_json(target, {"a": 1})
@@ -400,7 +384,7 @@ def test_atomic_writes_keep_the_old_file_and_plain_permissions(tmp_path, monkeyp
     def broken(*args, **kwargs):
         raise OSError("disk full")
 
-    monkeypatch.setattr("stickslip.io.os.fsync", broken)
+    monkeypatch.setattr("stickslip.results.io.os.fsync", broken)
     with pytest.raises(OSError):
         write_json(target, {"a": 2})
     assert json.loads(target.read_text()) == {"a": 1}

@@ -9,7 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from stickslip import ClosedLoop, ParameterError, Robot, SetPoint, SimulationOptions, simulate
+from stickslip import ClosedLoop, Robot, SetPoint, SimulationOptions, simulate
+from stickslip.exceptions import ParameterError
 from stickslip.controllers import make_controller
 from stickslip.friction import make_friction
 from stickslip.simulation import box_kernel, solve_box_lcp
@@ -194,7 +195,7 @@ def test_summary_says_which_loop_ran():
 
 @pytest.mark.parametrize("key,value", [("loop", "turbo"), ("friction_solver", "lemke")])
 def test_unknown_loop_or_solver_lists_the_choices(key, value):
-    from stickslip import UnknownNameError
+    from stickslip.exceptions import UnknownNameError
 
     with pytest.raises(UnknownNameError, match="valid:"):
         SimulationOptions(method="timestep", **{key: value})

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stickslip import ParameterError, Robot, UnknownNameError
+from stickslip import Robot
+from stickslip.exceptions import ParameterError, UnknownNameError
 from stickslip.friction import FRICTION_MODELS, GAZ_PANDA, LuGre, make_friction
 
 # Parameters for a 2-joint robot, by model (the paper's tables where they exist).

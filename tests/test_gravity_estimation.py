@@ -13,21 +13,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stickslip import (
-    ClosedLoop,
-    ParameterError,
-    Robot,
-    Scenario,
-    ScenarioError,
-    SetPoint,
-    SimulationOptions,
-    UnknownNameError,
-    simulate,
-)
-from stickslip.breakaway import PROBE_FLOOR, measure_breakaway
+from stickslip import ClosedLoop, Robot, Scenario, SetPoint, SimulationOptions, simulate
+from stickslip.exceptions import ParameterError, ScenarioError, UnknownNameError
+from stickslip.identification.breakaway import PROBE_FLOOR, measure_breakaway
 from stickslip.controllers import make_controller
 from stickslip.friction import make_friction
-from stickslip.gravity_estimation import (
+from stickslip.identification.gravity import (
     GravityRegressor,
     estimate_gravity,
     sample_configurations,

@@ -9,17 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stickslip import (
-    ClosedLoop,
-    Robot,
-    Scenario,
-    SetPoint,
-    SimulationError,
-    SimulationOptions,
-    make_controller,
-    make_friction,
-    simulate,
-)
+from stickslip import ClosedLoop, Robot, Scenario, SetPoint, SimulationOptions, make_controller, make_friction, simulate
+from stickslip.exceptions import SimulationError
 from stickslip.cli import main
 from stickslip.exceptions import StickslipWarning
 from stickslip.simulation.guards import stable_step
@@ -233,7 +224,8 @@ def test_cli_prints_other_warnings_as_one_line_too(tmp_path, capsys, monkeypatch
 
 
 def test_control_dt_is_refused_outside_the_event_method():
-    from stickslip import ParameterError, SimulationOptions
+    from stickslip import SimulationOptions
+    from stickslip.exceptions import ParameterError
 
     for method in ("timestep", "karnopp"):
         with pytest.raises(ParameterError, match="'control_dt' applies to method \"event\" only"):
@@ -243,7 +235,8 @@ def test_control_dt_is_refused_outside_the_event_method():
 
 @pytest.mark.parametrize("value", [2.5, 0, 1e30, True])
 def test_solver_max_iter_must_be_a_whole_number(value):
-    from stickslip import ParameterError, SimulationOptions
+    from stickslip import SimulationOptions
+    from stickslip.exceptions import ParameterError
 
     with pytest.raises(ParameterError, match="solver_max_iter"):
         SimulationOptions(solver_max_iter=value)

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stickslip import Event, Trajectory, metrics, summarize
+from stickslip import Trajectory, metrics, summarize
+from stickslip.results import Event
 
 
 def make_traj(t, q, tau=None, q_ref=None, v=None, events=(), stuck=None):

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stickslip import REFERENCES, ParameterError, UnknownNameError
+from stickslip.exceptions import ParameterError, UnknownNameError
+from stickslip.reference import REFERENCES
 from stickslip.reference import Quintic, SetPoint, Sinusoid
 
 NAMES = ("j1", "j2")

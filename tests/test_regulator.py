@@ -8,16 +8,8 @@ import numpy as np
 import pytest
 from conftest import load_robot
 
-from stickslip import (
-    ClosedLoop,
-    ParameterError,
-    SetPoint,
-    SimulationOptions,
-    make_controller,
-    make_friction,
-    metrics,
-    simulate,
-)
+from stickslip import ClosedLoop, SetPoint, SimulationOptions, make_controller, make_friction, metrics, simulate
+from stickslip.exceptions import ParameterError
 from stickslip.controllers.regulator import (
     CaiSongRegulator,
     alpha_for,

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stickslip import Robot, UnknownNameError, URDFError, URDFNotFoundError
-from stickslip.catalog import robots_dir
+from stickslip import Robot
+from stickslip.exceptions import UnknownNameError, URDFError, URDFNotFoundError
+from stickslip.robot.catalog import robots_dir
 
 M1, M2, L1, L2, GRAV = 4.0, 2.0, 0.5, 0.35, 9.81
 

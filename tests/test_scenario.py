@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stickslip import ParameterError, Scenario, ScenarioError, StickslipError, Trajectory
+from stickslip import Scenario, StickslipError, Trajectory
+from stickslip.exceptions import ParameterError, ScenarioError
 from stickslip.cli import main
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"

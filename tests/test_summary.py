@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import stickslip.paper
-from stickslip import ParameterError, Scenario, UnknownNameError, run_to_dir
+from stickslip import Scenario, run_to_dir
+from stickslip.exceptions import ParameterError, UnknownNameError
 from stickslip.cli import main
 
 CASES = Path(stickslip.paper.__file__).resolve().parent  # the shipped case1/case2.toml

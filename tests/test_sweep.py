@@ -10,7 +10,8 @@ import math
 import numpy as np
 import pytest
 
-from stickslip import Scenario, SweepError
+from stickslip import Scenario
+from stickslip.exceptions import SweepError
 from stickslip.cli import main
 from stickslip.sweeps import Axis, Grid, batch_reason, parse_axes, parse_axis, sweep
 from stickslip.sweeps.progress import Progress
@@ -391,7 +392,7 @@ def _toml(data: dict) -> str:
 def test_dask_engine_without_distributed_gives_the_install_hint(two_link, monkeypatch):
     import sys
 
-    from stickslip import OptionalDependencyError
+    from stickslip.exceptions import OptionalDependencyError
 
     monkeypatch.setitem(sys.modules, "distributed", None)  # import fails
     with pytest.raises(OptionalDependencyError, match=r'stickslip\[dask\]'):

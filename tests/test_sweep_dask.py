@@ -6,7 +6,8 @@ import json
 
 import pytest
 
-from stickslip import Scenario, SweepError
+from stickslip import Scenario
+from stickslip.exceptions import SweepError
 from stickslip.cli import main
 from stickslip.sweeps import sweep
 

@@ -16,16 +16,8 @@ import pytest
 from conftest import load_robot
 
 import stickslip.paper
-from stickslip import (
-    ClosedLoop,
-    RefSample,
-    Scenario,
-    SimulationOptions,
-    make_controller,
-    make_friction,
-    metrics,
-    simulate,
-)
+from stickslip import ClosedLoop, Scenario, SimulationOptions, make_controller, make_friction, metrics, simulate
+from stickslip.reference import RefSample
 from stickslip.controllers import CONTROLLERS, CaiSongTracking, CaiSongTrackingPractical
 from stickslip.reference import Sinusoid
 

@@ -11,7 +11,7 @@ import pytest
 from conftest import ROBOT_NAMES, load_robot
 
 from stickslip import Robot
-from stickslip.chain import write_chain_urdf
+from stickslip.robot.chain import write_chain_urdf
 from stickslip.simulation.batch_terms import Pools
 from stickslip.simulation.tree_kernel import gravity_rows, inverse_inertia_many, pack_tree
 

@@ -17,7 +17,8 @@ import pytest
 from conftest import ROBOT_NAMES, load_robot
 
 import stickslip.visualization as viz
-from stickslip import OptionalDependencyError, Robot, Scenario, Trajectory
+from stickslip import Robot, Scenario, Trajectory
+from stickslip.exceptions import OptionalDependencyError
 from stickslip.cli import main
 from stickslip.exceptions import RunNotFoundError, ViewerError
 from stickslip.run_dir import read_run

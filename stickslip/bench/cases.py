@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..chain import load_chain
+from ..robot.chain import load_chain
 from ..controllers import make_controller
 from ..friction import make_friction
 from ..reference import SetPoint

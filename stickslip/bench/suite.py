@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import StickslipWarning
-from ..io import write_json, write_text
+from ..results.io import write_json, write_text
 from . import accuracy, cases, speed
 from .report import markdown, plot
 

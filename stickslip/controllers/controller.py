@@ -1,7 +1,7 @@
 """The controller base class: ``tau = compute(t, q, v, ref, terms)``.
 
 A controller is bound to the plant robot once (:meth:`Controller.bind`); it may carry
-its own *nominal* model (another :class:`~stickslip.robot.Robot`, e.g. with wrong link
+its own *nominal* model (another :class:`~stickslip.robot.robot.Robot`, e.g. with wrong link
 masses) whose terms it reads through ``terms.for_robot(self.model)``. Inputs broadcast
 over a leading batch axis ``(B, nv)``, and so do per-copy parameters.
 """

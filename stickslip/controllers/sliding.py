@@ -40,7 +40,7 @@ import numpy as np
 from ..params import Param
 from ..reference import RefSample
 from ..robot import Terms
-from ..trajectory import Trajectory
+from ..results import Trajectory
 from .controller import Controller
 
 

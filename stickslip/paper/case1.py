@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..controllers import q_max
-from ..io import write_json, write_text
+from ..results.io import write_json, write_text
 from .runs import Variant, case_data, case_text, run_summary, run_variants, save_trajectories
 
 #: fixed step of the Karnopp runs [s]; DV = 1e-7 would need ~1e-7 s to be landed in.

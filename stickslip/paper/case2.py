@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 
 from .. import metrics
-from ..io import write_json, write_text
-from ..trajectory import Trajectory
+from ..results.io import write_json, write_text
+from ..results import Trajectory
 from .runs import Variant, case_data, case_text, run_summary, run_variants, save_trajectories
 
 #: errors and torque smoothness are judged after the start-up transient [s]

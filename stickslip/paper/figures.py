@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import OptionalDependencyError
-from ..trajectory import Trajectory
+from ..results import Trajectory
 
 EXACT, KARNOPP = "C0", "C3"
 

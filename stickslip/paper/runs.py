@@ -11,8 +11,8 @@ from pathlib import Path
 from typing import Any
 
 from ..scenario import Scenario, tomllib
-from ..summary import summarize
-from ..trajectory import Trajectory
+from ..results.summary import summarize
+from ..results import Trajectory
 
 
 @dataclass(frozen=True)

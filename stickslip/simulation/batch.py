@@ -38,7 +38,7 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from ..batch_trajectory import BatchTrajectory
+from ..results import BatchTrajectory
 from ..exceptions import DivergenceError, ParameterError
 from . import batch_kernel as BK
 from .batch_terms import BatchTerms, Pools
@@ -94,7 +94,7 @@ def simulate_batch(loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
             the state only, as ``mujoco.rollout`` does.
 
     Returns:
-        A :class:`~stickslip.batch_trajectory.BatchTrajectory`.
+        A :class:`~stickslip.results.batch_trajectory.BatchTrajectory`.
     """
     reason = unsupported_reason(loop, options)
     if reason is not None:

@@ -1,6 +1,6 @@
 """Dynamics terms of B copies of one robot at once, from Pinocchio's parallel algorithms.
 
-:class:`BatchTerms` is the batch counterpart of :class:`~stickslip.robot.Terms`: a
+:class:`BatchTerms` is the batch counterpart of :class:`~stickslip.robot.robot.Terms`: a
 controller reads ``terms.G`` (or ``nle``) the same way, and gets ``(B, nv)`` arrays
 computed over a ``pin.ModelPool``: ``nle = rnea(q, v, 0)`` by ``rneaInParallel``, and
 ``G`` by the compiled kernel of :mod:`.tree_kernel` where it applies (else

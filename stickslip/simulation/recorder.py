@@ -1,4 +1,4 @@
-"""Collects samples into a :class:`~stickslip.trajectory.Trajectory`; feeds observers.
+"""Collects samples into a :class:`~stickslip.results.trajectory.Trajectory`; feeds observers.
 
 An observer (a viewer, a progress bar) is any object with some of the methods of
 :class:`Observer`; it sees each recorded sample as the loop produces it and never
@@ -11,7 +11,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from ..trajectory import ARRAYS, Event, Trajectory
+from ..results.trajectory import ARRAYS, Event, Trajectory
 
 
 class Observer(Protocol):

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..exceptions import ParameterError, SimulationError, StickslipError
 from ..params import joint_vector
-from ..trajectory import Trajectory
+from ..results import Trajectory
 from .closed_loop import ClosedLoop
 from .event import EventSimulator
 from .fast_timestep import FastTimestepSimulator, unsupported_reason

@@ -115,7 +115,7 @@ def run_chunk(tasks: Sequence[PointTask], threads: int = 1) -> tuple[list[dict],
         records += [run_point(task, "process") for task, _, _ in ready]
         return records, (f"run_batch failed ({type(exc).__name__}: {message}); "
                          f"{len(ready)} points ran one by one")
-    from ..summary import summarize
+    from ..results.summary import summarize
 
     summaries = [summarize(batch.copy(b), s.controller, s.robot)
                  for b, (_, s, _) in enumerate(ready)]

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import SweepError
-from ..io import to_jsonable
+from ..results.io import to_jsonable
 
 SPACINGS: dict[str, Callable[..., np.ndarray]] = {"linspace": np.linspace,
                                                   "geomspace": np.geomspace}

@@ -4,7 +4,7 @@ A point's *record* is a JSON-ready dictionary: ``index``, ``values`` (the grid k
 values), ``status`` (``ok`` / ``failed``), ``message``, ``failed_at`` [s],
 ``wall_time_s``, ``engine``, ``warnings`` (list of the numerical guards' messages),
 ``metrics`` (:func:`~.table.metrics_of` of the summary) and ``summary`` (the run's
-whole :func:`~stickslip.summary.summarize`, ``None`` if the run stopped before its
+whole :func:`~stickslip.results.summary.summarize`, ``None`` if the run stopped before its
 first sample). The functions here run in worker processes too: they take and return
 plain data only.
 """
@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import StickslipError
-from ..io import to_jsonable
+from ..results.io import to_jsonable
 from .table import metrics_of
 
 
@@ -131,7 +131,7 @@ def failed_record(task: PointTask, exc: BaseException, engine: str, wall: float,
 
 
 def _summary(traj: Any, scenario: Any) -> dict[str, Any]:
-    from ..summary import summarize
+    from ..results.summary import summarize
 
     return summarize(traj, scenario.controller, scenario.robot)
 

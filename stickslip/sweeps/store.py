@@ -10,7 +10,7 @@ Layout of ``OUT``:
   :mod:`.table`), rewritten atomically every few seconds, when the sweep ends and when
   it is interrupted.
 
-Every file is written to a temporary file and renamed (:mod:`stickslip.io`), so a crash
+Every file is written to a temporary file and renamed (:mod:`stickslip.results.io`), so a crash
 or Ctrl-C leaves each one whole or absent. Re-running the same sweep on the same folder
 skips the points that have a record; a different scenario or grid is refused.
 """
@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import OutputError, SweepError
-from ..io import to_jsonable, write_json, write_text
+from ..results.io import to_jsonable, write_json, write_text
 from .table import columns_of, csv_text, row_of
 
 FORMAT = 1

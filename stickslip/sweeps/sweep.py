@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import StickslipError, SweepError
-from ..io import to_jsonable
+from ..results.io import to_jsonable
 from .engine import make_engine
 from .grid import Axis, Grid
 from .point import PointTask, ScenarioSpec

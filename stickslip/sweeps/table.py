@@ -9,7 +9,7 @@ Column names:
   ``failed_at`` [s] (the divergence time, or the last sample of a run that stopped; empty
   for ``ok``), ``wall_time_s`` (the point's share of the engine's wall time), ``engine``,
   ``warnings`` (the numerical guards' messages, ``; ``-separated);
-- the metrics of :func:`~stickslip.summary.summarize` listed in :data:`METRIC_KEYS`,
+- the metrics of :func:`~stickslip.results.summary.summarize` listed in :data:`METRIC_KEYS`,
   flattened: a per-joint list ``rms_error`` becomes ``rms_error[0]``, ``rms_error[1]``,
   ... (joint ``i`` in the robot's joint order, ``joint_names`` in ``points.json``); a
   table becomes ``table.key`` (``event_counts.stick[0]``, ``regulator.q_max[1]``,
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..io import to_jsonable
+from ..results.io import to_jsonable
 
 # Keys of summary.json that are columns, in this order (the engine-specific counters such
 # as steps, friction_solves or loop stay in the per-point summary file only).

@@ -1,4 +1,4 @@
-"""A :class:`~stickslip.trajectory.Trajectory` as a MeshCat animation (play, scrub, loop).
+"""A :class:`~stickslip.results.trajectory.Trajectory` as a MeshCat animation (play, scrub, loop).
 
 Frames are taken at a fixed rate in simulated time: joint positions are interpolated
 linearly between samples, stuck flags are those of the last sample at or before the
@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ParameterError
-from ..trajectory import Trajectory
+from ..results import Trajectory
 from .scene import RobotScene
 
 

@@ -13,9 +13,9 @@ import json
 import os
 from pathlib import Path
 
-from ..io import write_text
+from ..results.io import write_text
 from ..robot import Robot
-from ..trajectory import Trajectory
+from ..results import Trajectory
 from .animation import build_animation, frames_of, send_animation
 from .connection import Recording, require_meshcat
 from .scene import RobotScene

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..exceptions import ParameterError, ViewerError
 from ..robot import Robot
-from ..trajectory import Trajectory
+from ..results import Trajectory
 from .animation import build_animation, check_fps, frames_of, send_animation
 from .connection import DEFAULT_TIMEOUT, Connection, MeshcatServer, require_meshcat
 from .scene import ROOT, RobotScene

@@ -7,7 +7,7 @@ The arrays may be views of sample-major buffers (not C-contiguous). ``tau`` and
 diverged stops there: ``n_samples[b]`` counts its valid samples, the rest
 of its rows are NaN (``stuck`` False), ``success[b]`` is False and ``message[b]`` says
 why. :meth:`BatchTrajectory.copy` returns one copy as a plain
-:class:`~stickslip.trajectory.Trajectory`.
+:class:`~stickslip.results.trajectory.Trajectory`.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ class BatchTrajectory:
         events: ``(copy, t, joint, kind)`` rows as four arrays ``event_copy`` (int),
             ``event_t``, ``event_joint`` (int), ``event_kind`` (index into
             ``EVENT_KINDS``), in time order.
-        joint_names, method, control: as in :class:`~stickslip.trajectory.Trajectory`.
+        joint_names, method, control: as in :class:`~stickslip.results.trajectory.Trajectory`.
         params: the per-copy parameters the batch was run with (dotted keys).
         stats: counters (``steps``, ``friction_solves`` per copy, ``wall_time_s``, ...).
     """

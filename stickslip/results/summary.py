@@ -20,10 +20,10 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None) -> di
     ``final_q``, ``final_v``, ``final_error`` (``q - q_ref`` at the end), ``stuck_at_end``,
     ``stick_time`` (per joint: when it stuck for good, or None), ``events`` (counts by
     kind), ``steps``, ``wall_time_s`` and the method's other counters; the metrics of
-    :func:`~stickslip.metrics.run_metrics` (``rms_error``, ``settling_time``,
+    :func:`~stickslip.results.metrics.run_metrics` (``rms_error``, ``settling_time``,
     ``max_torque_rate``, ``torque_total_variation``, ``chattering_count``,
     ``control_effort``, ``event_counts``) and, given the ``controller`` and the plant
-    ``robot``, those of :func:`~stickslip.metrics.controller_metrics` (``regulator``,
+    ``robot``, those of :func:`~stickslip.results.metrics.controller_metrics` (``regulator``,
     ``sliding``).
     """
     last = -1

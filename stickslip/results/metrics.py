@@ -1,4 +1,4 @@
-"""The numbers a run is judged by: pure functions of a :class:`~stickslip.trajectory.Trajectory`.
+"""The numbers a run is judged by: pure functions of a :class:`~stickslip.results.trajectory.Trajectory`.
 
 Per-joint results are arrays of shape (nv,) in the joint's units (rad or m for
 positions, N·m or N for torques; "N·m" below stands for either). Quantities that

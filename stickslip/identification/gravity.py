@@ -20,7 +20,7 @@ At the breakaway state joint ``i`` holds the largest static applied torque
 
 :func:`estimate_gravity` chooses configurations where the stacked ``Phi`` is well
 conditioned, measures ``Gamma_ma`` there in simulation
-(:func:`~stickslip.breakaway.measure_breakaway`) and solves Eq. (A4) by least
+(:func:`~stickslip.identification.breakaway.measure_breakaway`) and solves Eq. (A4) by least
 squares. Measuring the breakaway in both directions brackets ``G``,
 ``Gamma_ma+ - tau_max = G = Gamma_ma- + tau_max``, so their mean needs no prior
 ``tau_max`` at all (``directions = "both"``, the default); ``"positive"`` is the
@@ -38,10 +38,10 @@ import numpy as np
 import pinocchio as pin
 
 from .breakaway import PROBE_FLOOR, PROBE_METHODS, measure_breakaway
-from .exceptions import ParameterError
-from .friction.friction import Friction
-from .params import Param, check_joint_shape, resolve_params
-from .robot import Robot
+from ..exceptions import ParameterError
+from ..friction.friction import Friction
+from ..params import Param, check_joint_shape, resolve_params
+from ..robot import Robot
 
 DIRECTIONS = ("both", "positive", "negative")
 _STATIC = ("mx", "my", "mz", "m")  # preferred order of a body's static parameters

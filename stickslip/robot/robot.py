@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from .catalog import RobotSource, locate
-from .exceptions import ParameterError, URDFError
+from ..exceptions import ParameterError, URDFError
 from .urdf import build_model, prepared_urdf
 
 
@@ -108,7 +108,7 @@ class Robot:
 
     def set_gravity(self, gravity: Sequence[float]) -> None:
         """Set the gravity vector [m/s^2] in the world frame, shape (3,)."""
-        from .params import as_float_array
+        from ..params import as_float_array
 
         g = as_float_array("robot", "gravity", gravity)
         if g.shape != (3,):

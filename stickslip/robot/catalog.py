@@ -13,7 +13,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .exceptions import UnknownNameError, URDFNotFoundError
+from ..exceptions import UnknownNameError, URDFNotFoundError
 
 
 @dataclass(frozen=True)

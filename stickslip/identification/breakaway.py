@@ -20,12 +20,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .controllers.controller import Controller
-from .exceptions import ParameterError, SimulationError
-from .friction.friction import Friction, StatefulFriction
-from .reference import RefSample, SetPoint
-from .robot import Robot, Terms
-from .simulation import ClosedLoop, SimulationOptions, simulate
+from ..controllers.controller import Controller
+from ..exceptions import ParameterError, SimulationError
+from ..friction.friction import Friction, StatefulFriction
+from ..reference import RefSample, SetPoint
+from ..robot import Robot, Terms
+from ..simulation import ClosedLoop, SimulationOptions, simulate
 
 BRAKE = 1e6  # breakaway torque of a locked joint [N·m]; see BrakedFriction
 PROBE_METHODS = ("event", "timestep")

@@ -3,7 +3,7 @@
 :func:`chain_urdf` writes the URDF text of an n-link arm (links along z, joint axes
 alternating between y and x so that gravity loads every joint, uniform slender links
 with their inertia about the centre of mass, Coulomb friction and damping in
-``<dynamics>``); :func:`load_chain` builds the :class:`~stickslip.robot.Robot`.
+``<dynamics>``); :func:`load_chain` builds the :class:`~stickslip.robot.robot.Robot`.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-from .exceptions import ParameterError
+from ..exceptions import ParameterError
 from .robot import Robot
 
 
@@ -65,5 +65,5 @@ def write_chain_urdf(n: int, folder: str | Path | None = None, **kwargs: float) 
 
 
 def load_chain(n: int, folder: str | Path | None = None, **kwargs: float) -> Robot:
-    """The generated ``n``-joint chain as a :class:`~stickslip.robot.Robot` (name ``chainN``)."""
+    """The generated ``n``-joint chain as a :class:`~stickslip.robot.robot.Robot` (name ``chainN``)."""
     return Robot.from_urdf(write_chain_urdf(n, folder, **kwargs), name=f"chain{n}")

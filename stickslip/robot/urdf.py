@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import URDFError, URDFNotFoundError
+from ..exceptions import URDFError, URDFNotFoundError
 
 ONE_DOF = ("revolute", "continuous", "prismatic")
 JOINT_TYPES = ONE_DOF + ("fixed", "floating", "planar")
