@@ -19,7 +19,7 @@ import json
 import os
 import sys
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -76,6 +76,7 @@ class Scenario:
     options: SimulationOptions
     source: Path | None = None
     text: str | None = None
+    estimates: dict = field(default_factory=dict, repr=False)
 
     # ------------------------------------------------------------ loading
     @classmethod
@@ -98,12 +99,19 @@ class Scenario:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], base_dir: str | os.PathLike | None = None,
-                  source: Path | None = None, *, batched: bool = False) -> Scenario:
+                  source: Path | None = None, *, batched: bool = False,
+                  estimates: dict | None = None) -> Scenario:
         """Validate and build a scenario from its tables (``base_dir`` anchors relative paths).
 
+        Nothing is simulated here: a ``gravity = "estimated"`` controller gets an
+        estimate that is measured when a run first needs it
+        (:class:`~stickslip.identification.on_demand.OnDemandEstimate`).
+
         ``batched`` admits per-copy parameters of shape ``(B, nv)`` (for :meth:`run_batch`);
-        a scenario file describes one arm and may not have them.
+        a scenario file describes one arm and may not have them. ``estimates`` is the
+        cache of gravity estimates shared with the scenarios derived from this one.
         """
+        estimates = {} if estimates is None else estimates
         where = str(source) if source is not None else "scenario"
         if not isinstance(data, Mapping):
             raise ScenarioError(f"{where}: a scenario is a table of tables ([robot], "
@@ -119,6 +127,7 @@ class Scenario:
             section = "controller"
             controller = _build_controller(data.get("controller", {}), robot, base, friction,
                                            batched)
+            _set_gravity(controller, data, robot, friction, base, estimates)
             section = "reference"
             reference = _build_reference(data.get("reference", {}), robot)
             section = "initial"
@@ -131,7 +140,9 @@ class Scenario:
             raise _with_context(exc, f"{where}: [{section}]") from None
         except TypeError as exc:  # e.g. a table where a number was expected
             raise ScenarioError(f"{where}: [{section}]: {exc}") from None
-        return cls(data, robot, friction, controller, reference, q0, v0, options, source)
+        scenario = cls(data, robot, friction, controller, reference, q0, v0, options, source)
+        scenario.estimates = estimates
+        return scenario
 
     # ------------------------------------------------------------ running
     @property
@@ -216,7 +227,8 @@ class Scenario:
             else:
                 data.setdefault(table, {})[key] = value
         base = self.source.resolve().parent if self.source else None
-        return Scenario.from_dict(data, base_dir=base, source=self.source, batched=batched)
+        return Scenario.from_dict(data, base_dir=base, source=self.source, batched=batched,
+                                  estimates=self.estimates)
 
     def to_toml(self) -> str:
         """The scenario as TOML: the original file's text if unchanged, else its tables."""
@@ -302,8 +314,8 @@ def _build_controller(table: dict, robot: Robot, base: Path, friction: Friction,
     _check_keys(f"key in [controller] of type '{kind}':", params, CONTROLLERS[kind].params,
                 ("type", "gravity", "gravity_estimation") + CONTROLLER_MODEL_KEYS)
     model_keys = {k: params.pop(k) for k in CONTROLLER_MODEL_KEYS if k in params}
-    gravity = params.pop("gravity", "model")
-    estimation = params.pop("gravity_estimation", None)
+    for key in ("gravity", "gravity_estimation"):  # read by _set_gravity
+        params.pop(key, None)
     if params.get("friction") == "plant" and any(
             p.name == "friction" for p in CONTROLLERS[kind].params):
         params["friction"] = friction  # the controller believes the plant's own model
@@ -311,13 +323,17 @@ def _build_controller(table: dict, robot: Robot, base: Path, friction: Friction,
     if not batched:
         _check_not_batched(f"controller '{kind}'", controller.values)
     controller.bind(robot, model=nominal_model(robot, model_keys, base))
-    _set_gravity(controller, gravity, estimation, robot, friction)
     return controller
 
 
-def _set_gravity(controller: Controller, gravity: Any, estimation: Any, robot: Robot,
-                 friction: Friction) -> None:
-    """``gravity = "estimated"``: the controller compensates Appendix A's estimate."""
+def _set_gravity(controller: Controller, data: dict, robot: Robot, friction: Friction,
+                 base: Path, estimates: dict) -> None:
+    """``gravity = "estimated"``: the controller compensates Appendix A's estimate, built
+    on first use and shared by every scenario with the same robot, friction, nominal
+    model and estimation settings."""
+    table = data.get("controller", {})
+    gravity = table.get("gravity", "model")
+    estimation = table.get("gravity_estimation")
     if gravity not in GRAVITY_SOURCES:
         raise UnknownNameError("'gravity' source", gravity, GRAVITY_SOURCES)
     if estimation is not None and gravity != "estimated":
@@ -332,10 +348,13 @@ def _set_gravity(controller: Controller, gravity: Any, estimation: Any, robot: R
         estimation = {}
     if not isinstance(estimation, dict):
         raise ScenarioError(f"'gravity_estimation' must be a table, got {estimation!r}")
-    from .identification.gravity import estimate_gravity
+    from .identification.on_demand import OnDemandEstimate
 
-    controller.gravity_model = estimate_gravity(robot, friction, model=controller.model,
-                                                **estimation)
+    inputs = [data.get("robot", {}), data.get("friction", {}), str(base),
+              {k: table[k] for k in CONTROLLER_MODEL_KEYS if k in table}, estimation]
+    key = json.dumps(inputs, sort_keys=True, default=repr)
+    controller.gravity_model = OnDemandEstimate(robot, friction, controller.model, estimation,
+                                                key, estimates)
 
 
 def _check_keys(what: str, params: Mapping[str, Any], specs: Sequence[Param],

@@ -217,7 +217,7 @@ def estimate_gravity(robot: Robot, friction: Friction, model: Robot | None = Non
             ``resolution``, ``directions``, ``tau_max``, ``method``, ``probe_time``,
             ``n_candidates``, ``seed``.
     """
-    s = _settings(robot, settings)
+    s = gravity_settings(robot, settings)
     start = time.perf_counter()
     regressor = GravityRegressor(model if model is not None else robot)
     if regressor.nv != robot.nv:
@@ -287,7 +287,9 @@ def select_configurations(regressor: GravityRegressor, candidates: np.ndarray,
     return candidates[chosen]
 
 
-def _settings(robot: Robot, values: dict) -> dict:
+def gravity_settings(robot: Robot, values: dict) -> dict:
+    """The estimation settings checked and completed with their defaults (raises
+    :class:`~stickslip.exceptions.ParameterError` naming a bad one)."""
     owner = "gravity estimation"
     s = resolve_params(owner, SETTINGS, values)
     check_joint_shape(owner, s, SETTINGS, robot.nv, robot.joint_names)
