@@ -316,6 +316,9 @@ def _add_bench(sub) -> None:
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--quick", action="store_true",
                    help="fewer robots, repeats and step sizes (under two minutes)")
+    p.add_argument("--docs", default=None, metavar="FILE",
+                   help="also write the tables into FILE between its performance markers "
+                        "(the project's docs/performance.md)")
     p.set_defaults(func=_cmd_bench)
 
 
@@ -325,6 +328,16 @@ def _cmd_bench(args) -> int:
     results = run_benchmarks(args.out, quick=args.quick,
                              progress=lambda line: print(f"bench: {line}", file=sys.stderr))
     print(f"{summary_line(results)} -> {args.out}/results.md")
+    if args.docs:
+        from pathlib import Path
+
+        from .bench.report import update_docs
+        from .exceptions import OutputError
+
+        try:
+            update_docs(Path(args.docs), results)
+        except (OSError, ValueError) as exc:
+            raise OutputError(f"bench --docs {args.docs}: {exc}") from None
     return 0
 
 

@@ -149,11 +149,11 @@ def markdown(results: dict[str, Any], title: bool = True, figure: bool = True) -
     return "\n".join(lines) + "\n"
 
 
-def readme_block(results: dict[str, Any]) -> str:
-    """The tables for the README (no title; the figure from ``benchmarks/results``)."""
-    text = markdown(results, title=False, figure=False).replace("\n## ", "\n#### ")
+def docs_block(results: dict[str, Any]) -> str:
+    """The tables for ``docs/performance.md`` (no title; the figure from ``benchmarks/results``)."""
+    text = markdown(results, title=False, figure=False).replace("\n## ", "\n### ")
     if results.get("figure"):
-        text += "\n![cost per step vs n](benchmarks/results/cost_vs_n.png)\n"
+        text += "\n![cost per step vs n](../benchmarks/results/cost_vs_n.png)\n"
     return text
 
 
@@ -200,7 +200,7 @@ def plot(results: dict[str, Any], path: Path) -> str | None:
 BEGIN, END = "<!-- PERFORMANCE-TABLE -->", "<!-- END PERFORMANCE-TABLE -->"
 
 
-def update_readme(path: Path, results: dict[str, Any]) -> None:
+def update_docs(path: Path, results: dict[str, Any]) -> None:
     """Replace the block between the performance markers of ``path`` with the run's tables."""
     text = path.read_text(encoding="utf-8")
     start = text.find(BEGIN)
@@ -208,5 +208,5 @@ def update_readme(path: Path, results: dict[str, Any]) -> None:
         raise ValueError(f"{path}: no {BEGIN} marker")
     end = text.find(END, start)
     tail = text[end + len(END):] if end >= 0 else text[start + len(BEGIN):]
-    block = f"{BEGIN}\n{readme_block(results)}{END}"
+    block = f"{BEGIN}\n{docs_block(results)}{END}"
     path.write_text(text[:start] + block + tail, encoding="utf-8")
