@@ -106,5 +106,10 @@ def unknown_message(what: str, name: object, choices: Iterable[str]) -> str:
     return f"unknown {what} {name!r}{hint}; valid: {', '.join(choices)}"
 
 
+class MeshWarning(StickslipWarning):
+    """A robot's visual cannot be drawn from the file it names (not found, outside the
+    robot's folders, unreadable): the viewer draws a placeholder shape instead."""
+
+
 class SamplingWarning(StickslipWarning):
     """A sampled (zero-order-hold) controller is too slow for a gain or band it uses."""

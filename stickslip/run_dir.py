@@ -1,24 +1,40 @@
 """Reading back a run folder written by :func:`stickslip.runner.run_to_dir`.
 
+A run folder may come from elsewhere (mailed, downloaded), so nothing in it is trusted:
+every file is checked before use and a damaged one raises
+:class:`~stickslip.exceptions.RunNotFoundError` naming it. The arrays of
+``trajectory.npz`` are sized from their headers before any is loaded (a few MB of
+compressed zeros could otherwise ask for gigabytes), and refused above ``max_bytes``.
+
 The robot is rebuilt from the absolute URDF path and package folders recorded in
 ``summary.json`` (the copy ``scenario.toml`` keeps relative paths relative to the
-original file, which may be elsewhere); a robot given by name is looked up again if
-that file has gone.
+original file, which may be elsewhere). If that file has gone and the scenario named
+its robot by name (``[robot] name``), the name is looked up again, as a name only:
+never as a path.
 """
 
 from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
+import zipfile
+import zlib
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from .robot.catalog import RobotSource
+import numpy as np
+
 from .exceptions import RunNotFoundError, StickslipError, URDFNotFoundError
-from .robot import Robot
-from .scenario import tomllib
 from .results import Trajectory
+from .results.trajectory import ARRAYS
+from .robot import Robot
+from .robot.catalog import RobotSource, locate_name, with_package_dirs
+from .scenario import tomllib
+
+#: the largest trajectory.npz (its arrays once loaded) that read_run accepts [bytes]
+MAX_TRAJECTORY_BYTES = 1 << 28  # 256 MiB; raise with read_run(..., max_bytes=...)
 
 
 @dataclass
@@ -40,31 +56,39 @@ class RunRecord:
     title: str
 
 
-def read_run(directory: str | os.PathLike) -> RunRecord:
+def read_run(directory: str | os.PathLike, *, package_dirs: Sequence[str | os.PathLike] = (),
+             max_bytes: int = MAX_TRAJECTORY_BYTES) -> RunRecord:
     """Read ``DIR/summary.json``, ``DIR/trajectory.npz`` and ``DIR/scenario.toml``.
 
+    Args:
+        directory: the run folder.
+        package_dirs: more package folders for the robot's meshes, searched first.
+        max_bytes: the largest trajectory (all arrays, loaded) accepted [bytes].
+
     Raises:
-        RunNotFoundError: the folder or one of its files is missing or unreadable.
+        RunNotFoundError: the folder or one of its files is missing, unreadable or damaged.
+        URDFNotFoundError: the robot's URDF has gone and no robot name can replace it.
     """
     path = Path(directory)
     summary_file, traj_file = path / "summary.json", path / "trajectory.npz"
-    if not path.is_dir():
-        raise RunNotFoundError(f"run folder not found: {path}")
-    if not summary_file.is_file():
+    if not _exists(path, dir=True):
+        raise RunNotFoundError(f"run folder not found: {_clip(str(path))}")
+    if not _exists(summary_file):
         raise RunNotFoundError(f"{path}: no summary.json, so not a finished run folder "
                                "(written by `stickslip run SCENARIO --out DIR`)")
-    if not traj_file.is_file():
+    if not _exists(traj_file):
         raise RunNotFoundError(f"{path}: no trajectory.npz")
     try:
         summary = json.loads(summary_file.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise RunNotFoundError(f"{summary_file}: cannot read: {exc}") from None
-    try:
-        traj = Trajectory.load(traj_file)
-    except (OSError, ValueError, KeyError) as exc:
-        raise RunNotFoundError(f"{traj_file}: cannot read: {exc}") from None
+    except (OSError, ValueError, RecursionError) as exc:
+        raise RunNotFoundError(f"{summary_file}: cannot read: {_clip(str(exc))}") from None
+    if not isinstance(summary, dict):
+        raise RunNotFoundError(f"{summary_file}: not a JSON object (got {type(summary).__name__})")
+    traj = load_trajectory(traj_file, max_bytes)
     scenario = _scenario_tables(path / "scenario.toml")
-    robot = _robot(summary, scenario, path)
+    robot = _robot(summary, scenario, path, summary_file)
+    if package_dirs:
+        robot.source = with_package_dirs(robot.source, package_dirs)
     if robot.nv != traj.nv:
         raise RunNotFoundError(f"{path}: the trajectory has nv = {traj.nv} but the robot "
                                f"{robot.name} ({robot.source.urdf if robot.source else '?'}) "
@@ -74,25 +98,134 @@ def read_run(directory: str | os.PathLike) -> RunRecord:
     return RunRecord(path, robot, traj, summary, title)
 
 
-def _scenario_tables(file: Path) -> dict[str, Any]:
+def load_trajectory(file: Path, max_bytes: int = MAX_TRAJECTORY_BYTES) -> Trajectory:
+    """``Trajectory.load(file)``, its size and shapes checked first.
+
+    Raises:
+        RunNotFoundError: not a trajectory file, too large, or its arrays disagree.
+    """
+    size = npz_bytes(file)
+    if size > max_bytes:
+        raise RunNotFoundError(f"{file}: its arrays would take {size / 2**20:.0f} MiB once "
+                               f"loaded, more than the limit of {max_bytes / 2**20:.0f} MiB "
+                               "(read_run(..., max_bytes=...) raises it)")
     try:
-        return tomllib.loads(file.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError):
+        traj = Trajectory.load(file)
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, EOFError,
+            zipfile.BadZipFile, zlib.error, RecursionError) as exc:
+        raise RunNotFoundError(f"{file}: cannot read: {type(exc).__name__}: "
+                               f"{_clip(str(exc))}") from None
+    _check_trajectory(traj, file)
+    return traj
+
+
+def npz_bytes(file: Path) -> int:
+    """Bytes the arrays of the ``.npz`` ``file`` take once loaded, read from their headers.
+
+    Raises:
+        RunNotFoundError: not a zip of ``.npy`` arrays, or an array of objects.
+    """
+    total = 0
+    try:
+        with zipfile.ZipFile(file) as archive:
+            for info in archive.infolist():
+                with archive.open(info) as member:
+                    shape, dtype = _npy_header(member)
+                if dtype.hasobject:
+                    raise RunNotFoundError(f"{file}: array {info.filename} holds Python objects")
+                total += int(np.prod(shape, dtype=object)) * dtype.itemsize
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        raise RunNotFoundError(f"{file}: not a trajectory file: {type(exc).__name__}: "
+                               f"{_clip(str(exc))}") from None
+    return total
+
+
+def _npy_header(member: Any) -> tuple[tuple[int, ...], np.dtype]:
+    """(shape, dtype) from the header of a ``.npy`` stream (NumPy's own reader)."""
+    version = np.lib.format.read_magic(member)
+    if version == (1, 0):
+        shape, _, dtype = np.lib.format.read_array_header_1_0(member)
+    elif version == (2, 0):
+        shape, _, dtype = np.lib.format.read_array_header_2_0(member)
+    else:
+        raise ValueError(f"unsupported .npy format version {version}")
+    return shape, dtype
+
+
+def _check_trajectory(traj: Trajectory, file: Path) -> None:
+    """Shapes and times of a loaded trajectory, as :class:`Trajectory` documents them."""
+    t = traj.t
+    if t.ndim != 1 or not (np.issubdtype(t.dtype, np.floating)
+                           or np.issubdtype(t.dtype, np.integer)):
+        raise RunNotFoundError(f"{file}: 't' must be a 1-D array of times, got shape "
+                               f"{t.shape} of {t.dtype}")
+    if len(t) == 0:
+        raise RunNotFoundError(f"{file}: the trajectory has no samples")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+        raise RunNotFoundError(f"{file}: the times 't' must be finite and non-decreasing")
+    for name in ARRAYS[1:]:
+        a = getattr(traj, name)
+        if a.ndim != 2 or a.shape[0] != len(t) or a.shape[1] < 1:
+            raise RunNotFoundError(f"{file}: '{name}' must have shape (len(t), nv) = "
+                                   f"({len(t)}, nv), got {a.shape}")
+        if a.shape != traj.q.shape:
+            raise RunNotFoundError(f"{file}: '{name}' has shape {a.shape}, 'q' {traj.q.shape}")
+        if not (np.issubdtype(a.dtype, np.number) or a.dtype == bool):
+            raise RunNotFoundError(f"{file}: '{name}' must be numbers, got {a.dtype}")
+
+
+def _scenario_tables(file: Path) -> dict[str, Any]:
+    """``scenario.toml``'s tables ({} if there is none).
+
+    Raises:
+        RunNotFoundError: it exists but is not UTF-8 TOML.
+    """
+    if not _exists(file):
         return {}
+    try:
+        data = tomllib.loads(file.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError) as exc:
+        raise RunNotFoundError(f"{file}: cannot read: {_clip(str(exc))}") from None
+    return data
 
 
-def _robot(summary: dict, scenario: dict, path: Path) -> Robot:
+def _robot(summary: dict, scenario: dict, path: Path, summary_file: Path) -> Robot:
     info = summary.get("robot") or {}
-    urdf = info.get("urdf")
-    if urdf and Path(urdf).is_file():
-        source = RobotSource(info.get("name") or Path(urdf).stem, Path(urdf),
-                             tuple(Path(p) for p in info.get("package_dirs", [])), "path")
+    if not isinstance(info, dict):
+        raise RunNotFoundError(f"{summary_file}: 'robot' must be an object, got {info!r:.60}")
+    urdf, dirs, name = info.get("urdf"), info.get("package_dirs") or [], info.get("name")
+    if urdf is not None and not isinstance(urdf, str):
+        raise RunNotFoundError(f"{summary_file}: robot.urdf must be a path, got {urdf!r:.60}")
+    if not isinstance(dirs, list) or not all(isinstance(d, str) for d in dirs):
+        raise RunNotFoundError(f"{summary_file}: robot.package_dirs must be a list of paths, "
+                               f"got {dirs!r:.60}")
+    if name is not None and not isinstance(name, str):
+        raise RunNotFoundError(f"{summary_file}: robot.name must be a string, got {name!r:.60}")
+    if urdf and _exists(Path(urdf)):
+        source = RobotSource(name or Path(urdf).stem, Path(urdf).resolve(), (), "path")
+        source = replace(source, package_dirs=tuple(Path(d) for d in dirs if _exists(Path(d),
+                                                                                  dir=True)))
         return Robot.from_urdf(urdf, name=source.name, source=source)
-    name = (scenario.get("robot") or {}).get("name")
-    if isinstance(name, str):
+    table = scenario.get("robot")
+    by_name = table.get("name") if isinstance(table, dict) else None
+    if isinstance(by_name, str):  # a name when the run was made: looked up as a name only
         try:
-            return Robot.load(name)
+            source = locate_name(by_name)
+            return Robot.from_urdf(source.urdf, name=source.name, source=source)
         except StickslipError:
             pass
-    raise URDFNotFoundError(f"{path}: the run's URDF {urdf!r} (summary.json robot.urdf) no "
-                            "longer exists and the scenario names no robot to load instead")
+    raise URDFNotFoundError(f"{path}: the run's URDF {_clip(str(urdf))!r} (summary.json "
+                            "robot.urdf) no longer exists and the scenario names no robot "
+                            "to load instead")
+
+
+def _exists(path: Path, dir: bool = False) -> bool:
+    """``path.is_dir()`` or ``path.is_file()``, False for a name the system refuses."""
+    try:
+        return path.is_dir() if dir else path.is_file()
+    except (OSError, ValueError):  # a name too long, a NUL byte
+        return False
+
+
+def _clip(text: str, limit: int = 160) -> str:
+    return text if len(text) <= limit else text[:limit - 3] + "..."

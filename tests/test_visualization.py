@@ -20,7 +20,7 @@ import stickslip.visualization as viz
 from stickslip import Robot, Scenario, Trajectory
 from stickslip.exceptions import OptionalDependencyError
 from stickslip.cli import main
-from stickslip.exceptions import RunNotFoundError, ViewerError
+from stickslip.exceptions import MeshWarning, RunNotFoundError, ViewerError
 from stickslip.run_dir import read_run
 
 ROBOTS_DIR = Path(__file__).resolve().parent.parent / "robots"
@@ -43,8 +43,10 @@ def test_visuals_are_those_pinocchio_reads(name):
     """Same objects, joints, placements, meshes, scales, colours as buildGeomFromUrdf."""
     robot = load_robot(name)
     src = robot.source
+    # Pinocchio takes folders that hold packages; ours names the package folder itself.
     ref = pin.buildGeomFromUrdf(robot.model, str(src.urdf), pin.GeometryType.VISUAL,
-                                package_dirs=[str(p) for p in src.package_dirs])
+                                package_dirs=[str(p.parent) for p in src.package_dirs]
+                                + [str(src.urdf.parent)])
     ours = {g.name: g for g in viz.visual_model(robot).geometryObjects}
     assert sorted(ours) == sorted(g.name for g in ref.geometryObjects)
     for g in ref.geometryObjects:
@@ -65,15 +67,20 @@ def test_package_paths_resolve_to_files():
     assert all(Path(m).is_file() and m.endswith(".dae") for m in meshes)
 
 
-def test_missing_mesh_is_named(tmp_path):
+def test_missing_mesh_is_named_and_drawn_as_a_placeholder(tmp_path):
+    import coal
+
     urdf = tmp_path / "arm.urdf"
     text = (ROBOTS_DIR / "pendulum_1dof.urdf").read_text()
     text = re.sub(r"<geometry>.*?</geometry>",
                   '<geometry><mesh filename="package://nowhere/arm.stl"/></geometry>', text,
                   count=1, flags=re.S)
     urdf.write_text(text)
-    with pytest.raises(ViewerError, match="nowhere/arm.stl"):
-        viz.visual_model(Robot.load(urdf))
+    with pytest.warns(MeshWarning, match="nowhere/arm.stl.*placeholder"):
+        geoms = viz.visual_model(Robot.load(urdf), placeholder_size=0.1).geometryObjects
+    boxes = [g for g in geoms if isinstance(g.geometry, coal.Box)]
+    assert len(boxes) >= 1
+    np.testing.assert_allclose(boxes[0].meshColor, viz.visuals.PLACEHOLDER_COLOR)
 
 
 def test_other_mesh_formats_go_through_trimesh(tmp_path):

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import importlib.resources
 import os
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..exceptions import UnknownNameError, URDFNotFoundError
@@ -23,7 +24,9 @@ class RobotSource:
     Attributes:
         name: short name (file stem or example-robot-data name).
         urdf: absolute path of the URDF file.
-        package_dirs: folders that ``package://`` mesh paths resolve against.
+        package_dirs: declared folders that ``package://`` mesh paths resolve against
+            (searched before ``ROS_PACKAGE_PATH`` and the URDF's own folder and its
+            parents: :mod:`.packages`); example-robot-data's folder for its robots.
         origin: ``"path"``, ``"robots"`` or ``"example-robot-data"``.
     """
 
@@ -65,19 +68,66 @@ def locate(spec: str | os.PathLike, base_dir: Path | None = None) -> RobotSource
     path = Path(text).expanduser()
     if not path.is_absolute() and base_dir is not None:
         path = base_dir / path
-    if path.is_file():
-        return RobotSource(path.stem, path.resolve(), (path.resolve().parent,), "path")
-    if path.is_dir():
+    try:
+        is_file, is_dir = path.is_file(), path.is_dir()
+    except OSError as exc:  # a name too long for the filesystem, a loop of links
+        raise URDFNotFoundError(f"URDF path cannot be used: {exc.strerror or exc}: "
+                                f"{_clip(str(path))}") from None
+    if is_file:
+        return RobotSource(path.stem, path.resolve(), (), "path")
+    if is_dir:
         raise URDFNotFoundError(f"URDF path is a folder, not a file: {path}")
     if text.endswith(".urdf") or os.sep in text or "/" in text:
         raise URDFNotFoundError(f"URDF file not found: {path}")
-    shipped = robots_dir() / f"{text}.urdf"
-    if shipped.is_file():
-        return RobotSource(text, shipped, (shipped.parent,), "robots")
-    source = _locate_erd(text)
-    if source is not None:
-        return source
-    raise UnknownNameError("robot", text, shipped_robots() + erd_robots())
+    return locate_name(text)
+
+
+def locate_name(name: str) -> RobotSource:
+    """A robot by name only (a ``robots/`` stem or an example-robot-data name), never a path.
+
+    Raises:
+        UnknownNameError: no robot has that name.
+    """
+    if "/" not in name and os.sep not in name and name not in ("", ".", ".."):
+        shipped = robots_dir() / f"{name}.urdf"
+        if len(name) < 200 and shipped.is_file():
+            return RobotSource(name, shipped, (), "robots")
+        source = _locate_erd(name)
+        if source is not None:
+            return source
+    raise UnknownNameError("robot", _clip(name), shipped_robots() + erd_robots())
+
+
+def with_package_dirs(source: RobotSource, dirs: Sequence[str | os.PathLike],
+                      base_dir: Path | None = None) -> RobotSource:
+    """``source`` with ``dirs`` declared before its own package folders.
+
+    Args:
+        source: where the robot was found.
+        dirs: package folders (relative ones are taken from ``base_dir``, else the
+            current folder), searched in this order.
+        base_dir: the folder relative paths are taken from.
+
+    Raises:
+        URDFNotFoundError: one of ``dirs`` is not a folder.
+    """
+    out = []
+    for d in dirs:
+        path = Path(os.fspath(d)).expanduser()
+        if not path.is_absolute() and base_dir is not None:
+            path = base_dir / path
+        try:
+            ok = path.is_dir()
+        except OSError:
+            ok = False
+        if not ok:
+            raise URDFNotFoundError(f"package folder not found: {_clip(str(path))}")
+        out.append(path.resolve())
+    return replace(source, package_dirs=tuple(dict.fromkeys([*out, *source.package_dirs])))
+
+
+def _clip(text: str, limit: int = 120) -> str:
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def _locate_erd(name: str) -> RobotSource | None:
@@ -92,6 +142,6 @@ def _locate_erd(name: str) -> RobotSource | None:
     urdf = root / loader.path / loader.urdf_subpath / loader.urdf_filename
     if not urdf.is_file():
         return None
-    # Meshes are "package://example-robot-data/robots/...": resolve from share/.
-    return RobotSource(name, urdf.resolve(), (root.parent.parent.resolve(),),
-                       "example-robot-data")
+    # Meshes are "package://example-robot-data/robots/...": that package is the folder
+    # above robots/ (share/example-robot-data).
+    return RobotSource(name, urdf.resolve(), (root.parent.resolve(),), "example-robot-data")

@@ -86,6 +86,5 @@ def export_html(robot: Robot, traj: Trajectory, path: str | os.PathLike, *, fps:
         title: the page's title (default: the robot's name).
     """
     recording = record_playback(robot, traj, fps=fps, markers=markers, loop=loop)
-    out = write_text(Path(path), html_document(recording, title or f"stickslip: {robot.name}"))
-    out.chmod(0o644)  # a temporary file is private; this one is meant to be shared
-    return out
+    # Written with the permissions the umask gives, like every other output.
+    return write_text(Path(path), html_document(recording, title or f"stickslip: {robot.name}"))

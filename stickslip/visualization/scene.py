@@ -22,17 +22,20 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ViewerError
+from ..exceptions import MeshWarning
 from ..robot import Robot
+from ..robot.packages import PackageResolver
 from .connection import require_meshcat
+from .meshes import collada_mesh, placeholder_object
 from .shapes import add_link_shapes
-from .visuals import visual_model
+from .visuals import resolver_of, visual_model
 
 ROOT = "stickslip"
 STUCK_COLOR = 0xD62728
 STUCK_OPACITY = 0.6
 VIEW_DIRECTION = np.array([1.0, -1.6, 0.8])  # from the base towards the camera, world frame
 CAMERA_DISTANCE = 1.6  # [reaches]
+PLACEHOLDER_SIZE = 0.06  # side of the cube drawn for a visual that cannot be [reaches]
 
 
 class RobotScene:
@@ -56,7 +59,10 @@ class RobotScene:
         self.robot = robot
         self.model = robot.model
         self.data = self.model.createData()
-        self.visual_model = visual_model(robot)
+        self.resolver = resolver_of(robot)
+        self.placeholder_size = PLACEHOLDER_SIZE * self.reach
+        self.visual_model = visual_model(robot, resolver=self.resolver,
+                                         placeholder_size=self.placeholder_size)
         add_link_shapes(self.model, self.visual_model, self.reach)
         names = [_node_name(self.model.names[j]) for j in range(self.model.njoints)]
         self._body_node = {j: f"{ROOT}/robot/{names[j]}" for j in range(self.model.njoints)}
@@ -90,22 +96,29 @@ class RobotScene:
     def load(self, vis: Any, q: np.ndarray | None = None) -> None:
         """Create the scene in a ``meshcat.Visualizer`` and pose it at ``q`` (default 0).
 
-        Raises:
-            ViewerError: a visual could not be turned into a MeshCat object.
+        A visual that MeshCat cannot draw (an unreadable mesh file) becomes a placeholder
+        cube, with a :class:`~stickslip.exceptions.MeshWarning` naming it.
         """
         import meshcat.geometry as mg
 
         q = self.robot.neutral() if q is None else np.asarray(q, dtype=float)
-        loader = _loader(self.model, self.visual_model, vis, self._visual_paths())
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", UserWarning)  # how Pinocchio reports a failure
-            for geom in self.visual_model.geometryObjects:
+        paths = self._visual_paths()
+        loader = _loader(self.model, self.visual_model, vis, paths, self.resolver)
+        for geom in self.visual_model.geometryObjects:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")  # how Pinocchio reports a failure
                 loader.loadViewerGeometryObject(geom, pin.GeometryType.VISUAL)
-        failed = [w for w in caught if issubclass(w.category, UserWarning)]
-        if failed:
-            raise ViewerError(f"{self.robot.name}: MeshCat could not draw a visual: "
-                              f"{failed[0].message}")
-        for geom, path in zip(self.visual_model.geometryObjects, self._visual_paths().values(),
+            for w in caught:
+                if issubclass(w.category, UserWarning) and not issubclass(w.category,
+                                                                          MeshWarning):
+                    warnings.warn(f"{self.robot.name}: visual '{geom.name}' "
+                                  f"({geom.meshPath or 'a shape'}) cannot be drawn: "
+                                  f"{w.message}; drawn as a placeholder cube",
+                                  MeshWarning, stacklevel=2)
+                    vis[paths[geom.name]].set_object(*placeholder_object(self.placeholder_size))
+                    break
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        for geom, path in zip(self.visual_model.geometryObjects, paths.values(),
                               strict=True):
             scale = np.diag(np.append(np.asarray(geom.meshScale, dtype=float), 1.0))
             vis[path].set_transform(geom.placement.homogeneous @ scale)
@@ -143,13 +156,19 @@ class RobotScene:
 
 
 def _loader(model: pin.Model, visual_model: pin.GeometryModel, vis: Any,
-            paths: dict[str, str]) -> Any:
-    """Pinocchio's MeshCat visualizer, putting each visual at our path for it."""
+            paths: dict[str, str], resolver: PackageResolver) -> Any:
+    """Pinocchio's MeshCat visualizer, putting each visual at our path for it and reading
+    Collada textures only from the robot's folders (:func:`.meshes.collada_mesh`)."""
     from pinocchio.visualize import MeshcatVisualizer
 
     class Loader(MeshcatVisualizer):
         def getViewerNodeName(self, geometry_object, geometry_type):  # noqa: N802 (Pinocchio's)
             return paths[geometry_object.name]
+
+        def loadMeshFromFile(self, geometry_object):  # noqa: N802 (Pinocchio's)
+            if geometry_object.meshPath.lower().endswith(".dae"):
+                return collada_mesh(geometry_object.meshPath, resolver)
+            return super().loadMeshFromFile(geometry_object)
 
     loader = Loader(model, None, visual_model)
     loader.viewer = vis

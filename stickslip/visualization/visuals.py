@@ -6,30 +6,48 @@ parser spends most of a second triangulating meshes for collision checking that 
 viewer never does. Each visual is attached to the joint that carries its link, with
 its placement in that joint's frame, exactly as ``pinocchio.buildGeomFromUrdf`` would
 attach it; a mesh keeps only its resolved file path, which Pinocchio's MeshCat
-visualizer reads when it draws it. ``package://`` paths resolve against the robot's
-package folders (and the URDF's own folder).
+visualizer reads when it draws it. File names resolve, and are confined, as
+:mod:`stickslip.robot.packages` says; a mesh that cannot be used is drawn as a
+placeholder cube, with a warning naming it.
 """
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import URDFError, ViewerError
+from ..exceptions import MeshWarning, URDFError, ViewerError
 from ..robot import Robot
+from ..robot.packages import MeshLookupError, PackageResolver
 
 DEFAULT_COLOR = (0.9, 0.9, 0.9, 1.0)  # Pinocchio's, for a visual without a material
 DRAWN_BY_FILE = (".dae", ".obj", ".stl")  # what Pinocchio's MeshCat visualizer reads itself
 
 
-def visual_model(robot: Robot) -> pin.GeometryModel:
+PLACEHOLDER_COLOR = (1.0, 0.0, 1.0, 1.0)  # magenta: a visual whose file could not be drawn
+
+
+def visual_model(robot: Robot, *, resolver: PackageResolver | None = None,
+                 placeholder_size: float = 0.05) -> pin.GeometryModel:
     """The visuals of ``robot``'s URDF, attached to its joints.
 
+    A mesh that cannot be used (not found, outside the robot's folders, unreadable) is
+    replaced by a magenta cube of side ``placeholder_size`` [m] at its place, with a
+    :class:`~stickslip.exceptions.MeshWarning` naming the file and the reason.
+
+    Args:
+        robot: the robot (its ``source`` names the URDF and package folders).
+        resolver: the file resolver (default: one for ``robot.source``); it keeps the
+            package folders it finds, which bound what else may be read (textures).
+        placeholder_size: side of a placeholder cube [m].
+
     Raises:
-        ViewerError: the robot has no URDF, or a mesh file cannot be found.
+        ViewerError: the robot has no URDF.
+        URDFError: the URDF's visuals cannot be parsed.
     """
     import yourdfpy
 
@@ -37,12 +55,12 @@ def visual_model(robot: Robot) -> pin.GeometryModel:
     if source is None:
         raise ViewerError(f"{robot.name}: no URDF file is known for this robot, so its visuals "
                           "cannot be read; load it with Robot.load or Robot.from_urdf")
+    resolver = resolver or resolver_of(robot)
     try:
         urdf = yourdfpy.URDF.load(str(source.urdf), load_meshes=False, build_scene_graph=False)
     except Exception as exc:  # yourdfpy raises several kinds on malformed files
         raise URDFError(f"{source.urdf}: cannot read its visuals: {exc}") from None
     materials = _materials(urdf.robot)
-    search = [Path(p) for p in source.package_dirs] + [Path(source.urdf).parent]
     model = robot.model
     geometry = pin.GeometryModel()
     for link in urdf.robot.links:
@@ -54,10 +72,16 @@ def visual_model(robot: Robot) -> pin.GeometryModel:
         for k, visual in enumerate(link.visuals):
             origin = visual.origin if visual.origin is not None else np.eye(4)
             placement = frame.placement * pin.SE3(origin[:3, :3].copy(), origin[:3, 3].copy())
-            shape, mesh_path, scale = _shape(visual.geometry, search, source.urdf, link.name)
+            rgba = _rgba(visual.material, materials)
+            try:
+                shape, mesh_path, scale = _shape(visual.geometry, resolver)
+            except MeshLookupError as exc:
+                warnings.warn(f"{source.urdf}: link '{link.name}': mesh {exc}; drawn as a "
+                              "placeholder cube", MeshWarning, stacklevel=2)
+                shape, mesh_path, scale = _placeholder(placeholder_size)
+                rgba = PLACEHOLDER_COLOR
             if shape is None:
                 continue
-            rgba = _rgba(visual.material, materials)
             obj = pin.GeometryObject(f"{link.name}_{k}", frame.parentJoint, placement, shape)
             obj.meshPath = mesh_path
             obj.meshScale = scale
@@ -67,8 +91,26 @@ def visual_model(robot: Robot) -> pin.GeometryModel:
     return geometry
 
 
-def _shape(geom, search: list[Path], urdf: Path, link: str):
-    """(Coal shape, mesh path, scale) of one URDF geometry; (None, "", 1) if it has none."""
+def resolver_of(robot: Robot) -> PackageResolver:
+    """The file resolver of ``robot``'s URDF and package folders (:mod:`..robot.packages`)."""
+    source = robot.source
+    if source is None:
+        raise ViewerError(f"{robot.name}: no URDF file is known for this robot")
+    return PackageResolver(source.urdf, source.package_dirs)
+
+
+def _placeholder(size: float):
+    import coal
+
+    return coal.Box(size, size, size), "BOX", np.ones(3)
+
+
+def _shape(geom, resolver: PackageResolver):
+    """(Coal shape, mesh path, scale) of one URDF geometry; (None, "", 1) if it has none.
+
+    Raises:
+        MeshLookupError: a mesh file that cannot be used.
+    """
     import coal
 
     one = np.ones(3)
@@ -81,41 +123,24 @@ def _shape(geom, search: list[Path], urdf: Path, link: str):
     if geom.sphere is not None:
         return coal.Sphere(geom.sphere.radius), "SPHERE", one
     if geom.mesh is not None:
-        path = resolve_mesh(geom.mesh.filename, search)
-        if path is None:
-            raise ViewerError(f"{urdf}: link '{link}': mesh '{geom.mesh.filename}' not found in "
-                              f"the package folders {[str(p) for p in search]}")
+        path = resolver.resolve(str(geom.mesh.filename))
         scale = one if geom.mesh.scale is None else np.broadcast_to(
             np.asarray(geom.mesh.scale, dtype=float), (3,)).copy()
         if path.suffix.lower() in DRAWN_BY_FILE:
             return coal.BVHModelOBBRSS(), str(path), scale  # drawn from the file itself
-        return _triangles(path), str(path), scale
+        return _triangles(path, geom.mesh.filename), str(path), scale
     return None, "", one
 
 
-def resolve_mesh(filename: str, search: list[Path]) -> Path | None:
-    """A mesh file named in a URDF (``package://pkg/x.stl``, ``file://``, relative, absolute)."""
-    if filename.startswith("package://"):
-        rest = filename[len("package://"):]
-        package, _, inner = rest.partition("/")
-        for folder in search:
-            for candidate in (folder / package / inner, folder / inner, folder / rest):
-                if candidate.is_file():
-                    return candidate.resolve()
-        return None
-    if filename.startswith("file://"):
-        filename = filename[len("file://"):]
-    path = Path(filename)
-    if path.is_absolute():
-        return path if path.is_file() else None
-    for folder in search:
-        if (folder / path).is_file():
-            return (folder / path).resolve()
-    return None
+def _triangles(path: Path, name: str):
+    """A mesh format Pinocchio's visualizer does not read (``.ply``, ``.glb``, ...), via trimesh.
 
+    trimesh reads files a mesh refers to (materials, buffers) only from the mesh's own
+    folder, which lies inside the robot's folders.
 
-def _triangles(path: Path):
-    """A mesh format Pinocchio's visualizer does not read (``.ply``, ``.glb``, ...), via trimesh."""
+    Raises:
+        MeshLookupError: trimesh cannot read it as a triangle mesh.
+    """
     import coal
 
     try:
@@ -124,11 +149,21 @@ def _triangles(path: Path):
         from ..exceptions import OptionalDependencyError
 
         raise OptionalDependencyError("trimesh", "meshcat", f"drawing the mesh {path}") from None
-    mesh: Any = trimesh.load(str(path), force="mesh")
+    try:
+        mesh: Any = trimesh.load(str(path), force="mesh")
+        vertices = np.asarray(mesh.vertices, dtype=float)
+        faces = np.asarray(mesh.faces, dtype=int)
+    except Exception as exc:  # trimesh raises many kinds on files it cannot parse
+        raise MeshLookupError(name, f"({path}) cannot be read as a mesh: "
+                                    f"{type(exc).__name__}: {exc}") from None
+    if (len(faces) == 0 or faces.ndim != 2 or faces.shape[1] != 3 or vertices.ndim != 2
+            or vertices.shape[1] != 3 or not np.all(np.isfinite(vertices))
+            or faces.min() < 0 or faces.max() >= len(vertices)):
+        raise MeshLookupError(name, f"({path}) holds no finite triangles")
     bvh = coal.BVHModelOBBRSS()
-    bvh.beginModel(len(mesh.faces), len(mesh.vertices))
-    bvh.addVertices(np.asarray(mesh.vertices, dtype=float))
-    bvh.addTriangles(np.asarray(mesh.faces, dtype=int))
+    bvh.beginModel(len(faces), len(vertices))
+    bvh.addVertices(vertices)
+    bvh.addTriangles(faces)
     bvh.endModel()
     return bvh
 
