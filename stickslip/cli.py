@@ -79,6 +79,7 @@ def _add_run(sub) -> None:
                    help="override a scenario value (TOML syntax), e.g. --set simulation.method="
                         '"timestep"; repeatable')
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
+    _add_package_dir(p)
     g = p.add_argument_group("MeshCat viewer (needs stickslip[meshcat])")
     g.add_argument("--meshcat", action="store_true",
                    help="stream the run to MeshCat (a server is started on 127.0.0.1 unless "
@@ -108,6 +109,9 @@ def _cmd_run(args) -> int:
     scenario = Scenario.from_toml(args.scenario)
     if args.set:
         scenario = scenario.with_values(parse_assignments(args.set))
+    _declare_package_dirs(scenario.robot, args.package_dir)
+    if args.meshcat or args.zmq_url:
+        _check_viewer_args(args, scenario.options.duration)
     viewer = _start_viewer(args, scenario) if args.meshcat or args.zmq_url else None
     try:
         with warnings.catch_warnings():
@@ -128,6 +132,32 @@ def _cmd_run(args) -> int:
               f"max |final error| = {err:.3g}, stuck at end = {summary['stuck_at_end']}, "
               f"wall {summary['wall_time_s']:.2f} s -> {args.out}")
     return 0
+
+
+def _add_package_dir(p) -> None:
+    p.add_argument("--package-dir", action="append", default=[], metavar="DIR",
+                   help="a folder holding the robot's ROS packages (or a package itself), "
+                        "searched first for package:// meshes; repeatable (then "
+                        "[robot] package_dirs, ROS_PACKAGE_PATH, the URDF's folder and its "
+                        "parents)")
+
+
+def _declare_package_dirs(robot, dirs) -> None:
+    """Put the ``--package-dir`` folders first in ``robot``'s package folders."""
+    if dirs and robot.source is not None:
+        from .robot.catalog import with_package_dirs
+
+        robot.source = with_package_dirs(robot.source, dirs)
+
+
+def _check_viewer_args(args, duration: float) -> None:
+    """Bad viewer options are bad input, found before anything runs."""
+    from .visualization.animation import check_fps, check_frames
+    from .visualization.connection import check_zmq_url
+
+    if args.zmq_url is not None:
+        check_zmq_url(args.zmq_url)
+    check_frames(duration, check_fps(args.fps))
 
 
 def _start_viewer(args, scenario):
@@ -209,14 +239,24 @@ def _add_view(sub) -> None:
                    help="load the animation into this running MeshCat server and return, "
                         "instead of starting one and serving until Ctrl-C")
     p.add_argument("--open", action="store_true", help="open the page in a web browser")
+    _add_package_dir(p)
     p.set_defaults(func=_cmd_view)
 
 
 def _cmd_view(args) -> int:
     from .run_dir import read_run
 
-    record = read_run(args.run_dir)
+    if args.zmq_url is not None:
+        from .visualization.connection import check_zmq_url
+
+        check_zmq_url(args.zmq_url)
+    if args.html:
+        from .visualization.html import check_output
+
+        check_output(args.html)
+    record = read_run(args.run_dir, package_dirs=args.package_dir)
     traj = record.trajectory
+    _check_viewer_args(args, float(traj.t[-1] - traj.t[0]))
     what = f"{record.title}: {len(traj)} samples, t = {traj.t[0]:g}..{traj.t[-1]:g} s"
     if args.html:
         from .visualization import export_html

@@ -43,12 +43,31 @@ def frames_of(traj: Trajectory, fps: float) -> Frames:
     if len(traj) == 0:
         raise ParameterError("the trajectory has no samples to show")
     t0, t1 = float(traj.t[0]), float(traj.t[-1])
-    t = t0 + np.arange(int(np.floor((t1 - t0) * fps + 1e-9)) + 1) / fps
+    t = t0 + np.arange(check_frames(t1 - t0, fps) - 1) / fps
     if t1 - t[-1] > 1e-9:
         t = np.append(t, t1)
     q = np.column_stack([np.interp(t, traj.t, traj.q[:, j]) for j in range(traj.nv)])
     idx = np.clip(np.searchsorted(traj.t, t + 1e-12, side="right") - 1, 0, len(traj) - 1)
     return Frames(t, q, traj.stuck[idx].astype(bool))
+
+
+#: the most frames an animation may have: 20 minutes at 30 fps (each frame costs about
+#: 1 kB per body while the animation is built)
+MAX_FRAMES = 36_000
+
+
+def check_frames(duration: float, fps: float, limit: int = MAX_FRAMES) -> int:
+    """How many frames ``duration`` [s] at ``fps`` takes (plus the last sample), if allowed.
+
+    Raises:
+        ParameterError: more than ``limit``, naming ``--fps`` and the count.
+    """
+    count = float(np.floor(max(float(duration), 0.0) * fps + 1e-9)) + 2
+    if not count <= limit:
+        raise ParameterError(f"--fps {fps:g} over {duration:g} s of simulated time makes "
+                             f"{count:.3g} animation frames, more than the limit of {limit}; "
+                             f"lower --fps (at most {max(limit - 2, 1) / max(duration, 1e-300):.3g})")
+    return int(count)
 
 
 def check_fps(fps: float) -> float:

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any, NoReturn
 
-from ..exceptions import OptionalDependencyError, ViewerError
+from ..exceptions import OptionalDependencyError, ParameterError, ViewerError
 
 DEFAULT_TIMEOUT = 10.0  # [s] for the server to start and for each reply
 
@@ -58,6 +58,29 @@ class Recording:
         self.messages.append(pack(command))
 
 
+#: the ZeroMQ transports a MeshCat server can be reached by
+ZMQ_SCHEMES = ("tcp", "ipc")
+
+
+def check_zmq_url(url: str) -> str:
+    """``url`` if it is a ZeroMQ address (``tcp://HOST:PORT`` or ``ipc://PATH``).
+
+    Raises:
+        ParameterError: anything else (a web ``http://`` URL, a bare word), naming it.
+    """
+    scheme, sep, rest = str(url).partition("://")
+    ok = sep and scheme in ZMQ_SCHEMES and rest
+    if ok and scheme == "tcp":
+        host, colon, port = rest.rpartition(":")
+        ok = bool(colon and host and (port.isdigit() and 0 < int(port) < 65536 or port == "*"))
+    if not ok:
+        hint = (" (that is the page's web address; the server prints its ZeroMQ one, "
+                "tcp://127.0.0.1:6000)" if scheme in ("http", "https") else "")
+        raise ParameterError(f"--zmq-url {url!r} is not a ZeroMQ address tcp://HOST:PORT or "
+                             f"ipc://PATH{hint}")
+    return url
+
+
 #: the longest :meth:`Connection.close` waits for the server to take what was sent [s]
 CLOSE_WAIT = 5.0
 
@@ -84,6 +107,7 @@ class Connection:
                  window: int = 256) -> None:
         import zmq
 
+        check_zmq_url(zmq_url)
         self.zmq_url = zmq_url
         self.timeout = float(timeout)
         self.window = int(window)
@@ -91,7 +115,12 @@ class Connection:
         self._socket: Any = zmq.Context.instance().socket(zmq.DEALER)
         self._socket.setsockopt(zmq.SNDTIMEO, self._ms(self.timeout))
         self._socket.setsockopt(zmq.LINGER, 0)
-        self._socket.connect(zmq_url)
+        try:
+            self._socket.connect(zmq_url)
+        except zmq.ZMQError as exc:
+            self.close(flush=False)
+            raise ViewerError(f"cannot connect to the MeshCat server at {zmq_url!r}: "
+                              f"{exc}") from None
         self._pending = 0
         self.web_url = self._request(b"url").decode("utf-8")
 

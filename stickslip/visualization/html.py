@@ -13,6 +13,7 @@ import json
 import os
 from pathlib import Path
 
+from ..exceptions import OutputError
 from ..results.io import write_text
 from ..robot import Robot
 from ..results import Trajectory
@@ -79,12 +80,46 @@ def export_html(robot: Robot, traj: Trajectory, path: str | os.PathLike, *, fps:
     Args:
         robot: the robot that ran (its URDF and mesh folders are read).
         traj: the run.
-        path: the file to write (atomically).
+        path: the file to write (atomically, with the permissions the umask gives).
         fps: animation frames per simulated second.
         markers: mark joints while they are stuck.
         loop: replay forever rather than once.
         title: the page's title (default: the robot's name).
+
+    Raises:
+        OutputError: ``path`` cannot be written (checked before the page is built).
     """
+    path = check_output(path)
     recording = record_playback(robot, traj, fps=fps, markers=markers, loop=loop)
-    # Written with the permissions the umask gives, like every other output.
-    return write_text(Path(path), html_document(recording, title or f"stickslip: {robot.name}"))
+    page = html_document(recording, title or f"stickslip: {robot.name}")
+    try:  # with the permissions the umask gives, like every other output
+        return write_text(path, page)
+    except OSError as exc:
+        raise OutputError(f"cannot write the page {path}: {exc.strerror or exc}") from None
+
+
+def check_output(path: str | os.PathLike) -> Path:
+    """``path`` as a file the page can be written to (checked before any work).
+
+    Raises:
+        OutputError: it is a folder, or its folder cannot be made or written.
+    """
+    path = Path(path)
+    try:
+        if str(path) == "" or path.is_dir():
+            raise OutputError(f"--html {str(path)!r} is a folder, not a file to write")
+        folder = path.parent
+        for parent in [folder, *folder.parents]:
+            if parent.exists():
+                if not parent.is_dir():
+                    raise OutputError(f"cannot write the page {path}: {parent} is a file, "
+                                      "not a folder")
+                if not os.access(parent, os.W_OK | os.X_OK):
+                    raise OutputError(f"cannot write the page {path}: no permission to write "
+                                      f"in {parent}")
+                break
+    except OutputError:
+        raise
+    except OSError as exc:
+        raise OutputError(f"cannot write the page {path}: {exc.strerror or exc}") from None
+    return path
