@@ -1,6 +1,7 @@
 """Scenario files: a whole experiment as data (TOML), validated before anything runs.
 
     [robot]       urdf = "arm.urdf" | name = "ur5";  gravity = [0, 0, -9.81]
+                  package_dirs = ["../src"]   (folders of package:// meshes, docs/viewer.md)
     [friction]    model = "coulomb_viscous";  a = 0.5;  b = [0.1, 0.2]; ...
     [controller]  type = "pd_gravity";  kp = 40;  kv = 30;  nominal_masses = [...]
                   gravity = "estimated";  gravity_estimation = { resolution = 1e-4 }
@@ -31,6 +32,7 @@ from .friction import FRICTION_MODELS, Friction, make_friction
 from .params import Param, joint_vector
 from .reference import REFERENCES, Reference
 from .robot import Robot
+from .robot.catalog import with_package_dirs
 from .simulation import ClosedLoop, SimulationOptions, simulate
 from .results import Trajectory
 
@@ -44,7 +46,7 @@ else:  # pragma: no cover
 
 TOP_LEVEL_KEYS = {"title": str, "description": str}
 FIXED_TABLES = {
-    "robot": ("urdf", "name", "gravity"),
+    "robot": ("urdf", "name", "gravity", "package_dirs"),
     "initial": ("q", "v"),
     "simulation": tuple(f.name for f in fields(SimulationOptions)),
 }
@@ -273,7 +275,15 @@ def _build_robot(table: dict, base: Path, where: str) -> Robot:
     spec = table.get("urdf", table.get("name"))
     if not isinstance(spec, str):
         raise ScenarioError(f"'urdf'/'name' must be a string, got {spec!r}")
-    return Robot.load(spec, gravity=table.get("gravity"), base_dir=base)
+    dirs = table.get("package_dirs", [])
+    if isinstance(dirs, str):
+        dirs = [dirs]
+    if not isinstance(dirs, list) or not all(isinstance(d, str) for d in dirs):
+        raise ScenarioError(f"'package_dirs' must be a list of folders, got {dirs!r:.80}")
+    robot = Robot.load(spec, gravity=table.get("gravity"), base_dir=base)
+    if dirs:  # relative to the scenario's folder, searched before the URDF's own
+        robot.source = with_package_dirs(robot.source, dirs, base)
+    return robot
 
 
 def _build_friction(table: dict, robot: Robot, batched: bool = False) -> Friction:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import base64
 import json
+import os
 import re
 import sys
 from pathlib import Path
@@ -260,7 +261,9 @@ def test_export_html_writes_a_readable_file(tmp_path):
     text = out.read_text(encoding="utf-8")
     assert "<title>&lt;x&gt;</title>" in text
     assert _decoded(text)[-1]["options"]["repetitions"] == 1
-    assert out.stat().st_mode & 0o044 == 0o044  # readable by others, to be shared
+    umask = os.umask(0o022)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~umask  # as the umask says
 
 
 def test_missing_meshcat_gives_the_install_hint(monkeypatch):
