@@ -50,11 +50,16 @@ def _still(robot: Robot) -> Trajectory:
                       joint_names=tuple(robot.joint_names))
 
 
-def _page_bytes(page: Path) -> bytes:
-    """The page's text and every command it replays, decoded from base64."""
+def _commands(page: Path) -> bytes:
+    """Every command the page replays, decoded from base64."""
     text = page.read_text(encoding="utf-8")
     commands = json.loads(re.search(r"var commands = (\[.*?\]);", text, re.S).group(1))
-    return text.encode() + b"".join(base64.b64decode(c) for c in commands)
+    return b"".join(base64.b64decode(c) for c in commands)
+
+
+def _page_bytes(page: Path) -> bytes:
+    """The page's text and every command it replays, decoded from base64."""
+    return page.read_bytes() + _commands(page)
 
 
 def _assert_clean(page: Path, secret: bytes) -> None:
@@ -62,6 +67,8 @@ def _assert_clean(page: Path, secret: bytes) -> None:
     assert secret not in blob
     assert base64.b64encode(secret) not in blob
     assert base64.b64encode(secret)[:40] not in blob
+    # nor as triangles: the robot's other visuals are shapes, so no mesh was read at all
+    assert b"BufferGeometry" not in _commands(page)
 
 
 @pytest.fixture

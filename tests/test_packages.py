@@ -12,6 +12,7 @@ import re
 import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import stickslip.visualization as viz
@@ -63,6 +64,30 @@ def _page_bytes(page: Path) -> bytes:
     return b"".join(base64.b64decode(c) for c in commands)
 
 
+def _mesh_extents(page: Path) -> list[list[float]]:
+    """Sorted extents [m] of every triangle mesh the page draws (from its positions)."""
+    import umsgpack
+
+    out = []
+    for message in map(umsgpack.unpackb, _chunks(page)):
+        for geometry in message.get("object", {}).get("geometries", []) if isinstance(
+                message.get("object"), dict) else []:
+            if geometry.get("type") == "BufferGeometry":
+                xyz = np.frombuffer(geometry["data"]["attributes"]["position"]["array"].data,
+                                    dtype=np.float32).reshape(-1, 3)
+                out.append(np.round(np.ptp(xyz, axis=0).astype(float), 4).tolist())
+    return sorted(out)
+
+
+def _chunks(page: Path) -> list[bytes]:
+    text = page.read_text(encoding="utf-8")
+    commands = json.loads(re.search(r"var commands = (\[.*?\]);", text, re.S).group(1))
+    return [base64.b64decode(c) for c in commands]
+
+
+BASE, LINK = [0.1, 0.1, 0.05], [0.5, 0.02, 0.02]
+
+
 def _scenario(folder: Path, urdf: Path, extra: str = "") -> Path:
     path = folder / "arm.toml"
     path.write_text(f'title = "ws arm"\n[robot]\nurdf = "{urdf}"\n{extra}\n'
@@ -84,8 +109,7 @@ def test_a_ros_workspace_exports_with_no_flag(tmp_path, capsys, monkeypatch):
     assert rc == 0
     err = capsys.readouterr().err
     assert "placeholder" not in err and "mesh" not in err, err
-    blob = _page_bytes(page)
-    assert files["base.stl"] in blob and files["link.stl"] in blob
+    assert _mesh_extents(page) == sorted([BASE, LINK])
 
 
 def test_a_missing_mesh_is_a_warning_and_a_placeholder(tmp_path, capsys, monkeypatch):
@@ -96,10 +120,8 @@ def test_a_missing_mesh_is_a_warning_and_a_placeholder(tmp_path, capsys, monkeyp
     assert rc == 0
     err = capsys.readouterr().err
     assert "package://arm_meshes/meshes/link.stl" in err and "placeholder" in err, err
-    blob = _page_bytes(page)
-    assert files["base.stl"] in blob and files["link.stl"] not in blob
-    commands = [c for c in re.findall(rb"BoxGeometry", blob)]
-    assert commands  # the placeholder cube
+    assert _mesh_extents(page) == [BASE]
+    assert b"BoxGeometry" in _page_bytes(page)  # the placeholder cube
 
 
 def _elsewhere(tmp_path: Path) -> Path:
@@ -133,7 +155,7 @@ def test_a_package_elsewhere_needs_to_be_named(tmp_path, monkeypatch):
     # --package-dir on run and view
     rc, page = _run_and_view(tmp_path, _scenario(tmp_path, urdf), "--package-dir", str(other))
     assert rc == 0
-    assert (other / "arm_meshes" / "meshes" / "link.stl").read_bytes() in _page_bytes(page)
+    assert _mesh_extents(page) == sorted([BASE, LINK])
 
 
 def test_package_dirs_must_be_folders(tmp_path):

@@ -98,7 +98,6 @@ def test_other_mesh_formats_go_through_trimesh(tmp_path):
     (tmp_path / "arm.urdf").write_text(text)
     robot = Robot.load(tmp_path / "arm.urdf")
     (obj,) = [g for g in viz.visual_model(robot).geometryObjects if g.meshPath.endswith(".ply")]
-    assert obj.geometry.num_tris == 12 and obj.geometry.num_vertices == 8
     np.testing.assert_allclose(obj.meshScale, [2, 2, 2])
     rec = viz.Recording()
     viz.RobotScene(robot).load(meshcat.Visualizer(window=rec))  # raises if a visual fails
@@ -108,6 +107,9 @@ def test_other_mesh_formats_go_through_trimesh(tmp_path):
               and m["object"]["geometries"]
               and m["object"]["geometries"][0]["type"] == "BufferGeometry"]
     assert len(meshes) == 1
+    data = meshes[0]["object"]["geometries"][0]["data"]
+    assert len(data["index"]["array"].data) // 4 == 3 * 12  # the box's 12 triangles, uint32
+    assert set(data["attributes"]) == {"position", "normal"}
 
 
 def _meshless(tmp_path: Path) -> Robot:

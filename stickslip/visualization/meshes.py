@@ -13,11 +13,14 @@ missing or unreadable, is replaced by a one-pixel grey image, with a
 from __future__ import annotations
 
 import base64
+import functools
 import mimetypes
 import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..exceptions import MeshWarning
 from ..robot.packages import MeshLookupError, PackageResolver
@@ -82,6 +85,56 @@ def _texture_uri(name: str, dae: Path, resolver: PackageResolver) -> str:
         return GREY_PIXEL
     mime = mimetypes.guess_type(found.name)[0] or "image/png"
     return f"data:{mime};base64,{base64.b64encode(data).decode('ascii')}"
+
+
+def triangle_mesh(path: str | Path) -> Any:
+    """A mesh file (STL, OBJ, PLY, GLB, ... any trimesh reads) as one indexed triangle mesh.
+
+    Every mesh but Collada goes this way, so that the page receives the one geometry
+    type it always accepts (positions, normals, indices): MeshCat's own OBJ loader
+    throws on an OBJ whose groups differ in texture coordinates (the bullet3 Panda), and
+    its STL loader on a damaged file. Texture coordinates and the file's materials are
+    dropped; the URDF's colour is what MeshCat draws such a mesh with anyway. trimesh
+    reads the files a mesh refers to (materials, buffers) only from the mesh's own
+    folder, which lies inside the robot's folders.
+
+    Raises:
+        MeshLookupError: trimesh cannot read it as triangles.
+    """
+    import trimesh
+
+    try:
+        loaded: Any = trimesh.load(str(path), force="mesh")
+        mesh = trimesh.Trimesh(np.asarray(loaded.vertices, dtype=float),
+                               np.asarray(loaded.faces, dtype=np.int64), process=True)
+        vertices = np.asarray(mesh.vertices, dtype=np.float32)
+        faces = np.asarray(mesh.faces, dtype=np.uint32)
+        normals = np.asarray(mesh.vertex_normals, dtype=np.float32)
+    except Exception as exc:  # trimesh raises many kinds on files it cannot parse
+        raise MeshLookupError(str(path), f"cannot be read as a mesh: {type(exc).__name__}: "
+                                         f"{str(exc)[:200]}") from None
+    if len(faces) == 0 or not np.all(np.isfinite(vertices)):
+        raise MeshLookupError(str(path), "holds no finite triangles")
+    return _mesh_class()(vertices, faces, normals)
+
+
+@functools.cache
+def _mesh_class() -> Any:
+    import meshcat.geometry as mg
+
+    class MeshWithNormals(mg.TriangularMeshGeometry):
+        """MeshCat's indexed triangle mesh, with per-vertex normals for shading."""
+
+        def __init__(self, vertices, faces, normals) -> None:
+            super().__init__(vertices, faces)
+            self.normals = normals
+
+        def lower(self, object_data):
+            data = super().lower(object_data)
+            data["data"]["attributes"]["normal"] = mg.pack_numpy_array(self.normals.T)
+            return data
+
+    return MeshWithNormals
 
 
 def placeholder_object(size: float) -> tuple[Any, Any]:

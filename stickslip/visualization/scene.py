@@ -17,6 +17,7 @@ from __future__ import annotations
 import re
 import warnings
 from functools import cached_property
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -26,7 +27,7 @@ from ..exceptions import MeshWarning
 from ..robot import Robot
 from ..robot.packages import PackageResolver
 from .connection import require_meshcat
-from .meshes import collada_mesh, placeholder_object
+from .meshes import collada_mesh, placeholder_object, triangle_mesh
 from .shapes import add_link_shapes
 from .visuals import resolver_of, visual_model
 
@@ -157,22 +158,38 @@ class RobotScene:
 
 def _loader(model: pin.Model, visual_model: pin.GeometryModel, vis: Any,
             paths: dict[str, str], resolver: PackageResolver) -> Any:
-    """Pinocchio's MeshCat visualizer, putting each visual at our path for it and reading
-    Collada textures only from the robot's folders (:func:`.meshes.collada_mesh`)."""
+    """Pinocchio's MeshCat visualizer, putting each visual at our path for it, reading
+    Collada textures only from the robot's folders (:func:`.meshes.collada_mesh`) and
+    every other mesh through trimesh (:func:`.meshes.triangle_mesh`)."""
     from pinocchio.visualize import MeshcatVisualizer
 
     class Loader(MeshcatVisualizer):
         def getViewerNodeName(self, geometry_object, geometry_type):  # noqa: N802 (Pinocchio's)
             return paths[geometry_object.name]
 
+        def loadViewerGeometryObject(self, geometry_object, geometry_type, color=None):  # noqa: N802
+            path = geometry_object.meshPath
+            if path not in SHAPE_PATHS and Path(path).suffix.lower() not in PINOCCHIO_READS:
+                # Pinocchio reads only these from a file, and would draw the empty BVH;
+                # a copy whose path it takes for an STL comes back to loadMeshFromFile.
+                geometry_object = geometry_object.copy()
+                geometry_object.meshPath = path + AS_FILE
+            super().loadViewerGeometryObject(geometry_object, geometry_type, color)
+
         def loadMeshFromFile(self, geometry_object):  # noqa: N802 (Pinocchio's)
-            if geometry_object.meshPath.lower().endswith(".dae"):
-                return collada_mesh(geometry_object.meshPath, resolver)
-            return super().loadMeshFromFile(geometry_object)
+            path = geometry_object.meshPath.removesuffix(AS_FILE)
+            if path.lower().endswith(".dae"):
+                return collada_mesh(path, resolver)
+            return triangle_mesh(path)
 
     loader = Loader(model, None, visual_model)
     loader.viewer = vis
     return loader
+
+
+SHAPE_PATHS = ("", "BOX", "CYLINDER", "SPHERE")  # Pinocchio's mesh path of a primitive
+PINOCCHIO_READS = (".dae", ".obj", ".stl")  # the files Pinocchio's visualizer takes
+AS_FILE = "#as-file.stl"
 
 
 def _node_name(name: str) -> str:

@@ -6,7 +6,7 @@ parser spends most of a second triangulating meshes for collision checking that 
 viewer never does. Each visual is attached to the joint that carries its link, with
 its placement in that joint's frame, exactly as ``pinocchio.buildGeomFromUrdf`` would
 attach it; a mesh keeps only its resolved file path, which Pinocchio's MeshCat
-visualizer reads when it draws it. File names resolve, and are confined, as
+viewer reads when it draws it (:mod:`.meshes`). File names resolve, and are confined, as
 :mod:`stickslip.robot.packages` says; a mesh that cannot be used is drawn as a
 placeholder cube, with a warning naming it.
 """
@@ -14,8 +14,6 @@ placeholder cube, with a warning naming it.
 from __future__ import annotations
 
 import warnings
-from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -25,7 +23,6 @@ from ..robot import Robot
 from ..robot.packages import MeshLookupError, PackageResolver
 
 DEFAULT_COLOR = (0.9, 0.9, 0.9, 1.0)  # Pinocchio's, for a visual without a material
-DRAWN_BY_FILE = (".dae", ".obj", ".stl")  # what Pinocchio's MeshCat visualizer reads itself
 
 
 PLACEHOLDER_COLOR = (1.0, 0.0, 1.0, 1.0)  # magenta: a visual whose file could not be drawn
@@ -126,46 +123,8 @@ def _shape(geom, resolver: PackageResolver):
         path = resolver.resolve(str(geom.mesh.filename))
         scale = one if geom.mesh.scale is None else np.broadcast_to(
             np.asarray(geom.mesh.scale, dtype=float), (3,)).copy()
-        if path.suffix.lower() in DRAWN_BY_FILE:
-            return coal.BVHModelOBBRSS(), str(path), scale  # drawn from the file itself
-        return _triangles(path, geom.mesh.filename), str(path), scale
+        return coal.BVHModelOBBRSS(), str(path), scale  # read when drawn (.meshes)
     return None, "", one
-
-
-def _triangles(path: Path, name: str):
-    """A mesh format Pinocchio's visualizer does not read (``.ply``, ``.glb``, ...), via trimesh.
-
-    trimesh reads files a mesh refers to (materials, buffers) only from the mesh's own
-    folder, which lies inside the robot's folders.
-
-    Raises:
-        MeshLookupError: trimesh cannot read it as a triangle mesh.
-    """
-    import coal
-
-    try:
-        import trimesh
-    except ImportError:
-        from ..exceptions import OptionalDependencyError
-
-        raise OptionalDependencyError("trimesh", "meshcat", f"drawing the mesh {path}") from None
-    try:
-        mesh: Any = trimesh.load(str(path), force="mesh")
-        vertices = np.asarray(mesh.vertices, dtype=float)
-        faces = np.asarray(mesh.faces, dtype=int)
-    except Exception as exc:  # trimesh raises many kinds on files it cannot parse
-        raise MeshLookupError(name, f"({path}) cannot be read as a mesh: "
-                                    f"{type(exc).__name__}: {exc}") from None
-    if (len(faces) == 0 or faces.ndim != 2 or faces.shape[1] != 3 or vertices.ndim != 2
-            or vertices.shape[1] != 3 or not np.all(np.isfinite(vertices))
-            or faces.min() < 0 or faces.max() >= len(vertices)):
-        raise MeshLookupError(name, f"({path}) holds no finite triangles")
-    bvh = coal.BVHModelOBBRSS()
-    bvh.beginModel(len(faces), len(vertices))
-    bvh.addVertices(vertices)
-    bvh.addTriangles(faces)
-    bvh.endModel()
-    return bvh
 
 
 def _materials(robot) -> dict:
