@@ -7,6 +7,7 @@ message the server forwards, so a test sees exactly what a browser would receive
 from __future__ import annotations
 
 import asyncio
+import re
 import shutil
 import subprocess
 import tempfile
@@ -37,12 +38,24 @@ def screenshot(html: Path, size: tuple[int, int] = (800, 600), timeout: float = 
 
     ``offline``: no host name resolves, so a page that needed the network would break.
     """
+    return shot_and_console(html, size, timeout, budget_ms, offline)[0]
+
+
+#: what a page's console says when its script failed
+CONSOLE_ERROR = re.compile(r"Uncaught|Error|failed|error")
+
+
+def shot_and_console(html: Path, size: tuple[int, int] = (800, 600), timeout: float = 120.0,
+                     budget_ms: int | None = None,
+                     offline: bool = True) -> tuple[np.ndarray, list[str]]:
+    """:func:`screenshot`, and every message the page wrote to its JavaScript console."""
     from PIL import Image
 
     with tempfile.TemporaryDirectory(prefix="stickslip-chromium-") as tmp:
         png = Path(tmp) / "shot.png"
         cmd = [chromium(), *CHROMIUM_FLAGS, f"--user-data-dir={tmp}/profile",
-               f"--window-size={size[0]},{size[1]}", f"--screenshot={png}"]
+               f"--window-size={size[0]},{size[1]}", f"--screenshot={png}",
+               "--enable-logging=stderr", "--v=0"]
         if budget_ms is not None:
             cmd.append(f"--virtual-time-budget={budget_ms}")
         if offline:
@@ -52,8 +65,10 @@ def screenshot(html: Path, size: tuple[int, int] = (800, 600), timeout: float = 
         if not png.is_file():
             pytest.fail(f"Chromium wrote no screenshot (exit {proc.returncode}): "
                         f"{proc.stderr[-800:]}")
+        console = [line.split("] ", 1)[-1] for line in proc.stderr.splitlines()
+                   if ":CONSOLE" in line]
         with Image.open(png) as img:
-            return np.asarray(img.convert("RGB"))
+            return np.asarray(img.convert("RGB")), console
 
 
 def screenshots(pages: dict[str, Path], size: tuple[int, int] = (800, 600),

@@ -16,17 +16,19 @@ from pathlib import Path
 import meshcat
 import numpy as np
 import pytest
-from _viewer_support import differing_pixels, screenshots
+from _viewer_support import (CONSOLE_ERROR, differing_pixels, screenshot, screenshots,
+                             shot_and_console)
 from meshcat.commands import SetProperty
 
 from stickslip import Robot, Trajectory
 from stickslip.cli import main
 from stickslip.run_dir import read_run
-from stickslip.visualization import html_document, record_playback
+from stickslip.visualization import export_html, html_document, record_playback
 
 pytestmark = pytest.mark.browser
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+SHARED = Path(__file__).resolve().parents[2] / "shared"
 SIZE = (800, 600)
 MIN_ROBOT_FRACTION = 0.005  # of the picture: the UR5 covers about 2 % of it
 MAX_NOISE_FRACTION = 0.001
@@ -166,6 +168,35 @@ def test_the_page_is_not_blank(shots):
     """The viewer ran at all: a background gradient and a grid, not one flat colour."""
     hidden = shots["hidden"].reshape(-1, 3)
     assert len(np.unique(hidden, axis=0)) > 50
+
+
+@pytest.fixture(scope="module")
+def bullet3_panda(tmp_path_factory) -> dict:
+    """The bullet3 Panda (OBJ meshes with texture coordinates in some groups only)."""
+    work = tmp_path_factory.mktemp("bullet3")
+    panda = Robot.load(SHARED / "robots" / "bullet3_franka_panda" / "panda.urdf")
+    q = [0.0, -0.5, 0.0, -2.0, 0.0, 1.5, 0.8] + [0.02] * (panda.nv - 7)
+    page = work / "page" / "panda.html"
+    export_html(panda, _still(panda, q, [0] * panda.nv), page, markers=False)
+    hidden = _page(work / "hidden", _hidden(record_playback(panda, _still(panda, q,
+                                                                          [0] * panda.nv),
+                                                            markers=False)))
+    shot, console = shot_and_console(page, SIZE)
+    return {"shot": shot, "console": console, "hidden": screenshot(hidden, SIZE)}
+
+
+def test_bullet3_panda_obj_meshes_render_without_a_script_error(bullet3_panda):
+    errors = [m for m in bullet3_panda["console"] if CONSOLE_ERROR.search(m)]
+    assert not errors, errors
+    assert_robot_drawn(bullet3_panda["shot"], bullet3_panda["hidden"])
+
+
+def test_a_script_error_is_seen_in_the_console(tmp_path):
+    """Control: the console check catches a page whose script throws."""
+    page = tmp_path / "bad.html"
+    page.write_text("<html><body><script>null.uuid = 1;</script></body></html>")
+    _, console = shot_and_console(page, (200, 100))
+    assert any(CONSOLE_ERROR.search(m) for m in console), console
 
 
 def test_chromium_is_there():
