@@ -259,11 +259,11 @@ def _cmd_view(args) -> int:
     _check_viewer_args(args, float(traj.t[-1] - traj.t[0]))
     what = f"{record.title}: {len(traj)} samples, t = {traj.t[0]:g}..{traj.t[-1]:g} s"
     if args.html:
-        from .visualization import export_html
+        from .visualization.html import write_html
 
-        path = export_html(record.robot, traj, args.html, fps=args.fps, loop=not args.once,
-                           markers=not args.no_markers, title=record.title)
-        print(f"{path} ({path.stat().st_size / 1e6:.1f} MB; {what})")
+        page = write_html(record.robot, traj, args.html, fps=args.fps, loop=not args.once,
+                          markers=not args.no_markers, title=record.title)
+        print(f"{page.path} ({page.describe()}; {what})")
         return 0
     from .visualization import MeshcatViewer
 

@@ -369,3 +369,47 @@ def test_scenario_run_api_takes_a_viewer_like_observer():
     traj = scenario.run(observers=[spy], duration=0.1)
     assert spy.calls[0] == ("start", "cai_song_2link") and spy.calls[-1] == ("end", len(traj))
     np.testing.assert_allclose([c[1] for c in spy.calls[1:-1]], traj.t)
+
+
+# ------------------------------------------------------------ framing, report
+def _camera_distance(commands: list[dict]) -> float:
+    (position,) = [c["value"] for c in commands if c["type"] == "set_property"
+                   and c["path"].endswith("/Cameras/default/rotated/<object>")
+                   and c["property"] == "position"][-1:]
+    return float(np.linalg.norm(position))
+
+
+def test_the_camera_frames_a_tall_mesh_and_the_whole_motion(tmp_path):
+    """A 3 m tall mesh on a 0.5 m pendulum: the camera backs off to frame the mesh."""
+    import trimesh
+
+    trimesh.creation.box(extents=(0.2, 0.2, 3.0)).export(tmp_path / "tower.stl")
+    text = (ROBOTS_DIR / "pendulum_1dof.urdf").read_text().replace(
+        '<box size="0.06 0.06 0.06"/>', '<mesh filename="tower.stl"/>', 1)
+    (tmp_path / "arm.urdf").write_text(text)
+    tall = Robot.load(tmp_path / "arm.urdf")
+    still = _traj([0, 1], [[0.0], [0.0]], np.zeros((2, 1)), names=tall.joint_names)
+    page = viz.export_html(tall, still, tmp_path / "tall.html")
+    corner = float(np.linalg.norm([0.1, 0.1, 1.5]))  # the box is centred on the base
+    assert _camera_distance(_decoded(page.read_text())) >= 1.6 * corner - 1e-6
+    # the plain pendulum: framed by its 0.5 m rod and 4 cm ball, nearer
+    plain = load_robot("pendulum_1dof")
+    near = _camera_distance(_decoded(viz.export_html(plain, still, tmp_path / "p.html")
+                                     .read_text()))
+    assert 1.6 * 0.54 - 1e-6 <= near < 1.6 * corner
+    # the two-link arm folded, then unfolding: the camera frames the unfolded arm too
+    arm = load_robot("cai_song_2link")
+    folded = _traj([0, 1], [[0.0, 3.0], [0.0, 3.0]], np.zeros((2, 2)), names=arm.joint_names)
+    unfolds = _traj([0, 1], [[0.0, 3.0], [0.0, 0.0]], np.zeros((2, 2)), names=arm.joint_names)
+    d_folded, d_unfolds = (_camera_distance(_decoded(viz.export_html(
+        arm, traj, tmp_path / f"{k}.html").read_text())) for k, traj in enumerate((folded,
+                                                                                    unfolds)))
+    assert d_unfolds > 1.3 * d_folded
+
+
+def test_cli_view_reports_size_and_links_with_meshes(ur5_run, tmp_path, capsys):
+    out = tmp_path / "ur5.html"
+    assert main(["view", str(ur5_run), "--html", str(out)]) == 0
+    line = capsys.readouterr().out
+    size = out.stat().st_size / 1e6
+    assert f"{size:.1f} MB, 7 of 11 links drawn from meshes" in line, line

@@ -18,13 +18,13 @@ The viewer only observes the simulation loop (``on_start``, ``on_sample``,
 
 from .animation import Frames, build_animation, frames_of
 from .connection import Connection, MeshcatServer, Recording, require_meshcat
-from .html import export_html, html_document, record_playback
+from .html import HtmlExport, export_html, html_document, record_playback, write_html
 from .scene import RobotScene
 from .viewer import MeshcatViewer, ViewerWarning
 from .visuals import visual_model
 
 __all__ = [
-    "Connection", "Frames", "MeshcatServer", "MeshcatViewer", "Recording", "RobotScene",
+    "Connection", "Frames", "HtmlExport", "MeshcatServer", "MeshcatViewer", "Recording", "RobotScene",
     "ViewerWarning", "build_animation", "export_html", "frames_of", "html_document",
-    "record_playback", "require_meshcat", "visual_model",
+    "record_playback", "require_meshcat", "visual_model", "write_html",
 ]

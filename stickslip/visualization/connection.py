@@ -53,6 +53,7 @@ class Recording:
 
     def __init__(self) -> None:
         self.messages: list[bytes] = []
+        self.scene: Any = None  # the RobotScene recorded, if any
 
     def send(self, command: Any) -> None:
         self.messages.append(pack(command))

@@ -11,6 +11,7 @@ import base64
 import html
 import json
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..exceptions import OutputError
@@ -60,7 +61,9 @@ def record_playback(robot: Robot, traj: Trajectory, *, fps: float = 30.0, marker
     frames = frames_of(traj, fps)
     scene = RobotScene(robot, markers=markers)
     scene.load(vis, frames.q[0])
+    scene.set_camera(vis, frames.q[0], frames.q)  # the whole motion in view
     send_animation(vis, build_animation(scene, frames, vis, fps), loop=loop)
+    recording.scene = scene
     return recording
 
 
@@ -73,9 +76,43 @@ def html_document(recording: Recording, title: str = "stickslip") -> str:
     return _PAGE.format(title=html.escape(title), viewer_js=viewer_js, commands=commands)
 
 
+@dataclass(frozen=True)
+class HtmlExport:
+    """A page written by :func:`write_html`.
+
+    Attributes:
+        path: the file.
+        size: its size [bytes].
+        links: bodies of the robot's model.
+        links_with_meshes: bodies with at least one mesh drawn from its file.
+        placeholders: visuals drawn as cubes because their file could not be.
+    """
+
+    path: Path
+    size: int
+    links: int
+    links_with_meshes: int
+    placeholders: int
+
+    def describe(self) -> str:
+        """``"12.3 MB, 7 of 8 links drawn from meshes"`` (and the placeholders, if any)."""
+        text = (f"{self.size / 1e6:.1f} MB, {self.links_with_meshes} of {self.links} links "
+                "drawn from meshes")
+        return text + (f", {self.placeholders} placeholder(s)" if self.placeholders else "")
+
+
 def export_html(robot: Robot, traj: Trajectory, path: str | os.PathLike, *, fps: float = 30.0,
                 markers: bool = True, loop: bool = True, title: str | None = None) -> Path:
     """Write ``traj`` of ``robot`` as one self-contained HTML file; return its path.
+
+    The same as :func:`write_html` (which also says what was drawn), for the path only.
+    """
+    return write_html(robot, traj, path, fps=fps, markers=markers, loop=loop, title=title).path
+
+
+def write_html(robot: Robot, traj: Trajectory, path: str | os.PathLike, *, fps: float = 30.0,
+               markers: bool = True, loop: bool = True, title: str | None = None) -> HtmlExport:
+    """Write ``traj`` of ``robot`` as one self-contained HTML file.
 
     Args:
         robot: the robot that ran (its URDF and mesh folders are read).
@@ -93,9 +130,11 @@ def export_html(robot: Robot, traj: Trajectory, path: str | os.PathLike, *, fps:
     recording = record_playback(robot, traj, fps=fps, markers=markers, loop=loop)
     page = html_document(recording, title or f"stickslip: {robot.name}")
     try:  # with the permissions the umask gives, like every other output
-        return write_text(path, page)
+        write_text(path, page)
+        size = path.stat().st_size
     except OSError as exc:
         raise OutputError(f"cannot write the page {path}: {exc.strerror or exc}") from None
+    return HtmlExport(path, size, **recording.scene.drawn())
 
 
 def check_output(path: str | os.PathLike) -> Path:

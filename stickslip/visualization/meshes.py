@@ -137,6 +137,25 @@ def _mesh_class() -> Any:
     return MeshWithNormals
 
 
+def mesh_bounds(obj: Any, path: str | Path) -> np.ndarray | None:
+    """Local bounding box (2, 3) [m] of a mesh object made here; None if unknown.
+
+    A Collada file's is read by trimesh (if it can: it is only for framing the camera).
+    """
+    vertices = getattr(obj, "vertices", None)
+    if vertices is None:
+        try:
+            import trimesh
+
+            vertices = trimesh.load(str(path), force="mesh").vertices
+        except Exception:  # noqa: BLE001 (no bounds is fine: the camera uses the joints)
+            return None
+    vertices = np.asarray(vertices, dtype=float)
+    if vertices.ndim != 2 or len(vertices) == 0 or not np.all(np.isfinite(vertices)):
+        return None
+    return np.stack([vertices.min(axis=0), vertices.max(axis=0)])
+
+
 def placeholder_object(size: float) -> tuple[Any, Any]:
     """(geometry, material) of a placeholder cube of side ``size`` [m], magenta."""
     import meshcat.geometry as mg

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import re
 import warnings
+from collections.abc import Sequence
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -27,9 +28,10 @@ from ..exceptions import MeshWarning
 from ..robot import Robot
 from ..robot.packages import PackageResolver
 from .connection import require_meshcat
-from .meshes import collada_mesh, placeholder_object, triangle_mesh
+from .framing import extent, key_points
+from .meshes import collada_mesh, mesh_bounds, placeholder_object, triangle_mesh
 from .shapes import add_link_shapes
-from .visuals import resolver_of, visual_model
+from .visuals import PLACEHOLDER_SUFFIX, resolver_of, visual_model
 
 ROOT = "stickslip"
 STUCK_COLOR = 0xD62728
@@ -64,6 +66,8 @@ class RobotScene:
         self.placeholder_size = PLACEHOLDER_SIZE * self.reach
         self.visual_model = visual_model(robot, resolver=self.resolver,
                                          placeholder_size=self.placeholder_size)
+        self.mesh_bounds: dict[str, np.ndarray] = {}  # local (min, max) of each mesh drawn
+        self.failed: list[str] = []  # visuals drawn as placeholders when loaded
         add_link_shapes(self.model, self.visual_model, self.reach)
         names = [_node_name(self.model.names[j]) for j in range(self.model.njoints)]
         self._body_node = {j: f"{ROOT}/robot/{names[j]}" for j in range(self.model.njoints)}
@@ -77,16 +81,8 @@ class RobotScene:
     @cached_property
     def reach(self) -> float:
         """Distance from the base to the farthest joint, frame or mass at q = 0 [m] (>= 0.2)."""
-        return max(0.2, float(np.max(np.linalg.norm(self._key_points(self.robot.neutral()),
-                                                    axis=1))))
-
-    def _key_points(self, q: np.ndarray) -> np.ndarray:
-        pin.framesForwardKinematics(self.model, self.data, q)
-        points = [m.translation for m in self.data.oMi]
-        points += [m.translation for m in self.data.oMf]
-        points += [self.data.oMi[j].act(self.model.inertias[j].lever)
-                   for j in range(1, self.model.njoints)]
-        return np.array(points)
+        points = key_points(self.model, self.data, self.robot.neutral())
+        return max(0.2, float(np.max(np.linalg.norm(points, axis=1))))
 
     def body_transforms(self, q: np.ndarray) -> list[np.ndarray]:
         """World placement of each moving body at ``q``, 4x4, in :attr:`body_paths` order."""
@@ -104,7 +100,9 @@ class RobotScene:
 
         q = self.robot.neutral() if q is None else np.asarray(q, dtype=float)
         paths = self._visual_paths()
-        loader = _loader(self.model, self.visual_model, vis, paths, self.resolver)
+        loader = _loader(self.model, self.visual_model, vis, paths, self.resolver,
+                         self.mesh_bounds)
+        self.failed: list[str] = []
         for geom in self.visual_model.geometryObjects:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")  # how Pinocchio reports a failure
@@ -117,6 +115,7 @@ class RobotScene:
                                   f"{w.message}; drawn as a placeholder cube",
                                   MeshWarning, stacklevel=2)
                     vis[paths[geom.name]].set_object(*placeholder_object(self.placeholder_size))
+                    self.failed.append(geom.name)
                     break
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         for geom, path in zip(self.visual_model.geometryObjects, paths.values(),
@@ -134,16 +133,34 @@ class RobotScene:
         for path, T in zip(self.body_paths, self.body_transforms(q), strict=True):
             vis[path].set_transform(T)
 
-    def set_camera(self, vis: Any, q: np.ndarray | None = None) -> None:
-        """Put MeshCat's camera in front of the robot, above it, the whole reach in view.
+    def set_camera(self, vis: Any, q: np.ndarray | None = None,
+                   poses: Sequence[np.ndarray] = ()) -> None:
+        """Put MeshCat's camera in front of the robot, above it, all of it in view.
 
-        MeshCat's camera orbits the world origin (the robot's base); it is placed at
-        1.6 reaches from it, so that a sphere of one reach fits the 75-degree view.
+        MeshCat's camera orbits the world origin (the robot's base); it is placed at 1.6
+        times the robot's extent (:func:`.framing.extent`, its visuals' bounding boxes
+        included) at ``q`` and ``poses``, so that a sphere of that radius fits the
+        75-degree view.
         """
-        offset = VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION) * CAMERA_DISTANCE * self.reach
+        qs = [self.robot.neutral() if q is None else np.asarray(q, dtype=float), *poses]
+        radius = max(0.2, extent(self.model, self.visual_model, self.mesh_bounds, qs))
+        offset = VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION) * CAMERA_DISTANCE * radius
         # The camera's own node is y-up: world (x, y, z) is (x, z, -y) there.
         vis["/Cameras/default/rotated/<object>"].set_property(
             "position", [float(offset[0]), float(offset[2]), float(-offset[1])])
+
+    def drawn(self) -> dict[str, int]:
+        """What the last :meth:`load` drew: ``links`` (bodies of the model),
+        ``links_with_meshes`` (those with at least one mesh drawn from its file) and
+        ``placeholders`` (visuals drawn as cubes because their file could not be)."""
+        frames = self.model.frames
+        meshed = {frames[g.parentFrame].name for g in self.visual_model.geometryObjects
+                  if g.meshPath not in SHAPE_PATHS and g.name not in self.failed
+                  and g.parentFrame < len(frames)}
+        placeholders = sum(g.name.endswith(PLACEHOLDER_SUFFIX)
+                           for g in self.visual_model.geometryObjects) + len(self.failed)
+        links = sum(f.type == pin.FrameType.BODY for f in frames)
+        return {"links": links, "links_with_meshes": len(meshed), "placeholders": placeholders}
 
     def _visual_paths(self) -> dict[str, str]:
         paths: dict[str, str] = {}
@@ -157,7 +174,8 @@ class RobotScene:
 
 
 def _loader(model: pin.Model, visual_model: pin.GeometryModel, vis: Any,
-            paths: dict[str, str], resolver: PackageResolver) -> Any:
+            paths: dict[str, str], resolver: PackageResolver,
+            bounds: dict[str, np.ndarray]) -> Any:
     """Pinocchio's MeshCat visualizer, putting each visual at our path for it, reading
     Collada textures only from the robot's folders (:func:`.meshes.collada_mesh`) and
     every other mesh through trimesh (:func:`.meshes.triangle_mesh`)."""
@@ -179,8 +197,13 @@ def _loader(model: pin.Model, visual_model: pin.GeometryModel, vis: Any,
         def loadMeshFromFile(self, geometry_object):  # noqa: N802 (Pinocchio's)
             path = geometry_object.meshPath.removesuffix(AS_FILE)
             if path.lower().endswith(".dae"):
-                return collada_mesh(path, resolver)
-            return triangle_mesh(path)
+                obj = collada_mesh(path, resolver)
+            else:
+                obj = triangle_mesh(path)
+            box = mesh_bounds(obj, path)
+            if box is not None:
+                bounds[geometry_object.name] = box
+            return obj
 
     loader = Loader(model, None, visual_model)
     loader.viewer = vis

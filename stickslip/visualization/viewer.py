@@ -125,6 +125,7 @@ class MeshcatViewer:
         if scene.robot.nv != traj.nv:
             raise ViewerError(f"play(): the trajectory has nv = {traj.nv}, the robot shown "
                               f"({scene.robot.name}) has nv = {scene.robot.nv}")
+        scene.set_camera(self.vis, frames.q[0], frames.q)  # the whole motion in view
         send_animation(self.vis, build_animation(scene, frames, self.vis, fps), loop=loop)
         self._animated = True
 

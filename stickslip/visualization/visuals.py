@@ -26,6 +26,7 @@ DEFAULT_COLOR = (0.9, 0.9, 0.9, 1.0)  # Pinocchio's, for a visual without a mate
 
 
 PLACEHOLDER_COLOR = (1.0, 0.0, 1.0, 1.0)  # magenta: a visual whose file could not be drawn
+PLACEHOLDER_SUFFIX = "_placeholder"  # ends the name of such a visual
 
 
 def visual_model(robot: Robot, *, resolver: PackageResolver | None = None,
@@ -79,7 +80,9 @@ def visual_model(robot: Robot, *, resolver: PackageResolver | None = None,
                 rgba = PLACEHOLDER_COLOR
             if shape is None:
                 continue
-            obj = pin.GeometryObject(f"{link.name}_{k}", frame.parentJoint, placement, shape)
+            name = f"{link.name}_{k}" + (PLACEHOLDER_SUFFIX if rgba is PLACEHOLDER_COLOR else "")
+            obj = pin.GeometryObject(name, frame.parentJoint, placement, shape)
+            obj.parentFrame = model.getFrameId(link.name, pin.FrameType.BODY)
             obj.meshPath = mesh_path
             obj.meshScale = scale
             obj.meshColor = np.array(rgba if rgba is not None else DEFAULT_COLOR)
