@@ -170,3 +170,33 @@ def test_a_run_folder_never_takes_the_scenario_robot_name_as_a_path(tmp_path):
         read_run(run)
     (run / "scenario.toml").write_text('[robot]\nname = "pendulum_1dof"\n')
     assert read_run(run).robot.name == "pendulum_1dof"  # a real name is still looked up
+
+
+def test_files_a_mesh_refers_to_are_confined_too(tmp_path):
+    """A glTF in the robot's folder whose buffers are files elsewhere: not read."""
+    import trimesh
+
+    files = trimesh.Scene(trimesh.creation.box()).export(file_type="gltf")
+    outside = tmp_path / "secret"
+    outside.mkdir()
+    folder = tmp_path / "robot"
+    (folder / "meshes").mkdir(parents=True)
+    gltf = json.loads(files["model.gltf"])
+    for k, buffer in enumerate(gltf["buffers"]):
+        (outside / buffer["uri"]).write_bytes(files[buffer["uri"]])
+        buffer["uri"] = str(outside / buffer["uri"]) if k == 0 else "../../secret/" + buffer[
+            "uri"]
+    (folder / "meshes" / "box.gltf").write_text(json.dumps(gltf))
+    robot = _robot_with_mesh(folder, "package://meshes/box.gltf")
+    page = tmp_path / "page.html"
+    with pytest.warns(MeshWarning, match="secret"):
+        viz.export_html(robot, _still(robot), page)
+    assert b"BufferGeometry" not in _commands(page)
+    # the same glTF with its buffers beside it is drawn (the check above can fail)
+    for buffer in gltf["buffers"]:
+        name = Path(buffer["uri"]).name
+        (folder / "meshes" / name).write_bytes(files[name])
+        buffer["uri"] = name
+    (folder / "meshes" / "box.gltf").write_text(json.dumps(gltf))
+    viz.export_html(robot, _still(robot), page)
+    assert b"BufferGeometry" in _commands(page)

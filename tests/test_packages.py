@@ -213,3 +213,10 @@ def test_meshes_of_a_robot_not_written_here_resolve():
     robot = Robot.load(SHARED / "robots" / "bullet3_franka_panda" / "panda.urdf")
     meshes = [p for p in _dae(robot) if p.endswith(".obj")]
     assert len(meshes) >= 8 and all(p.startswith(str(robot.source.urdf.parent / "meshes")) for p in meshes)
+
+
+@pytest.mark.parametrize("spec", ["x" * 300 + ".urdf", "y" * 300, "d/" * 200 + "a.urdf"])
+def test_a_robot_name_too_long_is_a_clear_error(spec):
+    """Not `OSError: File name too long` (issue 15)."""
+    with pytest.raises(StickslipError, match="URDF|robot"):
+        Robot.load(spec)

@@ -212,7 +212,8 @@ _array = hnp.arrays(st.sampled_from([np.float64, np.int64, np.bool_, np.dtype("<
                     hnp.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=4))
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(summary=st.one_of(st.none(), _summary),
        arrays=st.dictionaries(st.sampled_from(list(ARRAYS) + ["meta", "event_t"]),
                               st.one_of(st.none(), _array), max_size=4),

@@ -87,16 +87,16 @@ def _texture_uri(name: str, dae: Path, resolver: PackageResolver) -> str:
     return f"data:{mime};base64,{base64.b64encode(data).decode('ascii')}"
 
 
-def triangle_mesh(path: str | Path) -> Any:
+def triangle_mesh(path: str | Path, resolver: PackageResolver) -> Any:
     """A mesh file (STL, OBJ, PLY, GLB, ... any trimesh reads) as one indexed triangle mesh.
 
     Every mesh but Collada goes this way, so that the page receives the one geometry
     type it always accepts (positions, normals, indices): MeshCat's own OBJ loader
     throws on an OBJ whose groups differ in texture coordinates (the bullet3 Panda), and
     its STL loader on a damaged file. Texture coordinates and the file's materials are
-    dropped; the URDF's colour is what MeshCat draws such a mesh with anyway. trimesh
-    reads the files a mesh refers to (materials, buffers) only from the mesh's own
-    folder, which lies inside the robot's folders.
+    dropped; the URDF's colour is what MeshCat draws such a mesh with anyway. The files
+    a mesh refers to (materials, glTF buffers) are read through ``resolver``: only from
+    inside the robot's folders.
 
     Raises:
         MeshLookupError: trimesh cannot read it as triangles.
@@ -104,7 +104,7 @@ def triangle_mesh(path: str | Path) -> Any:
     import trimesh
 
     try:
-        loaded: Any = trimesh.load(str(path), force="mesh")
+        loaded: Any = _trimesh_load(path, resolver)
         mesh = trimesh.Trimesh(np.asarray(loaded.vertices, dtype=float),
                                np.asarray(loaded.faces, dtype=np.int64), process=True)
         vertices = np.asarray(mesh.vertices, dtype=np.float32)
@@ -137,7 +137,7 @@ def _mesh_class() -> Any:
     return MeshWithNormals
 
 
-def mesh_bounds(obj: Any, path: str | Path) -> np.ndarray | None:
+def mesh_bounds(obj: Any, path: str | Path, resolver: PackageResolver) -> np.ndarray | None:
     """Local bounding box (2, 3) [m] of a mesh object made here; None if unknown.
 
     A Collada file's is read by trimesh (if it can: it is only for framing the camera).
@@ -145,15 +145,51 @@ def mesh_bounds(obj: Any, path: str | Path) -> np.ndarray | None:
     vertices = getattr(obj, "vertices", None)
     if vertices is None:
         try:
-            import trimesh
-
-            vertices = trimesh.load(str(path), force="mesh").vertices
+            vertices = _trimesh_load(path, resolver).vertices
         except Exception:  # noqa: BLE001 (no bounds is fine: the camera uses the joints)
             return None
     vertices = np.asarray(vertices, dtype=float)
     if vertices.ndim != 2 or len(vertices) == 0 or not np.all(np.isfinite(vertices)):
         return None
     return np.stack([vertices.min(axis=0), vertices.max(axis=0)])
+
+
+def _trimesh_load(path: str | Path, resolver: PackageResolver) -> Any:
+    """``trimesh.load`` of one file, reading what it refers to through ``resolver``."""
+    import trimesh
+
+    path = Path(path)
+    with open(path, "rb") as fh:
+        return trimesh.load(fh, file_type=path.suffix.lstrip(".").lower(), force="mesh",
+                            resolver=_confined_resolver(path.parent, resolver))
+
+
+def _confined_resolver(folder: Path, confine: PackageResolver) -> Any:
+    """A trimesh resolver that reads only files inside the robot's folders."""
+    import trimesh.resolvers
+
+    class Confined(trimesh.resolvers.Resolver):
+        def __init__(self, folder: Path) -> None:
+            self.folder = folder
+
+        def get(self, name: str) -> bytes:
+            try:
+                return confine.confined(self.folder / name.strip(), name).read_bytes()
+            except MeshLookupError as exc:
+                warnings.warn(f"{self.folder}: a mesh refers to {exc}; not read", MeshWarning,
+                              stacklevel=2)
+                raise FileNotFoundError(name) from None
+
+        def keys(self):
+            return iter(())
+
+        def namespaced(self, namespace: str) -> Any:
+            return Confined(self.folder / namespace)
+
+        def write(self, name: str, data: Any) -> None:
+            raise PermissionError(f"{name}: the viewer writes no mesh file")
+
+    return Confined(folder)
 
 
 def placeholder_object(size: float) -> tuple[Any, Any]:

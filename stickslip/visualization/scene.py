@@ -199,8 +199,8 @@ def _loader(model: pin.Model, visual_model: pin.GeometryModel, vis: Any,
             if path.lower().endswith(".dae"):
                 obj = collada_mesh(path, resolver)
             else:
-                obj = triangle_mesh(path)
-            box = mesh_bounds(obj, path)
+                obj = triangle_mesh(path, resolver)
+            box = mesh_bounds(obj, path, resolver)
             if box is not None:
                 bounds[geometry_object.name] = box
             return obj
