@@ -187,8 +187,11 @@ def test_a_parent_folder_is_a_package_only_with_a_package_xml(tmp_path):
 def test_the_home_folder_and_root_are_never_package_folders(tmp_path):
     urdf = tmp_path / "arm.urdf"
     urdf.write_text("<robot/>")
-    resolver = PackageResolver(urdf, [Path.home(), "/"], env={"ROS_PACKAGE_PATH": "/"})
+    with pytest.warns(MeshWarning, match="is ignored"):
+        resolver = PackageResolver(urdf, [Path.home(), "/"], env={"ROS_PACKAGE_PATH": "/"})
     assert resolver.roots == [tmp_path.resolve()]
+    with pytest.raises(MeshLookupError, match="is not package"):
+        resolver.resolve("package://../" + "../" * 20 + "etc/passwd")
 
 
 @pytest.mark.parametrize("name", ["ur5", "panda"])

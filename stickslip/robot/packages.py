@@ -24,8 +24,11 @@ parents) are never roots: declaring them would allow everything.
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+
+from ..exceptions import MeshWarning
 
 PACKAGE_PATH_ENV = "ROS_PACKAGE_PATH"
 
@@ -72,8 +75,13 @@ class PackageResolver:
         self.urdf = Path(urdf)
         self.urdf_dir = real(self.urdf.parent)
         ros = [p for p in env.get(PACKAGE_PATH_ENV, "").split(os.pathsep) if p]
-        self.declared = _unique(real(Path(p).expanduser()) for p in [*package_dirs, *ros])
-        self.declared = [d for d in self.declared if d.is_dir() and not too_broad(d)]
+        declared = _unique(real(Path(p).expanduser()) for p in [*package_dirs, *ros])
+        for d in declared:
+            if too_broad(d):
+                warnings.warn(f"package folder {d} is ignored: the filesystem root and the home "
+                              "folder (or its parents) would let a URDF read any file; name "
+                              "the folder that holds the packages", MeshWarning, stacklevel=2)
+        self.declared = [d for d in declared if not too_broad(d) and d.is_dir()]
         self.roots: list[Path] = _unique([self.urdf_dir, *self.declared])
 
     # ----------------------------------------------------------------- lookup
@@ -101,7 +109,7 @@ class PackageResolver:
         """
         if filename.startswith("package://"):
             package, _, inner = filename[len("package://"):].partition("/")
-            if not package or not inner:
+            if package in ("", ".", "..") or not inner:
                 raise MeshLookupError(filename, "is not package://PACKAGE/PATH")
             tried = []
             for folder in self.package_folders(package):
