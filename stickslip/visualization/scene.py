@@ -110,9 +110,10 @@ class RobotScene:
             for w in caught:
                 if issubclass(w.category, UserWarning) and not issubclass(w.category,
                                                                           MeshWarning):
+                    why = str(w.message).split("Error message:")[-1].strip()  # Pinocchio's
                     warnings.warn(f"{self.robot.name}: visual '{geom.name}' "
                                   f"({geom.meshPath or 'a shape'}) cannot be drawn: "
-                                  f"{w.message}; drawn as a placeholder cube",
+                                  f"{why}; drawn as a placeholder cube",
                                   MeshWarning, stacklevel=2)
                     vis[paths[geom.name]].set_object(*placeholder_object(self.placeholder_size))
                     self.failed.append(geom.name)
