@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import base64
 import json
+import os
 import re
 import sys
 from pathlib import Path
@@ -20,7 +21,7 @@ import stickslip.visualization as viz
 from stickslip import Robot, Scenario, Trajectory
 from stickslip.exceptions import OptionalDependencyError
 from stickslip.cli import main
-from stickslip.exceptions import RunNotFoundError, ViewerError
+from stickslip.exceptions import MeshWarning, RunNotFoundError, ViewerError
 from stickslip.run_dir import read_run
 
 ROBOTS_DIR = Path(__file__).resolve().parent.parent / "robots"
@@ -43,8 +44,10 @@ def test_visuals_are_those_pinocchio_reads(name):
     """Same objects, joints, placements, meshes, scales, colours as buildGeomFromUrdf."""
     robot = load_robot(name)
     src = robot.source
+    # Pinocchio takes folders that hold packages; ours names the package folder itself.
     ref = pin.buildGeomFromUrdf(robot.model, str(src.urdf), pin.GeometryType.VISUAL,
-                                package_dirs=[str(p) for p in src.package_dirs])
+                                package_dirs=[str(p.parent) for p in src.package_dirs]
+                                + [str(src.urdf.parent)])
     ours = {g.name: g for g in viz.visual_model(robot).geometryObjects}
     assert sorted(ours) == sorted(g.name for g in ref.geometryObjects)
     for g in ref.geometryObjects:
@@ -65,15 +68,20 @@ def test_package_paths_resolve_to_files():
     assert all(Path(m).is_file() and m.endswith(".dae") for m in meshes)
 
 
-def test_missing_mesh_is_named(tmp_path):
+def test_missing_mesh_is_named_and_drawn_as_a_placeholder(tmp_path):
+    import coal
+
     urdf = tmp_path / "arm.urdf"
     text = (ROBOTS_DIR / "pendulum_1dof.urdf").read_text()
     text = re.sub(r"<geometry>.*?</geometry>",
                   '<geometry><mesh filename="package://nowhere/arm.stl"/></geometry>', text,
                   count=1, flags=re.S)
     urdf.write_text(text)
-    with pytest.raises(ViewerError, match="nowhere/arm.stl"):
-        viz.visual_model(Robot.load(urdf))
+    with pytest.warns(MeshWarning, match="nowhere/arm.stl.*placeholder"):
+        geoms = viz.visual_model(Robot.load(urdf), placeholder_size=0.1).geometryObjects
+    boxes = [g for g in geoms if isinstance(g.geometry, coal.Box)]
+    assert len(boxes) >= 1
+    np.testing.assert_allclose(boxes[0].meshColor, viz.visuals.PLACEHOLDER_COLOR)
 
 
 def test_other_mesh_formats_go_through_trimesh(tmp_path):
@@ -90,7 +98,6 @@ def test_other_mesh_formats_go_through_trimesh(tmp_path):
     (tmp_path / "arm.urdf").write_text(text)
     robot = Robot.load(tmp_path / "arm.urdf")
     (obj,) = [g for g in viz.visual_model(robot).geometryObjects if g.meshPath.endswith(".ply")]
-    assert obj.geometry.num_tris == 12 and obj.geometry.num_vertices == 8
     np.testing.assert_allclose(obj.meshScale, [2, 2, 2])
     rec = viz.Recording()
     viz.RobotScene(robot).load(meshcat.Visualizer(window=rec))  # raises if a visual fails
@@ -100,6 +107,9 @@ def test_other_mesh_formats_go_through_trimesh(tmp_path):
               and m["object"]["geometries"]
               and m["object"]["geometries"][0]["type"] == "BufferGeometry"]
     assert len(meshes) == 1
+    data = meshes[0]["object"]["geometries"][0]["data"]
+    assert len(data["index"]["array"].data) // 4 == 3 * 12  # the box's 12 triangles, uint32
+    assert set(data["attributes"]) == {"position", "normal"}
 
 
 def _meshless(tmp_path: Path) -> Robot:
@@ -253,7 +263,9 @@ def test_export_html_writes_a_readable_file(tmp_path):
     text = out.read_text(encoding="utf-8")
     assert "<title>&lt;x&gt;</title>" in text
     assert _decoded(text)[-1]["options"]["repetitions"] == 1
-    assert out.stat().st_mode & 0o044 == 0o044  # readable by others, to be shared
+    umask = os.umask(0o022)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~umask  # as the umask says
 
 
 def test_missing_meshcat_gives_the_install_hint(monkeypatch):
@@ -357,3 +369,47 @@ def test_scenario_run_api_takes_a_viewer_like_observer():
     traj = scenario.run(observers=[spy], duration=0.1)
     assert spy.calls[0] == ("start", "cai_song_2link") and spy.calls[-1] == ("end", len(traj))
     np.testing.assert_allclose([c[1] for c in spy.calls[1:-1]], traj.t)
+
+
+# ------------------------------------------------------------ framing, report
+def _camera_distance(commands: list[dict]) -> float:
+    (position,) = [c["value"] for c in commands if c["type"] == "set_property"
+                   and c["path"].endswith("/Cameras/default/rotated/<object>")
+                   and c["property"] == "position"][-1:]
+    return float(np.linalg.norm(position))
+
+
+def test_the_camera_frames_a_tall_mesh_and_the_whole_motion(tmp_path):
+    """A 3 m tall mesh on a 0.5 m pendulum: the camera backs off to frame the mesh."""
+    import trimesh
+
+    trimesh.creation.box(extents=(0.2, 0.2, 3.0)).export(tmp_path / "tower.stl")
+    text = (ROBOTS_DIR / "pendulum_1dof.urdf").read_text().replace(
+        '<box size="0.06 0.06 0.06"/>', '<mesh filename="tower.stl"/>', 1)
+    (tmp_path / "arm.urdf").write_text(text)
+    tall = Robot.load(tmp_path / "arm.urdf")
+    still = _traj([0, 1], [[0.0], [0.0]], np.zeros((2, 1)), names=tall.joint_names)
+    page = viz.export_html(tall, still, tmp_path / "tall.html")
+    corner = float(np.linalg.norm([0.1, 0.1, 1.5]))  # the box is centred on the base
+    assert _camera_distance(_decoded(page.read_text())) >= 1.6 * corner - 1e-6
+    # the plain pendulum: framed by its 0.5 m rod and 4 cm ball, nearer
+    plain = load_robot("pendulum_1dof")
+    near = _camera_distance(_decoded(viz.export_html(plain, still, tmp_path / "p.html")
+                                     .read_text()))
+    assert 1.6 * 0.54 - 1e-6 <= near < 1.6 * corner
+    # the two-link arm folded, then unfolding: the camera frames the unfolded arm too
+    arm = load_robot("cai_song_2link")
+    folded = _traj([0, 1], [[0.0, 3.0], [0.0, 3.0]], np.zeros((2, 2)), names=arm.joint_names)
+    unfolds = _traj([0, 1], [[0.0, 3.0], [0.0, 0.0]], np.zeros((2, 2)), names=arm.joint_names)
+    d_folded, d_unfolds = (_camera_distance(_decoded(viz.export_html(
+        arm, traj, tmp_path / f"{k}.html").read_text())) for k, traj in enumerate((folded,
+                                                                                    unfolds)))
+    assert d_unfolds > 1.3 * d_folded
+
+
+def test_cli_view_reports_size_and_links_with_meshes(ur5_run, tmp_path, capsys):
+    out = tmp_path / "ur5.html"
+    assert main(["view", str(ur5_run), "--html", str(out)]) == 0
+    line = capsys.readouterr().out
+    size = out.stat().st_size / 1e6
+    assert f"{size:.1f} MB, 7 of 11 links drawn from meshes" in line, line
