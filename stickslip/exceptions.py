@@ -108,3 +108,8 @@ def unknown_message(what: str, name: object, choices: Iterable[str]) -> str:
 
 class SamplingWarning(StickslipWarning):
     """A sampled (zero-order-hold) controller is too slow for a gain or band it uses."""
+
+
+class LogError(StickslipError, ValueError):
+    """A joint log (``stickslip identify LOG``) is missing, malformed or cannot identify
+    anything (NaN, time not increasing, too few samples, a joint that never moves)."""

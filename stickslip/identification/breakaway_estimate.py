@@ -1,0 +1,78 @@
+"""The breakaway torque ``tau_max`` (Eq. 3's bound) estimated from a log's slow parts.
+
+While a joint sticks its residual torque ``r - c`` (offset removed) is the holding
+torque, ``|r - c| <= tau_max`` (Eq. 3); it reaches ``tau_max`` at the instant the joint
+breaks away. So each rest of the log that ends in motion gives one estimate: the peak of
+``sgn(v_after) (r - c)`` over the rest. With several rests the estimate is their median
+and its uncertainty the spread of the peaks over ``sqrt(n)`` plus the residual's noise.
+
+An exciting trajectory rarely rests (DESIGN.md); without rests the estimate falls back to
+the upper envelope of ``|r - c|`` among the slowest samples (its 95th percentile), a
+lower bound on ``tau_max`` for a model whose friction drops with speed. ``method`` says
+which was used; a separate breakaway experiment (:mod:`.breakaway`) is the remedy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+MIN_REST = 0.01  # [s] shortest rest that counts as a stick phase
+
+
+@dataclass(frozen=True)
+class BreakawayEstimate:
+    """Attributes:
+        tau_max: estimated breakaway torque [N·m].
+        std: its standard uncertainty [N·m].
+        method: ``"rests"`` (stick-to-slip transitions) or ``"envelope"`` (no rests).
+        n: number of rests (or of slow samples for the envelope).
+        v_still: the speed below which a sample counted as at rest [rad/s].
+    """
+
+    tau_max: float
+    std: float
+    method: str
+    n: int
+    v_still: float
+
+    def as_dict(self) -> dict:
+        return dict(tau_max=self.tau_max, std=self.std, method=self.method, n=self.n,
+                    v_still=self.v_still)
+
+
+def estimate_breakaway(v: np.ndarray, r: np.ndarray, offset: float, dt: float,
+                       v_still: float, noise: float) -> BreakawayEstimate:
+    """Estimate one joint's ``tau_max`` from its (filtered) velocity and residual torque.
+
+    Args:
+        v: velocity [rad/s], shape (N,).
+        r: residual torque (measured minus rigid-body) [N·m], shape (N,).
+        offset: the torque offset fitted with the slip model [N·m].
+        dt: sample period [s].
+        v_still: speed below which the joint is taken to be at rest [rad/s].
+        noise: standard deviation of the residual's noise [N·m].
+    """
+    load = r - offset
+    still = np.abs(v) < v_still
+    edges = np.flatnonzero(np.diff(np.r_[0, still.astype(int), 0]))
+    peaks = []
+    for start, stop in zip(edges[::2], edges[1::2], strict=True):
+        if (stop - start) * dt < MIN_REST or stop >= len(v) - 1:
+            continue
+        after = np.sign(v[min(stop + int(MIN_REST / dt), len(v) - 1)])
+        if after != 0:
+            peaks.append(float(np.max(after * load[start:stop + 1])))
+    if peaks:
+        peaks_arr = np.array(peaks)
+        med = float(np.median(peaks_arr))
+        spread = 1.4826 * float(np.median(np.abs(peaks_arr - med))) / np.sqrt(len(peaks))
+        return BreakawayEstimate(max(med, 0.0), float(np.hypot(spread, noise)), "rests", len(peaks),
+                                 v_still)
+    slow = np.abs(v) <= np.percentile(np.abs(v), 2.0)
+    env = np.abs(load[slow])
+    high = float(np.percentile(env, 95))
+    spread = float(np.percentile(env, 97.5) - np.percentile(env, 92.5))
+    return BreakawayEstimate(high, float(np.hypot(spread, noise)), "envelope",
+                             int(slow.sum()), v_still)

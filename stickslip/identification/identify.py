@@ -1,0 +1,208 @@
+"""``identify``: from a joint log to fitted friction (and rigid-body) models, judged on a
+time-contiguous hold-out part of the log that no fit ever sees."""
+
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import LogError, ParameterError, StickslipWarning, UnknownNameError
+from ..friction import FRICTION_MODELS, Friction
+from ..robot import Robot
+from . import rigid_body
+from .breakaway_estimate import BreakawayEstimate, estimate_breakaway
+from .friction_fit import BASELINE, NOT_FITTED, STATIC_MODELS, JointFit, fit_model
+from .logs import JointLog, filtered, read_log
+
+INERTIA = ("urdf", "identify")
+V_MIN = 1e-3  # [rad/s] floor of the speed below which samples are not fitted as slipping
+MAX_FIT_SAMPLES = 1000  # per joint and model; more are decimated evenly
+RB_SAMPLES = 2500  # samples of the rigid-body regressor fit
+
+
+@dataclass
+class IdentificationResult:
+    """What :func:`identify` found.
+
+    Attributes:
+        joint_names: the joints identified, in the robot's velocity order.
+        fits: ``fits[joint][model]`` -> :class:`JointFit` (hold-out RMS filled in).
+        breakaway: per joint, the ``tau_max`` estimate from the slow samples.
+        frictions: per model, the fitted :class:`~stickslip.friction.Friction` (per-joint
+            arrays, in ``joint_names`` order).
+        winner: the model with the lowest hold-out RMS over all joints together.
+        robot: the (reduced) robot, or None for friction-only identification.
+        inertia: ``"urdf"``, ``"identify"`` or None.
+        rigid: the identified rigid-body parameters (``inertia = "identify"``).
+        torque_rms: hold-out RMS of the whole torque prediction [N·m]: per setting
+            (``"urdf_rigid_body"``, ``"urdf+<winner>"``, ``"identified+<winner>"``...).
+        notes: what was assumed or simplified, each said once.
+    """
+
+    joint_names: tuple[str, ...]
+    fits: dict[str, dict[str, JointFit]]
+    breakaway: dict[str, BreakawayEstimate]
+    frictions: dict[str, Friction]
+    winner: str
+    robot: Robot | None = None
+    inertia: str | None = None
+    rigid: rigid_body.RigidBodyFit | None = None
+    torque_rms: dict[str, Any] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    parts: dict[str, JointLog] = field(default_factory=dict)
+    residuals: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def friction(self) -> Friction:
+        """The winning model, fitted."""
+        return self.frictions[self.winner]
+
+    def tau_max(self) -> np.ndarray:
+        """Breakaway estimates per joint [N·m], shape (nv,)."""
+        return np.array([self.breakaway[j].tau_max for j in self.joint_names])
+
+
+def identify(log: str | os.PathLike | JointLog, robot: str | os.PathLike | Robot | None = None,
+             *, inertia: str = "urdf", models: tuple[str, ...] = STATIC_MODELS,
+             holdout: float = 0.3, window: float = 0.05, v_min: float | None = None
+             ) -> IdentificationResult:
+    """Fit friction (and with ``robot``, the rigid-body part) to a log.
+
+    Args:
+        log: a log file (:func:`~stickslip.identification.logs.read_log`) or a read log.
+        robot: None (the log's torque already has the rigid-body part removed), or a
+            robot name / URDF path / :class:`Robot`; joints of the robot that the log
+            lacks are locked at their neutral position (a warning says so).
+        inertia: ``"urdf"`` (rigid-body torque from the URDF's inertias) or
+            ``"identify"`` (identified jointly with Coulomb/viscous friction, physically
+            consistent, :mod:`.rigid_body`).
+        models: the static friction models to fit (keys of ``FRICTION_MODELS``).
+        holdout: fraction of the log, at its end, kept out of every fit.
+        window: Savitzky-Golay window [s] applied to every signal.
+        v_min: speed below which samples are not fitted as slipping [rad/s]; default
+            ``max(V_MIN, 5 x the velocity noise)``.
+    """
+    notes: list[str] = []
+    raw = log if isinstance(log, JointLog) else read_log(log)
+    _check_options(inertia, models, holdout, robot)
+    reduced = None
+    if robot is not None:
+        reduced, raw = _reduced_robot(robot, raw, notes)
+    n_fit = int(round((1.0 - holdout) * len(raw.t)))
+    parts = {"fit": filtered(raw.part(0, n_fit), window),
+             "holdout": filtered(raw.part(n_fit, len(raw.t)), window)}
+    rigid = None
+    if reduced is not None and inertia == "identify":
+        fit = parts["fit"]
+        step = max(1, len(fit.t) // RB_SAMPLES)
+        rigid = rigid_body.identify_inertia(reduced.model, fit.q[::step], fit.v[::step],
+                                            fit.a[::step], fit.tau[::step])
+    rb = {k: (np.zeros_like(p.tau) if reduced is None else
+              rigid_body.predict(reduced.model, rigid, p.q, p.v, p.a)) for k, p in parts.items()}
+    res = {k: parts[k].tau - rb[k] for k in parts}
+    noise = np.std(raw.part(0, n_fit).tau - parts["fit"].tau, axis=0)
+    if v_min is None:
+        v_noise = (np.zeros(raw.nv) if raw.v is None else
+                   np.std(raw.part(0, n_fit).v - parts["fit"].v, axis=0))
+        v_min_j = np.maximum(V_MIN, 5.0 * v_noise)
+    else:
+        v_min_j = np.full(raw.nv, float(v_min))
+    fits, breakaway = {}, {}
+    for j, name in enumerate(raw.joint_names):
+        fits[name], breakaway[name] = _fit_joint(parts, res, j, models, float(v_min_j[j]),
+                                                 float(noise[j]), notes, name)
+    winner = min(models, key=lambda m: sum(fits[n][m].holdout_rms ** 2 for n in fits))
+    frictions = {m: FRICTION_MODELS[m](**{k: [fits[n][m].params[k] for n in raw.joint_names]
+                                          for k in fits[raw.joint_names[0]][m].params})
+                 for m in models}
+    result = IdentificationResult(raw.joint_names, fits, breakaway, frictions, winner,
+                                  reduced, inertia if reduced is not None else None, rigid,
+                                  notes=notes, parts=parts, residuals=res)
+    result.torque_rms = _torque_rms(result, rb)
+    return result
+
+
+def _fit_joint(parts, res, j, models, v_min, noise, notes, name):
+    fit, hold = parts["fit"], parts["holdout"]
+    slip = np.abs(fit.v[:, j]) >= v_min
+    if slip.sum() < 20:
+        raise LogError(f"joint '{name}' slips (|v| >= {v_min:g}) in only {int(slip.sum())} "
+                       "samples of the fit part; nothing to fit")
+    idx = np.flatnonzero(slip)
+    idx = idx[:: max(1, len(idx) // MAX_FIT_SAMPLES)]
+    q, v, r = fit.q[idx, j], fit.v[idx, j], res["fit"][idx, j]
+    base = fit_model(BASELINE, q, v, r)
+    brk = estimate_breakaway(fit.v[:, j], res["fit"][:, j], base.offset, fit.dt, v_min, noise)
+    hslip = np.abs(hold.v[:, j]) >= v_min
+    out = {}
+    for model in models:
+        jf = fit_model(model, q, v, r, brk.tau_max, v_min)
+        pred = jf.predict(hold.q[hslip, j], hold.v[hslip, j])
+        jf.holdout_rms = float(np.sqrt(np.mean((pred - res["holdout"][hslip, j]) ** 2)))
+        out[model] = jf
+    if brk.method == "envelope":
+        notes.append(f"{name}: the log has no rest of {0.01:g} s or more; tau_max is the upper "
+                     "envelope of the slowest samples (a lower bound if friction drops with "
+                     "speed); a breakaway experiment would measure it")
+    return out, brk
+
+
+def _torque_rms(result: IdentificationResult, rb: dict) -> dict:
+    hold = result.parts["holdout"]
+    rms = lambda x: float(np.sqrt(np.mean(x ** 2)))  # noqa: E731
+    out: dict[str, Any] = {}
+    label = "none" if result.robot is None else ("identified" if result.rigid else "urdf")
+    if result.robot is not None:
+        out[f"{label}_rigid_body_only"] = rms(hold.tau - rb["holdout"])
+    for model in result.frictions:
+        pred = np.column_stack([result.fits[n][model].predict(hold.q[:, j], hold.v[:, j])
+                                for j, n in enumerate(result.joint_names)])
+        err = pred - result.residuals["holdout"]
+        out[f"{label}+{model}"] = {"overall": rms(err), "per_joint": np.sqrt(
+            np.mean(err ** 2, axis=0)).tolist()}
+    if result.rigid is not None:
+        F = rigid_body.friction_columns(hold.v)
+        err = rb["holdout"] + (F @ result.rigid.phi).reshape(hold.tau.shape) - hold.tau
+        out["identified+joint_coulomb_viscous"] = {"overall": rms(err), "per_joint": np.sqrt(
+            np.mean(err ** 2, axis=0)).tolist()}
+    return out
+
+
+def _check_options(inertia, models, holdout, robot) -> None:
+    if inertia not in INERTIA:
+        raise UnknownNameError("inertia source", inertia, INERTIA)
+    if inertia == "identify" and robot is None:
+        raise ParameterError("--inertia identify needs --robot (the regressor needs the "
+                             "kinematics)")
+    for m in models:
+        if m in NOT_FITTED:
+            raise ParameterError(f"friction model '{m}' cannot be fitted: {NOT_FITTED[m]}")
+        if m not in STATIC_MODELS:
+            raise UnknownNameError("friction model to fit", m, STATIC_MODELS)
+    if not models:
+        raise ParameterError("give at least one friction model to fit")
+    if not 0.05 <= holdout <= 0.5:
+        raise ParameterError(f"holdout must be between 0.05 and 0.5, got {holdout:g}")
+
+
+def _reduced_robot(spec, log: JointLog, notes: list[str]) -> tuple[Robot, JointLog]:
+    robot = spec if isinstance(spec, Robot) else Robot.load(spec)
+    unknown = [j for j in log.joint_names if j not in robot.joint_names]
+    if unknown:
+        raise LogError(f"{log.source}: joint '{unknown[0]}' is not a joint of robot "
+                       f"{robot.name} ({', '.join(robot.joint_names)})")
+    locked = [j for j in robot.joint_names if j not in log.joint_names]
+    if locked:
+        msg = (f"robot {robot.name}: joints {', '.join(locked)} are not in the log; locked "
+               "at their neutral position and merged into their parent bodies")
+        warnings.warn(msg, StickslipWarning, stacklevel=3)
+        notes.append(msg)
+        model = pin.buildReducedModel(robot.model, [robot.model.getJointId(j) for j in locked],
+                                      robot.neutral())
+        robot = Robot(model, robot.name, robot.source)
+    return robot, log.columns(robot.joint_names)

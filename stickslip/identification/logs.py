@@ -1,0 +1,202 @@
+"""Joint logs: reading, checking, resampling and filtering (derivatives) before a fit.
+
+Format (docs/identification.md): a CSV file whose header is ``t, q_<joint>, v_<joint>,
+tau_<joint>`` (optional ``a_<joint>``), one column per joint named as in the robot, SI
+units; or an ``.npz`` file with ``t (N,)``, ``q, v, tau (N, nv)`` (``v`` and ``a``
+optional) and ``joint_names``. Velocities and accelerations that are missing are derived
+with a Savitzky-Golay filter, and every signal fitted together (``q, v, a, tau``) passes
+through that same filter, so none lags another (DESIGN.md, "Identification from logs").
+"""
+
+from __future__ import annotations
+
+import csv
+import warnings
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+from scipy.signal import savgol_filter
+
+from ..exceptions import LogError, StickslipWarning
+
+MIN_SAMPLES = 50  # fewer samples than this cannot hold a fit part and a hold-out part
+IRREGULAR = 0.01  # relative spread of the sample spacing above which the log is resampled
+STILL = 1e-6  # a joint whose position and velocity never vary more than this never moves
+SIGNALS = ("q", "v", "a", "tau")
+
+
+@dataclass(frozen=True)
+class JointLog:
+    """A joint log on a uniform time grid.
+
+    Attributes:
+        t: sample times [s], shape (N,).
+        q, v, tau: positions [rad or m], velocities [rad/s], torques [N·m], shape (N, nv).
+        a: accelerations [rad/s^2], shape (N, nv), or None until :func:`filtered`.
+        joint_names: one name per column.
+        source: the file it was read from.
+        derived: which of ``v``, ``a`` were derived from the log rather than logged.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray | None
+    tau: np.ndarray
+    joint_names: tuple[str, ...]
+    a: np.ndarray | None = None
+    source: str = ""
+    derived: tuple[str, ...] = ()
+
+    @property
+    def nv(self) -> int:
+        return self.q.shape[1]
+
+    @property
+    def dt(self) -> float:
+        return float(self.t[1] - self.t[0])
+
+    def part(self, start: int, stop: int) -> JointLog:
+        """Samples ``start:stop`` (a time-contiguous part)."""
+        cut = {k: None if getattr(self, k) is None else getattr(self, k)[start:stop]
+               for k in ("t", *SIGNALS)}
+        return replace(self, **cut)
+
+    def columns(self, names: tuple[str, ...]) -> JointLog:
+        """The joints ``names`` only, in that order."""
+        idx = [self.joint_names.index(n) for n in names]
+        cut = {k: None if getattr(self, k) is None else getattr(self, k)[:, idx]
+               for k in SIGNALS}
+        return replace(self, joint_names=tuple(names), **cut)
+
+
+def read_log(path: str | Path) -> JointLog:
+    """Read and check a CSV or NPZ joint log; resample it if its spacing is irregular.
+
+    Raises:
+        LogError: the file is missing or unreadable, a column is missing (naming the
+            joint), a value is not finite, time does not increase, there are fewer than
+            ``MIN_SAMPLES`` samples, or a joint never moves.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise LogError(f"log file not found: {path}")
+    data = _read_npz(path) if path.suffix == ".npz" else _read_csv(path)
+    t, names = data.pop("t"), data.pop("joint_names")
+    _check(path, t, names, data)
+    log = JointLog(t=t, q=data["q"], v=data.get("v"), tau=data["tau"], a=data.get("a"),
+                   joint_names=names, source=str(path),
+                   derived=tuple(k for k in ("v", "a") if data.get(k) is None))
+    return _uniform(log)
+
+
+def filtered(log: JointLog, window: float = 0.05, order: int = 3) -> JointLog:
+    """The same Savitzky-Golay filter on every signal; ``v``, ``a`` derived where missing.
+
+    Args:
+        log: a uniformly sampled log.
+        window: filter window [s] (made an odd number of samples, at least ``order + 2``).
+        order: polynomial order of the filter.
+    """
+    n = max(int(round(window / log.dt)) | 1, order + 2 | 1)
+    if n > len(log.t):
+        raise LogError(f"{log.source}: the filter window ({n} samples) is longer than the "
+                       f"log part ({len(log.t)} samples); lower --window")
+    sg = lambda x, d=0: savgol_filter(x, n, order, deriv=d, delta=log.dt, axis=0)  # noqa: E731
+    q = sg(log.q)
+    v = sg(log.q, 1) if log.v is None else sg(log.v)
+    if log.a is not None:
+        a = sg(log.a)
+    else:
+        a = sg(log.q, 2) if log.v is None else sg(log.v, 1)
+    return replace(log, q=q, v=v, a=a, tau=sg(log.tau))
+
+
+def _read_csv(path: Path) -> dict:
+    with path.open(newline="") as fh:
+        header = [h.strip() for h in next(csv.reader(fh), [])]
+    if not header or header[0] != "t":
+        raise LogError(f"{path}: the first column must be 't' (header t, q_<joint>, "
+                       f"v_<joint>, tau_<joint>); got {header[:1]}")
+    try:
+        values = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except ValueError as exc:
+        raise LogError(f"{path}: cannot read the numbers: {exc}") from None
+    if values.shape[1] != len(header):
+        raise LogError(f"{path}: {values.shape[1]} values per row but {len(header)} columns "
+                       "in the header")
+    cols = dict(zip(header, values.T, strict=True))
+    names = tuple(h[2:] for h in header if h.startswith("q_"))
+    if not names:
+        raise LogError(f"{path}: no position column (q_<joint>) in the header")
+    out = {"t": cols["t"], "joint_names": names}
+    for sig in SIGNALS:
+        have = [j for j in names if f"{sig}_{j}" in cols]
+        if sig == "q" or sig == "tau" or have:
+            missing = [j for j in names if f"{sig}_{j}" not in cols]
+            if missing:
+                raise LogError(f"{path}: column {sig}_{missing[0]} is missing (joint "
+                               f"'{missing[0]}' has q_{missing[0]})")
+            out[sig] = np.column_stack([cols[f"{sig}_{j}"] for j in names])
+    return out
+
+
+def _read_npz(path: Path) -> dict:
+    try:
+        raw = dict(np.load(path, allow_pickle=False))
+    except (OSError, ValueError) as exc:
+        raise LogError(f"{path}: cannot read the npz file: {exc}") from None
+    for key in ("t", "q", "tau", "joint_names"):
+        if key not in raw:
+            raise LogError(f"{path}: array '{key}' is missing (needs t, q, tau, joint_names; "
+                           "v and a optional)")
+    names = tuple(str(n) for n in np.atleast_1d(raw["joint_names"]))
+    out = {"t": np.asarray(raw["t"], float).ravel(), "joint_names": names}
+    for sig in SIGNALS:
+        if sig in raw:
+            arr = np.asarray(raw[sig], float)
+            arr = arr[:, None] if arr.ndim == 1 else arr
+            if arr.shape != (len(out["t"]), len(names)):
+                raise LogError(f"{path}: '{sig}' has shape {arr.shape}, expected "
+                               f"({len(out['t'])}, {len(names)}) for joints {', '.join(names)}")
+            out[sig] = arr
+    return out
+
+
+def _check(path: Path, t: np.ndarray, names: tuple[str, ...], data: dict) -> None:
+    if len(t) < MIN_SAMPLES:
+        raise LogError(f"{path}: {len(t)} samples; identification needs at least {MIN_SAMPLES}")
+    for sig, arr in (("t", t[:, None]), *data.items()):
+        bad = np.argwhere(~np.isfinite(arr))
+        if len(bad):
+            row, col = bad[0]
+            col_name = "t" if sig == "t" else f"{sig}_{names[col]}"
+            raise LogError(f"{path}: column {col_name} is not finite (NaN or inf) at sample "
+                           f"{row} (t = {t[row]:g})")
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        i = int(np.flatnonzero(steps <= 0)[0])
+        raise LogError(f"{path}: time does not increase at sample {i + 1} "
+                       f"(t = {t[i]:g} then {t[i + 1]:g})")
+    moves = np.ptp(data["q"], axis=0) > STILL
+    if "v" in data:
+        moves |= np.max(np.abs(data["v"]), axis=0) > STILL
+    if not moves.all():
+        j = names[int(np.flatnonzero(~moves)[0])]
+        raise LogError(f"{path}: joint '{j}' never moves (q_{j} and v_{j} constant); nothing "
+                       "about its friction can be identified - drop its columns")
+
+
+def _uniform(log: JointLog) -> JointLog:
+    steps = np.diff(log.t)
+    dt = float(np.median(steps))
+    if np.ptp(steps) <= IRREGULAR * dt:
+        return log
+    warnings.warn(f"{log.source}: sample spacing varies from {steps.min():.3g} to "
+                  f"{steps.max():.3g} s; resampled (linear interpolation) to a uniform "
+                  f"dt = {dt:.4g} s", StickslipWarning, stacklevel=3)
+    t = log.t[0] + dt * np.arange(int(np.floor((log.t[-1] - log.t[0]) / dt)) + 1)
+    inter = {k: None if getattr(log, k) is None else
+             np.column_stack([np.interp(t, log.t, col) for col in getattr(log, k).T])
+             for k in SIGNALS}
+    return replace(log, t=t, **inter)

@@ -1,0 +1,167 @@
+"""Whole-arm rigid-body identification on Pinocchio's joint-torque regressor.
+
+    tau = Y(q, v, a) pi + F(v) phi,      pi = (pi_1 ... pi_nb), 10 dynamic parameters per
+                                          body (Pinocchio's ``toDynamicParameters`` order)
+
+with ``F`` Coulomb + viscous + offset columns per joint. ``Y`` is rank-deficient: the
+base parameters (Gautier 1990, as FIGAROH computes them) come from a QR decomposition
+with column pivoting, ``beta = pi_I + K pi_D``. Ordinary least squares on the base
+regressor fits ``beta`` but may imply negative masses; the physically consistent fit
+parametrises each body by its log-Cholesky coordinates (Rucker & Wensing 2022,
+``pin.LogCholeskyParameters``): any value gives a positive-definite pseudo-inertia, so a
+positive mass and an inertia about the centre of mass that is positive definite (and
+satisfies the triangle inequality). The directions the log cannot see are held near
+the URDF's values by a small penalty (Gaz et al. 2019 also penalise, to stay feasible).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import qr
+from scipy.optimize import least_squares
+
+RANK_TOL = 1e-8  # |R_ii| / |R_00| below which a regressor column is dependent
+PRIOR = 1e-3  # weight of the pull towards the URDF's log-Cholesky coordinates
+
+
+def regressor(model: pin.Model, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Stacked joint-torque regressor, rows sample-major: shape (N nv, 10 (njoints - 1))."""
+    data = model.createData()
+    return np.vstack([pin.computeJointTorqueRegressor(model, data, qi, vi, ai).copy()
+                      for qi, vi, ai in zip(q, v, a, strict=True)])
+
+
+def friction_columns(v: np.ndarray) -> np.ndarray:
+    """Coulomb, viscous and offset columns per joint, stacked like :func:`regressor`."""
+    n, nv = v.shape
+    F = np.zeros((n, nv, 3 * nv))
+    for j in range(nv):
+        F[:, j, 3 * j:3 * j + 3] = np.column_stack([np.sign(v[:, j]), v[:, j], np.ones(n)])
+    return F.reshape(n * nv, 3 * nv)
+
+
+def base_parameters(Y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Independent columns, dependent columns and ``K`` with ``Y_D = Y_I K`` (QR, pivoting)."""
+    keep = np.linalg.norm(Y, axis=0) > 0
+    cols = np.flatnonzero(keep)
+    _, R, P = qr(Y[:, cols], mode="economic", pivoting=True)
+    diag = np.abs(np.diag(R))
+    rank = int(np.sum(diag > RANK_TOL * diag[0]))
+    K = np.linalg.solve(R[:rank, :rank], R[:rank, rank:])
+    return cols[P[:rank]], cols[P[rank:]], K
+
+
+def to_log_cholesky(pi: np.ndarray) -> np.ndarray:
+    """Log-Cholesky coordinates (alpha, d1, d2, d3, s12, s23, s13, t1, t2, t3) of a body.
+
+    Inverse of ``pin.LogCholeskyParameters(theta).toDynamicParameters()``: the pseudo-
+    inertia ``J = U U^T`` with ``U`` upper triangular.
+    """
+    J = pin.PseudoInertia.FromDynamicParameters(pi).toMatrix()
+    w = np.linalg.eigvalsh(J)
+    if w[0] <= 1e-9 * w[-1]:  # an infeasible or point-like URDF body: make it barely feasible
+        J = J + (1e-6 * w[-1] - min(w[0], 0.0)) * np.eye(4)
+    U = np.linalg.cholesky(J[::-1, ::-1])[::-1, ::-1]  # upper triangular, J = U U^T
+    e = U[3, 3]
+    d = U[[0, 1, 2], [0, 1, 2]] / e
+    return np.r_[np.log(e), np.log(d), U[0, 1] / e, U[1, 2] / e, U[0, 2] / e, U[:3, 3] / e]
+
+
+def _pi_and_jac(theta: np.ndarray, nb: int) -> tuple[np.ndarray, np.ndarray]:
+    pis, jac = np.zeros(10 * nb), np.zeros((10 * nb, 10 * nb))
+    for b in range(nb):
+        lc = pin.LogCholeskyParameters(theta[10 * b:10 * b + 10])
+        pis[10 * b:10 * b + 10] = lc.toDynamicParameters()
+        jac[10 * b:10 * b + 10, 10 * b:10 * b + 10] = lc.calculateJacobian()
+    return pis, jac
+
+
+@dataclass
+class RigidBodyFit:
+    """Identified dynamic parameters.
+
+    Attributes:
+        pi: physically consistent dynamic parameters, shape (10 nb,).
+        phi: Coulomb, viscous, offset per joint fitted with them, shape (3 nv,).
+        pi_ols_base: unconstrained least-squares base parameters (for comparison).
+        n_base: number of base parameters; base: their column indices in ``pi``.
+        K: base-parameter map (``beta = pi[base] + K pi[dependent]``); dependent: indices.
+        cond: condition number of the base regressor with the friction columns (columns
+            scaled to unit norm).
+    """
+
+    pi: np.ndarray
+    phi: np.ndarray
+    pi_ols_base: np.ndarray
+    base: np.ndarray
+    dependent: np.ndarray
+    K: np.ndarray
+    cond: float
+
+    @property
+    def n_base(self) -> int:
+        return len(self.base)
+
+    def beta(self, pi: np.ndarray | None = None) -> np.ndarray:
+        """Base parameters of ``pi`` (default: the identified ones)."""
+        pi = self.pi if pi is None else pi
+        return pi[self.base] + self.K @ pi[self.dependent]
+
+
+def identify_inertia(model: pin.Model, q: np.ndarray, v: np.ndarray, a: np.ndarray,
+                     tau: np.ndarray) -> RigidBodyFit:
+    """Fit every body's inertia and Coulomb/viscous/offset friction to ``tau``, (N, nv) each."""
+    nb = model.njoints - 1
+    Y, F = regressor(model, q, v, a), friction_columns(v)
+    base, dep, K = base_parameters(Y)
+    A = np.hstack([Y, F])
+    Ab = np.hstack([Y[:, base], F])
+    norms = np.linalg.norm(Ab, axis=0)
+    cond = float(np.linalg.cond(Ab / norms))
+    ols = np.linalg.lstsq(Ab, tau.reshape(-1), rcond=None)[0]
+    Q, R = np.linalg.qr(A)
+    target = Q.T @ tau.reshape(-1)
+    pi0 = np.concatenate([model.inertias[j].toDynamicParameters() for j in range(1, nb + 1)])
+    theta0 = np.concatenate([to_log_cholesky(pi0[10 * b:10 * b + 10]) for b in range(nb)])
+    weight = PRIOR * np.sqrt(np.mean(np.sum(R * R, axis=0)))
+    split = 10 * nb
+
+    def fun(z: np.ndarray) -> np.ndarray:
+        pis, _ = _pi_and_jac(z[:split], nb)
+        return np.r_[R @ np.r_[pis, z[split:]] - target, weight * (z[:split] - theta0)]
+
+    def jac(z: np.ndarray) -> np.ndarray:
+        _, dpi = _pi_and_jac(z[:split], nb)
+        top = np.hstack([R[:, :split] @ dpi, R[:, split:]])
+        bottom = np.hstack([weight * np.eye(split), np.zeros((split, F.shape[1]))])
+        return np.vstack([top, bottom])
+
+    phi0 = np.linalg.lstsq(F, tau.reshape(-1) - Y @ pi0, rcond=None)[0]
+    sol = least_squares(fun, np.r_[theta0, phi0], jac=jac, method="lm", max_nfev=2000)
+    pis, _ = _pi_and_jac(sol.x[:split], nb)
+    return RigidBodyFit(pis, sol.x[split:], ols[:len(base)], base, dep, K, cond)
+
+
+def predict(model: pin.Model, fit: RigidBodyFit | None, q, v, a) -> np.ndarray:
+    """Rigid-body torque (N, nv): the URDF's ``rnea`` (``fit`` None) or ``Y pi``."""
+    if fit is None:
+        data = model.createData()
+        return np.array([pin.rnea(model, data, qi, vi, ai).copy()
+                         for qi, vi, ai in zip(q, v, a, strict=True)])
+    return (regressor(model, q, v, a) @ fit.pi).reshape(q.shape)
+
+
+def consistency(pi: np.ndarray) -> list[dict]:
+    """Mass, centre of mass and the eigenvalues of the inertia about it, per body."""
+    out = []
+    for b in range(len(pi) // 10):
+        inertia = pin.Inertia.FromDynamicParameters(pi[10 * b:10 * b + 10])
+        eig = np.linalg.eigvalsh(inertia.inertia)
+        out.append(dict(mass=float(inertia.mass), com=inertia.lever.tolist(),
+                        inertia_eigenvalues=eig.tolist(),
+                        consistent=bool(inertia.mass > 0 and eig[0] > 0
+                                        and 2 * eig.max() <= eig.sum() + 1e-12)))
+    return out
