@@ -166,10 +166,28 @@ def _torque_rms(result: IdentificationResult, rb: dict) -> dict:
         out[f"{label}+{model}"] = {"overall": rms(err), "per_joint": np.sqrt(
             np.mean(err ** 2, axis=0)).tolist()}
     if result.rigid is not None:
+        out["urdf_baseline"] = _urdf_baseline(result)
         F = rigid_body.friction_columns(hold.v)
         err = rb["holdout"] + (F @ result.rigid.phi).reshape(hold.tau.shape) - hold.tau
         out["identified+joint_coulomb_viscous"] = {"overall": rms(err), "per_joint": np.sqrt(
             np.mean(err ** 2, axis=0)).tolist()}
+    return out
+
+
+def _urdf_baseline(result: IdentificationResult) -> dict:
+    """Hold-out RMS of the URDF's rigid body alone and with Coulomb + viscous + offset
+    fitted to its residual: the model ``--inertia identify`` is judged against."""
+    model = result.robot.model
+    fit, hold = result.parts["fit"], result.parts["holdout"]
+    r_fit = fit.tau - rigid_body.predict(model, None, fit.q, fit.v, fit.a)
+    r_hold = hold.tau - rigid_body.predict(model, None, hold.q, hold.v, hold.a)
+    step = max(1, len(fit.t) // MAX_FIT_SAMPLES)
+    pred = np.column_stack([fit_model(BASELINE, fit.q[::step, j], fit.v[::step, j],
+                                      r_fit[::step, j]).predict(hold.q[:, j], hold.v[:, j])
+                            for j in range(len(result.joint_names))])
+    rms = lambda x: float(np.sqrt(np.mean(x ** 2)))  # noqa: E731
+    out = {"urdf_rigid_body_only": rms(r_hold), f"urdf+{BASELINE}": rms(r_hold - pred)}
+    out["best"] = min(out.values())
     return out
 
 

@@ -1,0 +1,126 @@
+"""``report.json`` and the figures of an identification run (matplotlib, Agg backend)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .friction_fit import BASELINE, NOT_FITTED
+from .identify import IdentificationResult
+from .rigid_body import consistency
+
+BEATS = 0.01  # a model "beats" coulomb_viscous if its hold-out RMS is this much lower
+
+
+def report_dict(result: IdentificationResult) -> dict[str, Any]:
+    """Everything measured, JSON-ready: per joint and model, parameters and RMS."""
+    fit, hold = result.parts["fit"], result.parts["holdout"]
+    joints = {}
+    for name in result.joint_names:
+        fits = result.fits[name]
+        best = min(fits, key=lambda m: fits[m].holdout_rms)
+        base = fits[BASELINE].holdout_rms if BASELINE in fits else None
+        entry = {
+            "breakaway": result.breakaway[name].as_dict(),
+            "models": {m: dict(params=f.params, offset=f.offset, fit_rms=f.fit_rms,
+                               holdout_rms=f.holdout_rms, cond=f.cond,
+                               identifiability=f.identifiability) for m, f in fits.items()},
+            "winner": best,
+        }
+        if base is not None:
+            beats = fits[best].holdout_rms < (1.0 - BEATS) * base
+            entry["beats_coulomb_viscous"] = bool(beats)
+            if not beats:
+                entry["why_not"] = (
+                    f"no model is more than {BEATS:.0%} better than {BASELINE} on the hold-out "
+                    f"part (best {best}: {fits[best].holdout_rms:.4g} vs {base:.4g} N·m): "
+                    "the richer models' extra terms (Stribeck dip, ripple, sigmoid) are not "
+                    "supported by this joint's data, or the residual is dominated by "
+                    "rigid-body model error that no friction law explains")
+        joints[name] = entry
+    out: dict[str, Any] = {
+        "log": {"source": fit.source, "dt": fit.dt, "derived": list(fit.derived),
+                "fit_time": [float(fit.t[0]), float(fit.t[-1])],
+                "holdout_time": [float(hold.t[0]), float(hold.t[-1])]},
+        "robot": None if result.robot is None else result.robot.name,
+        "inertia": result.inertia,
+        "joint_names": list(result.joint_names),
+        "joints": joints,
+        "winner": result.winner,
+        "not_fitted": NOT_FITTED,
+        "torque_rms_holdout": result.torque_rms,
+        "notes": result.notes,
+    }
+    if result.rigid is not None:
+        rb = result.rigid
+        bodies = consistency(rb.pi)
+        out["rigid_body"] = {
+            "n_base_parameters": rb.n_base, "cond_base_regressor": rb.cond,
+            "base_parameters": rb.beta().tolist(),
+            "bodies": dict(zip(result.joint_names, bodies, strict=True)),
+            "all_consistent": all(b["consistent"] for b in bodies),
+            "friction_coulomb_viscous_offset": rb.phi.reshape(-1, 3).tolist(),
+        }
+        key = f"identified+{result.winner}"
+        ident = result.torque_rms[key]["overall"]
+        baseline = result.torque_rms["urdf_baseline"]["best"]
+        out["whole_arm"] = {"holdout_rms": ident, "model": key, "urdf_baseline_rms": baseline,
+                            "ratio_to_baseline": ident / baseline}
+    return out
+
+
+def write_report(result: IdentificationResult, out: str | Path, figures: bool = True) -> dict:
+    """Write ``report.json`` (and the two figures) into ``out``; return the report."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    report = report_dict(result)
+    (out / "report.json").write_text(json.dumps(report, indent=2))
+    if figures:
+        _figures(result, out)
+    return report
+
+
+def _figures(result: IdentificationResult, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fit, hold = result.parts["fit"], result.parts["holdout"]
+    nv = len(result.joint_names)
+    cols = min(nv, 4)
+    rows = -(-nv // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 3.2 * rows), squeeze=False)
+    step = max(1, len(fit.t) // 3000)
+    for j, name in enumerate(result.joint_names):
+        ax = axes.flat[j]
+        ax.plot(fit.v[::step, j], result.residuals["fit"][::step, j], ".", ms=1.5,
+                color="0.6", label="data (fit part)")
+        vs = np.linspace(fit.v[:, j].min(), fit.v[:, j].max(), 400)
+        qs = np.full_like(vs, float(np.median(fit.q[:, j])))
+        for model, jf in result.fits[name].items():
+            ax.plot(vs, jf.predict(qs, vs), lw=1, label=model)
+        ax.set(title=name, xlabel="v [rad/s]", ylabel="residual torque [N·m]")
+    for ax in axes.flat[nv:]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(out / "friction_vs_velocity.png", dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(nv, 1, figsize=(9, 1.8 * nv), sharex=True, squeeze=False)
+    rigid = hold.tau - result.residuals["holdout"]
+    for j, name in enumerate(result.joint_names):
+        pred = rigid[:, j] + result.fits[name][result.winner].predict(hold.q[:, j], hold.v[:, j])
+        ax = axes[j, 0]
+        ax.plot(hold.t, hold.tau[:, j], lw=1, label="measured")
+        ax.plot(hold.t, pred, lw=1, label=f"predicted ({result.winner})")
+        ax.set_ylabel(f"{name}\n[N·m]", fontsize=7)
+    axes[0, 0].legend(fontsize=7)
+    axes[-1, 0].set_xlabel("t [s] (hold-out part)")
+    fig.tight_layout()
+    fig.savefig(out / "holdout_torque.png", dpi=110)
+    plt.close(fig)
