@@ -43,7 +43,8 @@ class BreakawayEstimate:
 
 
 def estimate_breakaway(v: np.ndarray, r: np.ndarray, offset: float, dt: float,
-                       v_still: float, noise: float) -> BreakawayEstimate:
+                       v_still: float, noise: float, r_rest: np.ndarray | None = None,
+                       n_tail: int = 1) -> BreakawayEstimate:
     """Estimate one joint's ``tau_max`` from its (filtered) velocity and residual torque.
 
     Args:
@@ -53,8 +54,14 @@ def estimate_breakaway(v: np.ndarray, r: np.ndarray, offset: float, dt: float,
         dt: sample period [s].
         v_still: speed below which the joint is taken to be at rest [rad/s].
         noise: standard deviation of the residual's noise [N·m].
+        r_rest: the unfiltered residual at rest (measured torque minus the static
+            rigid-body torque), shape (N,); the filter would round off the peak at
+            breakaway. Default ``r``.
+        n_tail: samples at the end of a rest over which a line is fitted to ``r_rest``;
+            its value at the rest's last sample is that rest's peak (noise averaged,
+            unbiased, unlike the maximum of noisy samples).
     """
-    load = r - offset
+    load = (r if r_rest is None else r_rest) - offset
     still = np.abs(v) < v_still
     edges = np.flatnonzero(np.diff(np.r_[0, still.astype(int), 0]))
     peaks = []
@@ -63,7 +70,10 @@ def estimate_breakaway(v: np.ndarray, r: np.ndarray, offset: float, dt: float,
             continue
         after = np.sign(v[min(stop + int(MIN_REST / dt), len(v) - 1)])
         if after != 0:
-            peaks.append(float(np.max(after * load[start:stop + 1])))
+            lo = max(start, stop - n_tail)
+            k = np.arange(lo, stop)
+            line = np.polyfit(k, load[lo:stop], 1) if len(k) > 2 else (0.0, load[stop - 1])
+            peaks.append(float(after * np.polyval(line, stop - 1)))
     if peaks:
         peaks_arr = np.array(peaks)
         med = float(np.median(peaks_arr))

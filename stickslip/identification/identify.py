@@ -17,7 +17,7 @@ from ..robot import Robot
 from . import rigid_body
 from .breakaway_estimate import BreakawayEstimate, estimate_breakaway
 from .friction_fit import BASELINE, NOT_FITTED, STATIC_MODELS, JointFit, fit_model
-from .logs import JointLog, filtered, read_log
+from .logs import JointLog, filtered, read_log, smooth_mask, window_samples
 
 INERTIA = ("urdf", "identify")
 V_MIN = 1e-3  # [rad/s] floor of the speed below which samples are not fitted as slipping
@@ -105,6 +105,11 @@ def identify(log: str | os.PathLike | JointLog, robot: str | os.PathLike | Robot
     rb = {k: (np.zeros_like(p.tau) if reduced is None else
               rigid_body.predict(reduced.model, rigid, p.q, p.v, p.a)) for k, p in parts.items()}
     res = {k: parts[k].tau - rb[k] for k in parts}
+    unfiltered = raw.part(0, n_fit).tau
+    fit = parts["fit"]
+    still = np.zeros_like(fit.v)
+    rest_res = unfiltered - (still if reduced is None else
+                             rigid_body.predict(reduced.model, rigid, fit.q, still, still))
     noise = np.std(raw.part(0, n_fit).tau - parts["fit"].tau, axis=0)
     if v_min is None:
         v_noise = (np.zeros(raw.nv) if raw.v is None else
@@ -115,7 +120,8 @@ def identify(log: str | os.PathLike | JointLog, robot: str | os.PathLike | Robot
     fits, breakaway = {}, {}
     for j, name in enumerate(raw.joint_names):
         fits[name], breakaway[name] = _fit_joint(parts, res, j, models, float(v_min_j[j]),
-                                                 float(noise[j]), notes, name)
+                                                 float(noise[j]), notes, name,
+                                                 window_samples(raw.dt, window), rest_res)
     winner = min(models, key=lambda m: sum(fits[n][m].holdout_rms ** 2 for n in fits))
     frictions = {m: FRICTION_MODELS[m](**{k: [fits[n][m].params[k] for n in raw.joint_names]
                                           for k in fits[raw.joint_names[0]][m].params})
@@ -127,9 +133,13 @@ def identify(log: str | os.PathLike | JointLog, robot: str | os.PathLike | Robot
     return result
 
 
-def _fit_joint(parts, res, j, models, v_min, noise, notes, name):
+def _fit_joint(parts, res, j, models, v_min, noise, notes, name, n_window, rest_res):
+    """Fit every model to joint ``j``'s slipping samples: faster than ``v_min`` with no
+    slower sample inside their filter window (a stick/slip kink is not smooth, and the
+    filter would smear it into the fit)."""
     fit, hold = parts["fit"], parts["holdout"]
-    slip = np.abs(fit.v[:, j]) >= v_min
+    slipping = lambda p: smooth_mask(np.abs(p.v[:, j]) < v_min, n_window)  # noqa: E731
+    slip = slipping(fit)
     if slip.sum() < 20:
         raise LogError(f"joint '{name}' slips (|v| >= {v_min:g}) in only {int(slip.sum())} "
                        "samples of the fit part; nothing to fit")
@@ -137,8 +147,9 @@ def _fit_joint(parts, res, j, models, v_min, noise, notes, name):
     idx = idx[:: max(1, len(idx) // MAX_FIT_SAMPLES)]
     q, v, r = fit.q[idx, j], fit.v[idx, j], res["fit"][idx, j]
     base = fit_model(BASELINE, q, v, r)
-    brk = estimate_breakaway(fit.v[:, j], res["fit"][:, j], base.offset, fit.dt, v_min, noise)
-    hslip = np.abs(hold.v[:, j]) >= v_min
+    brk = estimate_breakaway(fit.v[:, j], res["fit"][:, j], base.offset, fit.dt, v_min, noise,
+                             rest_res[:, j], n_window)
+    hslip = slipping(hold)
     out = {}
     for model in models:
         jf = fit_model(model, q, v, r, brk.tau_max, v_min)

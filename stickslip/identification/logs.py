@@ -98,7 +98,7 @@ def filtered(log: JointLog, window: float = 0.05, order: int = 3) -> JointLog:
         window: filter window [s] (made an odd number of samples, at least ``order + 2``).
         order: polynomial order of the filter.
     """
-    n = max(int(round(window / log.dt)) | 1, order + 2 | 1)
+    n = window_samples(log.dt, window, order)
     if n > len(log.t):
         raise LogError(f"{log.source}: the filter window ({n} samples) is longer than the "
                        f"log part ({len(log.t)} samples); lower --window")
@@ -110,6 +110,18 @@ def filtered(log: JointLog, window: float = 0.05, order: int = 3) -> JointLog:
     else:
         a = sg(log.q, 2) if log.v is None else sg(log.v, 1)
     return replace(log, q=q, v=v, a=a, tau=sg(log.tau))
+
+
+def window_samples(dt: float, window: float, order: int = 3) -> int:
+    """The filter's window in samples: odd, at least ``order + 2``."""
+    return max(int(round(window / dt)) | 1, (order + 2) | 1)
+
+
+def smooth_mask(still: np.ndarray, n: int) -> np.ndarray:
+    """Samples whose whole filter window (``n`` samples) avoids every ``still`` sample:
+    there the joint slipped throughout, so the filter saw a smooth signal."""
+    count = np.convolve(still.astype(float), np.ones(n), mode="same")
+    return count < 0.5
 
 
 def _read_csv(path: Path) -> dict:
