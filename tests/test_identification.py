@@ -7,8 +7,8 @@ import warnings
 import numpy as np
 import pytest
 
-from stickslip import ClosedLoop, Robot, SimulationOptions, Sinusoid, make_controller, \
-    make_friction, simulate
+from stickslip import ClosedLoop, Quintic, Robot, SimulationOptions, Sinusoid, \
+    make_controller, make_friction, simulate
 from stickslip.cli import main
 from stickslip.exceptions import LogError
 from stickslip.identification.identify import identify
@@ -16,54 +16,66 @@ from stickslip.identification.logs import JointLog, read_log
 
 NOISE, OFFSET = 0.01, 0.05  # torque sensor noise [N·m] and offset [N·m] added to the log
 
-# true model, its parameters, the parameters the fit must return within 5 %, and whether
-# the breakaway estimate from the rests must be within 5 % (measured: 0.4 % for a stiction
-# jump; about 12 % high when friction falls smoothly from tau_max and the joint creeps away
-# slower than the rest detection sees; Stribeck's curve then gives tau_max within 5 %)
+# true model, its parameters, and the parameters the fit must return within 5 %
 CASES = {
-    "coulomb_viscous": (dict(a=0.5, b=0.3, tau_max=0.8), ("a", "b"), True),
-    "stribeck": (dict(a=0.5, tau_max=0.8, qdot_s=0.05, b=0.3), ("a", "b", "tau_max"), False),
-    "exponential_viscous": (dict(tau_max=0.8, tau_a=0.3, qdot0=0.05, k_v=0.3), ("k_v",), False),
+    "coulomb_viscous": (dict(a=0.5, b=0.3, tau_max=0.8), ("a", "b")),
+    "stribeck": (dict(a=0.5, tau_max=0.8, qdot_s=0.05, b=0.3), ("a", "b", "tau_max")),
+    "exponential_viscous": (dict(tau_max=0.8, tau_a=0.3, qdot0=0.05, k_v=0.3),
+                            ("tau_max", "tau_a", "k_v")),
+    "position_dependent": (dict(a=0.5, b=0.2, c=8.0, theta=0.3, tau_max=0.8), ("a", "b", "c")),
+    "gaz_panda": (dict(phi1=0.8, phi2=20.0, phi3=0.01), ("phi1", "phi2")),
 }
+# slow moves between rests (stick-to-slip transitions at a slow torque ramp), then a
+# sinusoid (slipping over a range of speeds); twice, so the hold-out part has both
+PLAN = [(0.3, 2.0), (-0.3, 3.0), (0.2, 2.5), ("sin", 6.0)] + [(-0.2, 2.0), (0.3, 3.0),
+                                                              (0.0, 2.5), ("sin", 6.0)]
 
 
 def _synthetic_log(model: str, params: dict, seed: int) -> JointLog:
+    """A log simulated by the toolkit: a PD-driven 1 kg slider with ``model`` friction."""
     robot = Robot.load("slider_1dof")
-    loop = ClosedLoop(robot, make_friction(model, robot, **params),
-                      make_controller("pd", kp=8.0, kv=1.0),
-                      Sinusoid(1, robot.joint_names, amplitude=0.4, frequency=0.3))
-    traj = simulate(loop, [0.0], [0.0], SimulationOptions(duration=20.0, method="timestep",
-                                                          dt=1e-3))
-    assert traj.success
+    friction = make_friction(model, robot, **params)
+    pd = make_controller("pd", kp=10.0, kv=4.0)
+    t, q, tau = [], [], []
+    q0 = v0 = goal = t_end = 0.0
+    for new, T in PLAN:
+        if new == "sin":
+            ref, new, duration = Sinusoid(1, amplitude=0.4, frequency=0.3, offset=goal), goal, T
+        else:
+            ref, duration = Quintic(1, q_start=goal, q_goal=new, t_start=0.3, move_time=T), T + 1
+        traj = simulate(ClosedLoop(robot, friction, pd, ref), [q0], [v0],
+                        SimulationOptions(duration=duration, method="timestep", dt=1e-3))
+        assert traj.success
+        first = 1 if t else 0  # each segment starts where the previous one ended
+        t.append(traj.t[first:] + t_end)
+        q.append(traj.q[first:])
+        tau.append(traj.tau[first:])
+        q0, v0, goal, t_end = traj.q[-1, 0], traj.v[-1, 0], new, t[-1][-1]
     rng = np.random.default_rng(seed)
-    tau = traj.tau + OFFSET + NOISE * rng.standard_normal(traj.tau.shape)
-    return JointLog(traj.t, traj.q.copy(), None, tau, robot.joint_names, source="synthetic")
+    tau_log = np.concatenate(tau) + OFFSET + NOISE * rng.standard_normal((sum(map(len, t)), 1))
+    return JointLog(np.concatenate(t), np.concatenate(q), None, tau_log, robot.joint_names,
+                    source="synthetic")
 
 
 @pytest.mark.parametrize("model", sorted(CASES))
 def test_synthetic_log_gives_back_the_friction(model):
-    params, checked, rests_exact = CASES[model]
+    params, checked = CASES[model]
     log = _synthetic_log(model, params, seed=3)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        res = identify(log, "slider_1dof", models=(model, "coulomb_viscous"), window=0.03)
+        res = identify(log, "slider_1dof", models=(model, "coulomb_viscous"), window=0.02)
     fit = res.fits["slide"][model]
     for key in checked:
         assert fit.params[key] == pytest.approx(params[key], rel=0.05), key
     assert fit.offset == pytest.approx(OFFSET, abs=0.2 * OFFSET)
-    # the breakaway torque from the log's rests (stick-to-slip transitions)
-    brk = res.breakaway["slide"]
-    assert brk.method == "rests"
-    if rests_exact:
-        assert brk.tau_max == pytest.approx(params["tau_max"], rel=0.05)
-    else:
-        assert 0.95 * params["tau_max"] <= brk.tau_max <= 1.2 * params["tau_max"]
-    if model == "exponential_viscous":  # the level at speed is identifiable
-        level = fit.params["tau_max"] - fit.params["tau_a"]
-        assert level == pytest.approx(params["tau_max"] - params["tau_a"], rel=0.05)
-    # the filtered residual noise is below the sensor's; a right model reaches it
+    # the filtered residual noise is below the sensor's; the right model reaches it
     assert fit.holdout_rms <= NOISE
-    assert res.frictions[model].tau_slip(np.zeros(1), np.array([0.5])).shape == (1,)
+    assert res.fits["slide"]["coulomb_viscous"].holdout_rms >= fit.holdout_rms
+    brk = res.breakaway["slide"]
+    if "tau_max" in params:  # the breakaway torque from the log's rests
+        assert brk.method == "rests" and brk.n >= 3
+        assert brk.tau_max == pytest.approx(params["tau_max"], rel=0.05)
+        assert abs(brk.tau_max - params["tau_max"]) <= 3 * brk.std
 
 
 def _write(tmp_path, text):

@@ -19,6 +19,11 @@ from dataclasses import dataclass
 import numpy as np
 
 MIN_REST = 0.01  # [s] shortest rest that counts as a stick phase
+# A rest seen through a symmetric filter of n samples ends up to n/2 samples before the
+# joint really breaks away (the filtered velocity rises early): the torque ramp over n/2
+# samples is part of the uncertainty; the line is evaluated LEAD * n samples past the end.
+LEAD = 0.0
+A_STILL = 0.1  # [rad/s^2] largest acceleration at rest (a reversal accelerates through v = 0)
 
 
 @dataclass(frozen=True)
@@ -42,13 +47,16 @@ class BreakawayEstimate:
                     v_still=self.v_still)
 
 
-def estimate_breakaway(v: np.ndarray, r: np.ndarray, offset: float, dt: float,
-                       v_still: float, noise: float, r_rest: np.ndarray | None = None,
-                       n_tail: int = 1) -> BreakawayEstimate:
+def estimate_breakaway(v: np.ndarray, a: np.ndarray, r: np.ndarray, offset: float,
+                       dt: float, v_still: float, noise: float,
+                       r_rest: np.ndarray | None = None, n_tail: int = 1) -> BreakawayEstimate:
     """Estimate one joint's ``tau_max`` from its (filtered) velocity and residual torque.
 
     Args:
         v: velocity [rad/s], shape (N,).
+        a: acceleration [rad/s^2], shape (N,): a rest also needs ``|a| < A_STILL``, so
+            that a velocity reversal (v passes through zero while the joint accelerates)
+            does not count as one.
         r: residual torque (measured minus rigid-body) [N·m], shape (N,).
         offset: the torque offset fitted with the slip model [N·m].
         dt: sample period [s].
@@ -62,23 +70,27 @@ def estimate_breakaway(v: np.ndarray, r: np.ndarray, offset: float, dt: float,
             unbiased, unlike the maximum of noisy samples).
     """
     load = (r if r_rest is None else r_rest) - offset
-    still = np.abs(v) < v_still
+    still = (np.abs(v) < v_still) & (np.abs(a) < A_STILL)
     edges = np.flatnonzero(np.diff(np.r_[0, still.astype(int), 0]))
-    peaks = []
+    peaks, ramps = [], []
     for start, stop in zip(edges[::2], edges[1::2], strict=True):
         if (stop - start) * dt < MIN_REST or stop >= len(v) - 1:
             continue
         after = np.sign(v[min(stop + int(MIN_REST / dt), len(v) - 1)])
         if after != 0:
-            lo = max(start, stop - n_tail)
-            k = np.arange(lo, stop)
-            line = np.polyfit(k, load[lo:stop], 1) if len(k) > 2 else (0.0, load[stop - 1])
-            peaks.append(float(after * np.polyval(line, stop - 1)))
+            # the last n/2 samples see the breakaway through the filter: fit before them
+            hi = max(start + 3, stop - n_tail // 2)
+            lo = max(start, hi - n_tail)
+            k = np.arange(lo, hi)
+            line = np.polyfit(k, load[lo:hi], 1) if len(k) > 2 else (0.0, load[stop - 1])
+            peaks.append(float(after * np.polyval(line, stop - 1 + LEAD * n_tail)))
+            ramps.append(abs(float(line[0])) * 0.5 * n_tail)
     if peaks:
         peaks_arr = np.array(peaks)
         med = float(np.median(peaks_arr))
         spread = 1.4826 * float(np.median(np.abs(peaks_arr - med))) / np.sqrt(len(peaks))
-        return BreakawayEstimate(max(med, 0.0), float(np.hypot(spread, noise)), "rests", len(peaks),
+        std = float(np.sqrt(spread**2 + noise**2 + np.median(ramps) ** 2))
+        return BreakawayEstimate(max(med, 0.0), std, "rests", len(peaks),
                                  v_still)
     slow = np.abs(v) <= np.percentile(np.abs(v), 2.0)
     env = np.abs(load[slow])

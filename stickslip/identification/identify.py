@@ -15,7 +15,7 @@ from ..exceptions import LogError, ParameterError, StickslipWarning, UnknownName
 from ..friction import FRICTION_MODELS, Friction
 from ..robot import Robot
 from . import rigid_body
-from .breakaway_estimate import BreakawayEstimate, estimate_breakaway
+from .breakaway_estimate import MIN_REST, BreakawayEstimate, estimate_breakaway
 from .friction_fit import BASELINE, NOT_FITTED, STATIC_MODELS, JointFit, fit_model
 from .logs import JointLog, filtered, read_log, smooth_mask, window_samples
 
@@ -105,11 +105,7 @@ def identify(log: str | os.PathLike | JointLog, robot: str | os.PathLike | Robot
     rb = {k: (np.zeros_like(p.tau) if reduced is None else
               rigid_body.predict(reduced.model, rigid, p.q, p.v, p.a)) for k, p in parts.items()}
     res = {k: parts[k].tau - rb[k] for k in parts}
-    unfiltered = raw.part(0, n_fit).tau
-    fit = parts["fit"]
-    still = np.zeros_like(fit.v)
-    rest_res = unfiltered - (still if reduced is None else
-                             rigid_body.predict(reduced.model, rigid, fit.q, still, still))
+    rest_res = raw.part(0, n_fit).tau - rb["fit"]  # unfiltered torque, for breakaway peaks
     noise = np.std(raw.part(0, n_fit).tau - parts["fit"].tau, axis=0)
     if v_min is None:
         v_noise = (np.zeros(raw.nv) if raw.v is None else
@@ -147,7 +143,8 @@ def _fit_joint(parts, res, j, models, v_min, noise, notes, name, n_window, rest_
     idx = idx[:: max(1, len(idx) // MAX_FIT_SAMPLES)]
     q, v, r = fit.q[idx, j], fit.v[idx, j], res["fit"][idx, j]
     base = fit_model(BASELINE, q, v, r)
-    brk = estimate_breakaway(fit.v[:, j], res["fit"][:, j], base.offset, fit.dt, v_min, noise,
+    brk = estimate_breakaway(fit.v[:, j], fit.a[:, j], res["fit"][:, j], base.offset, fit.dt,
+                             v_min, noise,
                              rest_res[:, j], n_window)
     hslip = slipping(hold)
     out = {}
@@ -157,7 +154,7 @@ def _fit_joint(parts, res, j, models, v_min, noise, notes, name, n_window, rest_
         jf.holdout_rms = float(np.sqrt(np.mean((pred - res["holdout"][hslip, j]) ** 2)))
         out[model] = jf
     if brk.method == "envelope":
-        notes.append(f"{name}: the log has no rest of {0.01:g} s or more; tau_max is the upper "
+        notes.append(f"{name}: the log has no rest of {MIN_REST:g} s or more; tau_max is the upper "
                      "envelope of the slowest samples (a lower bound if friction drops with "
                      "speed); a breakaway experiment would measure it")
     return out, brk
