@@ -153,6 +153,10 @@ def _fit_joint(parts, res, j, models, v_min, noise, notes, name, n_window, rest_
         pred = jf.predict(hold.q[hslip, j], hold.v[hslip, j])
         jf.holdout_rms = float(np.sqrt(np.mean((pred - res["holdout"][hslip, j]) ** 2)))
         out[model] = jf
+    if brk.method == "rests" and (brk.n < 3 or brk.std > 0.5 * brk.tau_max):
+        notes.append(f"{name}: tau_max = {brk.tau_max:.3g} +- {brk.std:.2g} N·m from "
+                     f"{brk.n} rest(s) only: poorly determined by this log; a breakaway "
+                     "experiment (stickslip.identification.breakaway) would measure it")
     if brk.method == "envelope":
         notes.append(f"{name}: the log has no rest of {MIN_REST:g} s or more; tau_max is the upper "
                      "envelope of the slowest samples (a lower bound if friction drops with "

@@ -25,6 +25,7 @@ from scipy.optimize import least_squares
 
 RANK_TOL = 1e-8  # |R_ii| / |R_00| below which a regressor column is dependent
 PRIOR = 1e-3  # weight of the pull towards the URDF's log-Cholesky coordinates
+MAX_NFEV = 400  # Levenberg-Marquardt evaluations (the hold-out RMS is flat well before)
 
 
 def regressor(model: pin.Model, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
@@ -118,12 +119,18 @@ def identify_inertia(model: pin.Model, q: np.ndarray, v: np.ndarray, a: np.ndarr
     Y, F = regressor(model, q, v, a), friction_columns(v)
     base, dep, K = base_parameters(Y)
     A = np.hstack([Y, F])
-    Ab = np.hstack([Y[:, base], F])
-    norms = np.linalg.norm(Ab, axis=0)
-    cond = float(np.linalg.cond(Ab / norms))
-    ols = np.linalg.lstsq(Ab, tau.reshape(-1), rcond=None)[0]
-    Q, R = np.linalg.qr(A)
-    target = Q.T @ tau.reshape(-1)
+    gram, rhs = A.T @ A, A.T @ tau.reshape(-1)
+    nb_cols = np.r_[base, np.arange(Y.shape[1], A.shape[1])]
+    gb = gram[np.ix_(nb_cols, nb_cols)]
+    d = 1.0 / np.sqrt(np.diag(gb))
+    w_b = np.linalg.eigvalsh(d[:, None] * gb * d[None, :])
+    cond = float(np.sqrt(w_b[-1] / max(w_b[0], 1e-300)))
+    ols = np.linalg.solve(gb, rhs[nb_cols])
+    # ||A z - tau||^2 = ||R z - target||^2 + const with R = sqrt(W) V^T from A^T A = V W V^T
+    w, V = np.linalg.eigh(gram)
+    keep = w > 1e-12 * w[-1]
+    R = np.sqrt(w[keep])[:, None] * V[:, keep].T
+    target = (V[:, keep].T @ rhs) / np.sqrt(w[keep])
     pi0 = np.concatenate([model.inertias[j].toDynamicParameters() for j in range(1, nb + 1)])
     theta0 = np.concatenate([to_log_cholesky(pi0[10 * b:10 * b + 10]) for b in range(nb)])
     weight = PRIOR * np.sqrt(np.mean(np.sum(R * R, axis=0)))
@@ -139,8 +146,8 @@ def identify_inertia(model: pin.Model, q: np.ndarray, v: np.ndarray, a: np.ndarr
         bottom = np.hstack([weight * np.eye(split), np.zeros((split, F.shape[1]))])
         return np.vstack([top, bottom])
 
-    phi0 = np.linalg.lstsq(F, tau.reshape(-1) - Y @ pi0, rcond=None)[0]
-    sol = least_squares(fun, np.r_[theta0, phi0], jac=jac, method="lm", max_nfev=2000)
+    phi0 = np.linalg.solve(F.T @ F, F.T @ (tau.reshape(-1) - Y @ pi0))
+    sol = least_squares(fun, np.r_[theta0, phi0], jac=jac, method="lm", max_nfev=MAX_NFEV)
     pis, _ = _pi_and_jac(sol.x[:split], nb)
     return RigidBodyFit(pis, sol.x[split:], ols[:len(base)], base, dep, K, cond)
 
