@@ -37,6 +37,7 @@ _EXPORTS: dict[str, tuple[str, str | None]] = {
     "StickslipWarning": ("stickslip.exceptions", "StickslipWarning"),
     "Trajectory": ("stickslip.results", "Trajectory"),
     "estimate_gravity": ("stickslip.identification", "estimate_gravity"),
+    "identify": ("stickslip.identification", "identify"),
     "make_controller": ("stickslip.controllers", "make_controller"),
     "make_friction": ("stickslip.friction", "make_friction"),
     "metrics": ("stickslip.results.metrics", None),

@@ -455,7 +455,7 @@ def _cmd_identify(args) -> int:
     from .identification.design import design_scenario
     from .identification.friction_fit import STATIC_MODELS
     from .identification.identified_urdf import write_identified_urdf
-    from .identification.identify import identify
+    from .identification.pipeline import identify
     from .identification.report import write_report
 
     result = identify(args.log, args.robot, inertia=args.inertia, holdout=args.holdout,

@@ -11,7 +11,7 @@ from stickslip import ClosedLoop, Quintic, Robot, SimulationOptions, Sinusoid, \
     make_controller, make_friction, simulate
 from stickslip.cli import main
 from stickslip.exceptions import LogError
-from stickslip.identification.identify import identify
+from stickslip.identification.pipeline import identify
 from stickslip.identification.logs import JointLog, read_log
 
 NOISE, OFFSET = 0.01, 0.05  # torque sensor noise [N·m] and offset [N·m] added to the log

@@ -11,7 +11,7 @@ import pytest
 
 from stickslip.cli import main
 from stickslip.identification.friction_fit import BASELINE
-from stickslip.identification.identify import identify
+from stickslip.identification.pipeline import identify
 from stickslip.identification.report import report_dict
 from stickslip.robot import Robot
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..controllers.regulator import design_regulator
 from ..exceptions import ParameterError
-from .identify import IdentificationResult
+from .pipeline import IdentificationResult
 
 DESIGNS = ("regulator",)
 

@@ -8,8 +8,9 @@ from typing import Any
 
 import numpy as np
 
+from ..exceptions import OptionalDependencyError
 from .friction_fit import BASELINE, NOT_FITTED
-from .identify import IdentificationResult
+from .pipeline import IdentificationResult
 from .rigid_body import consistency
 
 BEATS = 0.01  # a model "beats" coulomb_viscous if its hold-out RMS is this much lower
@@ -84,7 +85,11 @@ def write_report(result: IdentificationResult, out: str | Path, figures: bool = 
 
 
 def _figures(result: IdentificationResult, out: Path) -> None:
-    import matplotlib
+    try:
+        import matplotlib
+    except ImportError:
+        raise OptionalDependencyError("matplotlib", "plot", "the identification figures "
+                                      "(or pass --no-figures)") from None
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
