@@ -7,12 +7,20 @@ import warnings
 import numpy as np
 import pytest
 
-from stickslip import ClosedLoop, Quintic, Robot, SimulationOptions, Sinusoid, \
-    make_controller, make_friction, simulate
+from stickslip import (
+    ClosedLoop,
+    Quintic,
+    Robot,
+    SimulationOptions,
+    Sinusoid,
+    make_controller,
+    make_friction,
+    simulate,
+)
 from stickslip.cli import main
 from stickslip.exceptions import LogError
-from stickslip.identification.pipeline import identify
 from stickslip.identification.logs import JointLog, read_log
+from stickslip.identification.pipeline import identify
 
 NOISE, OFFSET = 0.01, 0.05  # torque sensor noise [N·m] and offset [N·m] added to the log
 
@@ -89,7 +97,8 @@ def _rows(n, t=None, v=None, tau=None):
     q = np.sin(t * 10)
     v = 10 * np.cos(t * 10) if v is None else v
     tau = np.sign(v) if tau is None else tau
-    lines = ["t, q_j1, v_j1, tau_j1"] + [f"{a},{b},{c},{d}" for a, b, c, d in zip(t, q, v, tau)]
+    rows = zip(t, q, v, tau, strict=True)
+    lines = ["t, q_j1, v_j1, tau_j1"] + [f"{a},{b},{c},{d}" for a, b, c, d in rows]
     return "\n".join(lines) + "\n"
 
 

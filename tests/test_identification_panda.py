@@ -7,7 +7,6 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from stickslip.cli import main
 from stickslip.identification.friction_fit import BASELINE

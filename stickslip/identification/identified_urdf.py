@@ -57,7 +57,7 @@ def _set_inertial(link: ET.Element, inertia: pin.Inertia) -> None:
     el = ET.SubElement(link, "inertial")
     ET.SubElement(el, "origin", xyz=" ".join(f"{x:.9g}" for x in inertia.lever), rpy="0 0 0")
     ET.SubElement(el, "mass", value=f"{inertia.mass:.9g}")
-    I = inertia.inertia
-    ET.SubElement(el, "inertia", ixx=f"{I[0, 0]:.9g}", ixy=f"{I[0, 1]:.9g}",
-                  ixz=f"{I[0, 2]:.9g}", iyy=f"{I[1, 1]:.9g}", iyz=f"{I[1, 2]:.9g}",
-                  izz=f"{I[2, 2]:.9g}")
+    rot = inertia.inertia  # about the centre of mass, link axes
+    ET.SubElement(el, "inertia", ixx=f"{rot[0, 0]:.9g}", ixy=f"{rot[0, 1]:.9g}",
+                  ixz=f"{rot[0, 2]:.9g}", iyy=f"{rot[1, 1]:.9g}", iyz=f"{rot[1, 2]:.9g}",
+                  izz=f"{rot[2, 2]:.9g}")
