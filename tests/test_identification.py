@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import warnings
 
 import numpy as np
@@ -128,3 +129,34 @@ def test_bad_logs_give_one_line_and_exit_2(tmp_path, capsys, case, words):
     assert main(["identify", str(path), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0]
+
+
+def test_cli_on_an_npz_log_writes_report_figures_and_urdf(tmp_path, capsys):
+    log = _synthetic_log("stribeck", CASES["stribeck"][0], seed=5)
+    path = tmp_path / "log.npz"
+    np.savez(path, t=log.t, q=log.q, tau=log.tau, joint_names=np.array(log.joint_names))
+    out = tmp_path / "out"
+    assert main(["identify", str(path), "--out", str(out), "--robot", "slider_1dof",
+                 "--models", "coulomb_viscous", "stribeck", "--window", "0.02"]) == 0
+    report = json.loads((out / "report.json").read_text())
+    joint = report["joints"]["slide"]
+    assert joint["winner"] == "stribeck" and joint["beats_coulomb_viscous"]
+    for entry in joint["models"].values():
+        assert {"params", "offset", "fit_rms", "holdout_rms", "cond"} <= set(entry)
+        assert np.isfinite(entry["cond"]) and entry["cond"] >= 1.0
+    assert report["log"]["derived"] == ["v", "a"]
+    assert report["not_fitted"]["lugre"]
+    for name in ("friction_vs_velocity.png", "holdout_torque.png", "arm.urdf"):
+        assert (out / name).stat().st_size > 0
+    assert "hold-out winner stribeck" in capsys.readouterr().out
+
+
+def test_a_csv_log_reads_like_the_npz_one(tmp_path):
+    log = _synthetic_log("coulomb_viscous", CASES["coulomb_viscous"][0], seed=6)
+    path = tmp_path / "log.csv"
+    rows = np.column_stack([log.t, log.q, log.tau])
+    np.savetxt(path, rows, delimiter=",", header="t, q_slide, tau_slide", comments="")
+    back = read_log(path)
+    assert back.joint_names == ("slide",) and back.v is None and back.derived == ("v", "a")
+    np.testing.assert_allclose(back.q, log.q)
+    np.testing.assert_allclose(back.tau, log.tau)
