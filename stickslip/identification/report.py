@@ -35,12 +35,7 @@ def report_dict(result: IdentificationResult) -> dict[str, Any]:
             beats = fits[best].holdout_rms < (1.0 - BEATS) * base
             entry["beats_coulomb_viscous"] = bool(beats)
             if not beats:
-                entry["why_not"] = (
-                    f"no model is more than {BEATS:.0%} better than {BASELINE} on the hold-out "
-                    f"part (best {best}: {fits[best].holdout_rms:.4g} vs {base:.4g} N·m): "
-                    "the richer models' extra terms (Stribeck dip, ripple, sigmoid) are not "
-                    "supported by this joint's data, or the residual is dominated by "
-                    "rigid-body model error that no friction law explains")
+                entry["why_not"] = _why_not(best, fits, base)
         joints[name] = entry
     out: dict[str, Any] = {
         "log": {"source": fit.source, "dt": fit.dt, "derived": list(fit.derived),
@@ -71,6 +66,20 @@ def report_dict(result: IdentificationResult) -> dict[str, Any]:
         out["whole_arm"] = {"holdout_rms": ident, "model": key, "urdf_baseline_rms": baseline,
                             "ratio_to_baseline": ident / baseline}
     return out
+
+
+def _why_not(best: str, fits: dict, base: float) -> str:
+    """Why no model beats Coulomb + viscous on this joint's hold-out part."""
+    f = fits[best]
+    head = (f"no model is more than {BEATS:.0%} better than {BASELINE} on the hold-out part "
+            f"(best {best}: {f.holdout_rms:.4g} vs {base:.4g} N·m)")
+    if f.holdout_rms > 1.5 * f.fit_rms:
+        return (f"{head}: every model's hold-out error is well above its fit error "
+                f"({f.fit_rms:.4g} N·m), so the residual changes between the two parts - "
+                "rigid-body model error that no friction law of the joint's own q and v "
+                "explains (try --inertia identify)")
+    return (f"{head}: the richer models' extra terms (Stribeck dip, sigmoid, ripple) are "
+            "not supported by this joint's data; their fits reduce to Coulomb + viscous")
 
 
 def write_report(result: IdentificationResult, out: str | Path, figures: bool = True) -> dict:
