@@ -476,7 +476,11 @@ def _cmd_identify(args) -> int:
             print(f"  whole arm: {w['holdout_rms']:.4g} N·m = {w['ratio_to_baseline']:.3g} x "
                   f"URDF baseline; bodies consistent: {report['rigid_body']['all_consistent']}")
         if args.design:
-            text = design_scenario(result, urdf.name, kind=args.design, q_max=args.q_max)
+            nominal = None
+            if args.design == "tracking":  # the controller's model: the URDF's inertias
+                nominal = write_identified_urdf(result.robot, None, out / "nominal.urdf")
+            text = design_scenario(result, urdf, kind=args.design, q_max=args.q_max,
+                                   nominal_urdf=nominal)
             (out / "scenario.toml").write_text(text)
             print(f"  scenario -> {out / 'scenario.toml'} (stickslip run it)")
     elif args.design:

@@ -7,6 +7,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from stickslip.cli import main
 from stickslip.identification.friction_fit import BASELINE
@@ -60,3 +61,26 @@ def test_whole_arm_identification_and_designed_regulator(tmp_path):
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert all(summary["regulator"]["within_q_max"])
     assert np.all(np.abs(summary["final_error"]) <= summary["regulator"]["q_max"])
+
+
+def test_tracking_design_bounds_the_identified_vs_nominal_mismatch(tmp_path):
+    from stickslip.identification.design import design_scenario, tracking_bounds
+    from stickslip.identification.identified_urdf import write_identified_urdf
+    from stickslip.scenario import Scenario
+
+    res = _identify(inertia="identify", models=("coulomb_viscous",))
+    plant_urdf = write_identified_urdf(res.robot, res.rigid.pi, tmp_path / "identified.urdf")
+    nominal_urdf = write_identified_urdf(res.robot, None, tmp_path / "nominal.urdf")
+    plant = Robot.from_urdf(plant_urdf)
+    bounds = tracking_bounds(res, plant, margin=0.0)
+    # the bounds are maxima over logged states, the log's first one among them
+    q = res.parts["fit"].q[0]
+    nominal = Robot.from_urdf(nominal_urdf)
+    assert 0.0 < np.linalg.norm(plant.G(q) - nominal.G(q)) <= bounds["beta3"] * (1 + 1e-12)
+    assert np.linalg.norm(plant.M(q) - nominal.M(q), 2) <= bounds["beta1"] * (1 + 1e-12)
+    assert bounds["xi0"] > 0 and bounds["beta2"] > 0
+    text = design_scenario(res, plant_urdf, kind="tracking", nominal_urdf=nominal_urdf)
+    (tmp_path / "scenario.toml").write_text(text)
+    scenario = Scenario.from_toml(tmp_path / "scenario.toml")
+    assert scenario.controller.name == "cai_song_tracking"
+    assert scenario.controller.p.beta3 == pytest.approx(1.2 * bounds["beta3"], rel=1e-5)

@@ -42,6 +42,8 @@ class IdentificationResult:
         torque_rms: hold-out RMS of the whole torque prediction [N·m]: per setting
             (``"urdf_rigid_body"``, ``"urdf+<winner>"``, ``"identified+<winner>"``...).
         notes: what was assumed or simplified, each said once.
+        parts: the filtered ``"fit"`` and ``"holdout"`` parts of the log.
+        residuals: per part, measured minus rigid-body torque [N·m], shape (N, nv).
     """
 
     joint_names: tuple[str, ...]
@@ -89,7 +91,7 @@ def identify(log: str | os.PathLike | JointLog, robot: str | os.PathLike | Robot
     """
     notes: list[str] = []
     raw = log if isinstance(log, JointLog) else read_log(log)
-    _check_options(inertia, models, holdout, robot)
+    _check_options(inertia, models, holdout, robot, window)
     reduced = None
     if robot is not None:
         reduced, raw = _reduced_robot(robot, raw, notes)
@@ -203,7 +205,9 @@ def _urdf_baseline(result: IdentificationResult) -> dict:
     return out
 
 
-def _check_options(inertia, models, holdout, robot) -> None:
+def _check_options(inertia, models, holdout, robot, window) -> None:
+    if not (np.isfinite(window) and window > 0):
+        raise ParameterError(f"window must be a positive number of seconds, got {window!r}")
     if inertia not in INERTIA:
         raise UnknownNameError("inertia source", inertia, INERTIA)
     if inertia == "identify" and robot is None:
