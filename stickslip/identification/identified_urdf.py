@@ -40,7 +40,7 @@ def write_identified_urdf(robot: Robot, pi: np.ndarray | None, path: str | Path)
         links = {link.get("name"): link for link in root.iter("link")}
         for jid in range(1, model.njoints):
             body = [f for f in model.frames if f.parentJoint == jid and f.type == pin.BODY]
-            child = next(f for f in body if f.previousFrame == model.getFrameId(
+            child = next(f for f in body if f.parentFrame == model.getFrameId(
                 model.names[jid], pin.JOINT)) if body else None
             for frame in body:
                 for old in links[frame.name].findall("inertial"):
