@@ -185,6 +185,10 @@ def _torque_rms(result: IdentificationResult, rb: dict) -> dict:
         err = rb["holdout"] + (F @ result.rigid.phi).reshape(hold.tau.shape) - hold.tau
         out["identified+joint_coulomb_viscous"] = {"overall": rms(err), "per_joint": np.sqrt(
             np.mean(err ** 2, axis=0)).tolist()}
+        Yb = rigid_body.regressor(result.robot.model, hold.q, hold.v, hold.a)[:, result.rigid.base]
+        err = (np.hstack([Yb, F]) @ result.rigid.ols).reshape(hold.tau.shape) - hold.tau
+        out["unconstrained_ols_base+joint_coulomb_viscous"] = {
+            "overall": rms(err), "per_joint": np.sqrt(np.mean(err ** 2, axis=0)).tolist()}
     return out
 
 

@@ -87,7 +87,8 @@ class RigidBodyFit:
     Attributes:
         pi: physically consistent dynamic parameters, shape (10 nb,).
         phi: Coulomb, viscous, offset per joint fitted with them, shape (3 nv,).
-        pi_ols_base: unconstrained least-squares base parameters (for comparison).
+        ols: unconstrained least squares on the base regressor and the friction columns
+            (base parameters, then Coulomb, viscous, offset per joint), for comparison.
         n_base: number of base parameters; base: their column indices in ``pi``.
         K: base-parameter map (``beta = pi[base] + K pi[dependent]``); dependent: indices.
         cond: condition number of the base regressor with the friction columns (columns
@@ -96,7 +97,7 @@ class RigidBodyFit:
 
     pi: np.ndarray
     phi: np.ndarray
-    pi_ols_base: np.ndarray
+    ols: np.ndarray
     base: np.ndarray
     dependent: np.ndarray
     K: np.ndarray
@@ -149,7 +150,7 @@ def identify_inertia(model: pin.Model, q: np.ndarray, v: np.ndarray, a: np.ndarr
     phi0 = np.linalg.solve(F.T @ F, F.T @ (tau.reshape(-1) - Y @ pi0))
     sol = least_squares(fun, np.r_[theta0, phi0], jac=jac, method="lm", max_nfev=MAX_NFEV)
     pis, _ = _pi_and_jac(sol.x[:split], nb)
-    return RigidBodyFit(pis, sol.x[split:], ols[:len(base)], base, dep, K, cond)
+    return RigidBodyFit(pis, sol.x[split:], ols, base, dep, K, cond)
 
 
 def predict(model: pin.Model, fit: RigidBodyFit | None, q, v, a) -> np.ndarray:
