@@ -452,12 +452,15 @@ def _add_identify(sub) -> None:
 def _cmd_identify(args) -> int:
     from pathlib import Path
 
+    from .exceptions import ParameterError
     from .identification.design import design_scenario
     from .identification.friction_fit import STATIC_MODELS
     from .identification.identified_urdf import write_identified_urdf
     from .identification.pipeline import identify
     from .identification.report import write_report
 
+    if args.design and not args.robot:
+        raise ParameterError("--design needs --robot: the scenario simulates the arm")
     result = identify(args.log, args.robot, inertia=args.inertia, holdout=args.holdout,
                       models=tuple(args.models or STATIC_MODELS), window=args.window)
     out = Path(args.out)
@@ -483,10 +486,6 @@ def _cmd_identify(args) -> int:
                                    nominal_urdf=nominal)
             (out / "scenario.toml").write_text(text)
             print(f"  scenario -> {out / 'scenario.toml'} (stickslip run it)")
-    elif args.design:
-        from .exceptions import ParameterError
-
-        raise ParameterError("--design needs --robot: the scenario simulates the arm")
     print(f"  report -> {out / 'report.json'}")
     return 0
 

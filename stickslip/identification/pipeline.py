@@ -170,7 +170,8 @@ def _torque_rms(result: IdentificationResult, rb: dict) -> dict:
     hold = result.parts["holdout"]
     rms = lambda x: float(np.sqrt(np.mean(x ** 2)))  # noqa: E731
     out: dict[str, Any] = {}
-    label = "none" if result.robot is None else ("identified" if result.rigid else "urdf")
+    label = "no_rigid_body" if result.robot is None else (
+        "identified" if result.rigid else "urdf")
     if result.robot is not None:
         out[f"{label}_rigid_body_only"] = rms(hold.tau - rb["holdout"])
     for model in result.frictions:
