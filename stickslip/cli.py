@@ -11,6 +11,7 @@ import os
 import sys
 import warnings
 from collections.abc import Sequence
+from pathlib import Path
 
 from . import __version__
 from .exceptions import StickslipError, StickslipWarning
@@ -64,6 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run(sub)
     _add_paper(sub)
     _add_view(sub)
+    _add_plot(sub)
     _add_robots(sub)
     _add_bench(sub)
     _add_sweep(sub)
@@ -79,6 +81,8 @@ def _add_run(sub) -> None:
                    help="override a scenario value (TOML syntax), e.g. --set simulation.method="
                         '"timestep"; repeatable')
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
+    p.add_argument("--plot", action="store_true",
+                   help="also draw the run into OUT/plot.png (needs stickslip[plot])")
     g = p.add_argument_group("MeshCat viewer (needs stickslip[meshcat])")
     g.add_argument("--meshcat", action="store_true",
                    help="stream the run to MeshCat (a server is started on 127.0.0.1 unless "
@@ -105,6 +109,10 @@ def _cmd_run(args) -> int:
     from .runner import run_to_dir
     from .scenario import Scenario
 
+    if args.plot:  # before the run: a missing matplotlib is said at once
+        from .results.plot import pyplot
+
+        pyplot("stickslip run --plot")
     scenario = Scenario.from_toml(args.scenario)
     if args.set:
         scenario = scenario.with_values(parse_assignments(args.set))
@@ -118,6 +126,11 @@ def _cmd_run(args) -> int:
     finally:
         if viewer is not None:
             viewer.close()
+    if args.plot:
+        from .run_plot import PLOT_FILE, plot_run
+        from .run_dir import run_title
+
+        plot_run(traj, summary, os.path.join(args.out, PLOT_FILE), run_title(Path(args.out)))
     if not traj.success:
         print(f"stickslip: run failed: {one_line(traj.message)} (partial trajectory kept in "
               f"{args.out})", file=sys.stderr)
@@ -236,6 +249,28 @@ def _cmd_view(args) -> int:
         if viewer.server is not None:
             print("MeshCat: serving until Ctrl-C", flush=True)
             _hold()
+    return 0
+
+
+# ---------------------------------------------------------------------- plot
+def _add_plot(sub) -> None:
+    p = sub.add_parser("plot", help="draw a finished run (q, error, torques, velocity, "
+                                    "stick intervals) into DIR/plot.png")
+    p.add_argument("run_dir", metavar="DIR",
+                   help="a folder written by `stickslip run --out` (-> DIR/plot.png) or by "
+                        "`stickslip paper --out` (-> DIR/plot_<run>.png per run)")
+    p.add_argument("--joints", metavar="J1,J2,...",
+                   help="the joints to draw, by name or 0-based index (default: all, or the "
+                        "7 with the largest RMS error)")
+    p.set_defaults(func=_cmd_plot)
+
+
+def _cmd_plot(args) -> int:
+    from .run_plot import plot_dir
+
+    joints = [j.strip() for j in args.joints.split(",")] if args.joints else None
+    for path in plot_dir(args.run_dir, joints):
+        print(path)
     return 0
 
 
@@ -390,8 +425,6 @@ def _add_sweep(sub) -> None:
 
 
 def _cmd_sweep(args) -> int:
-    from pathlib import Path
-
     from .exceptions import SweepError
     from .scenario import Scenario
     from .sweeps import parse_axes, sweep

@@ -47,31 +47,58 @@ def read_run(directory: str | os.PathLike) -> RunRecord:
         RunNotFoundError: the folder or one of its files is missing or unreadable.
     """
     path = Path(directory)
-    summary_file, traj_file = path / "summary.json", path / "trajectory.npz"
-    if not path.is_dir():
-        raise RunNotFoundError(f"run folder not found: {path}")
-    if not summary_file.is_file():
-        raise RunNotFoundError(f"{path}: no summary.json, so not a finished run folder "
-                               "(written by `stickslip run SCENARIO --out DIR`)")
-    if not traj_file.is_file():
-        raise RunNotFoundError(f"{path}: no trajectory.npz")
-    try:
-        summary = json.loads(summary_file.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise RunNotFoundError(f"{summary_file}: cannot read: {exc}") from None
-    try:
-        traj = Trajectory.load(traj_file)
-    except (OSError, ValueError, KeyError) as exc:
-        raise RunNotFoundError(f"{traj_file}: cannot read: {exc}") from None
+    summary, traj = read_results(path)
     scenario = _scenario_tables(path / "scenario.toml")
     robot = _robot(summary, scenario, path)
     if robot.nv != traj.nv:
         raise RunNotFoundError(f"{path}: the trajectory has nv = {traj.nv} but the robot "
                                f"{robot.name} ({robot.source.urdf if robot.source else '?'}) "
                                f"has nv = {robot.nv}")
-    title = scenario.get("title")
-    title = title if isinstance(title, str) else path.name
-    return RunRecord(path, robot, traj, summary, title)
+    return RunRecord(path, robot, traj, summary, run_title(path, scenario))
+
+
+def read_results(directory: str | os.PathLike,
+                 trajectory: str = "trajectory.npz") -> tuple[dict[str, Any], Trajectory]:
+    """``DIR/summary.json`` and ``DIR/<trajectory>`` (no robot is loaded).
+
+    Raises:
+        RunNotFoundError: the folder or one of its files is missing or unreadable.
+    """
+    path = Path(directory)
+    summary, traj_file = read_summary(path), path / trajectory
+    if not traj_file.is_file():
+        raise RunNotFoundError(f"{path}: no {trajectory}")
+    try:
+        traj = Trajectory.load(traj_file)
+    except (OSError, ValueError, KeyError) as exc:
+        raise RunNotFoundError(f"{traj_file}: cannot read: {exc}") from None
+    return summary, traj
+
+
+def read_summary(directory: str | os.PathLike) -> dict[str, Any]:
+    """``DIR/summary.json`` of a finished run (or of a paper case's folder).
+
+    Raises:
+        RunNotFoundError: the folder or its summary is missing or unreadable.
+    """
+    path = Path(directory)
+    file = path / "summary.json"
+    if not path.is_dir():
+        raise RunNotFoundError(f"run folder not found: {path}")
+    if not file.is_file():
+        raise RunNotFoundError(f"{path}: no summary.json, so not a finished run folder "
+                               "(written by `stickslip run SCENARIO --out DIR`)")
+    try:
+        return json.loads(file.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise RunNotFoundError(f"{file}: cannot read: {exc}") from None
+
+
+def run_title(path: Path, scenario: dict[str, Any] | None = None) -> str:
+    """The run's scenario ``title`` (from ``scenario.toml``), else the folder's name."""
+    tables = _scenario_tables(path / "scenario.toml") if scenario is None else scenario
+    title = tables.get("title")
+    return title if isinstance(title, str) else path.name
 
 
 def _scenario_tables(file: Path) -> dict[str, Any]:

@@ -51,7 +51,7 @@ def run_case1(out: str | os.PathLike, figures: bool = True, workers: int | None 
     out.mkdir(parents=True, exist_ok=True)
     data = case_data("case1")
     runs = run_variants(data, variants(karnopp_dt), workers)
-    save_trajectories(out, runs)
+    files = save_trajectories(out, runs)
     trajectories = {name: traj for name, (_, traj) in runs.items()}
     write_text(out / "case1.toml", case_text("case1"))
     ctrl, fric = data["controller"], data["friction"]
@@ -61,7 +61,8 @@ def run_case1(out: str | os.PathLike, figures: bool = True, workers: int | None 
         "case": "case1",
         "q_max": bound.tolist(),
         "dead_band": dead_band.tolist(),
-        "runs": {name: run_summary(*run, RUN_KEYS) for name, run in runs.items()},
+        "runs": {name: {**run_summary(*run, RUN_KEYS), "file": files[name]}
+                 for name, run in runs.items()},
     }
     with_err = np.abs(trajectories["with_compensator"].error[-1])
     without_err = np.abs(trajectories["without_compensator"].error[-1])

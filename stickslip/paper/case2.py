@@ -62,12 +62,12 @@ def run_case2(out: str | os.PathLike, figures: bool = True,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     runs = run_variants(case_data("case2"), variants(), workers)
-    save_trajectories(out, runs, names={"cai_song_tracking": "trajectory.npz"})
+    files = save_trajectories(out, runs, names={"cai_song_tracking": "trajectory.npz"})
     write_text(out / "case2.toml", case_text("case2"))
     summary: dict[str, Any] = {"case": "case2", "settle_time": T_SETTLE, "runs": {}}
     for name, (scenario, traj) in runs.items():
         entry = run_summary(scenario, traj, RUN_KEYS)
-        entry.update(late_window(traj))
+        entry.update(late_window(traj), file=files[name])
         summary["runs"][name] = entry
     main = summary["runs"]["cai_song_tracking"]
     summary["max_abs_error_after_1s"] = main["max_abs_error_late"]

@@ -12,21 +12,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import OptionalDependencyError
 from ..results import Trajectory
+from ..results.plot import pyplot
 
 EXACT, KARNOPP = "C0", "C3"
 
 
 def _plt():
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise OptionalDependencyError("matplotlib", "plot", "Drawing the paper's figures") from None
-    return plt
+    return pyplot("Drawing the paper's figures")
 
 
 def _save(fig, out: Path, name: str, caption: str) -> str:

@@ -80,7 +80,10 @@ def run_summary(scenario: Scenario, traj: Trajectory, keep: tuple[str, ...]) -> 
 
 
 def save_trajectories(out: Path, runs: Mapping[str, tuple[Scenario, Trajectory]],
-                      names: Mapping[str, str] | None = None) -> None:
-    """Each run's trajectory as ``out/<name>.npz`` (or the file name ``names`` gives)."""
+                      names: Mapping[str, str] | None = None) -> dict[str, str]:
+    """Each run's trajectory as ``out/<name>.npz`` (or the file name ``names`` gives);
+    returns run name -> file name (kept as ``file`` in each run's summary entry)."""
+    files = {name: (names or {}).get(name, f"{name}.npz") for name in runs}
     for name, (_, traj) in runs.items():
-        traj.save(out / (names or {}).get(name, f"{name}.npz"))
+        traj.save(out / files[name])
+    return files

@@ -49,3 +49,9 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None) -> di
     # the method's counters, without shadowing a key above (a stat named "events")
     summary.update({k: v for k, v in traj.stats.items() if k not in summary})
     return summary
+
+
+def regulator_q_max(summary: dict[str, Any]) -> list[float] | None:
+    """The regulator's ``q_max`` (Eq. 8) [rad] recorded in a run's summary, else None."""
+    regulator = summary.get("regulator")
+    return regulator.get("q_max") if isinstance(regulator, dict) else None

@@ -104,6 +104,17 @@ class Trajectory:
                 out.append(None)
         return out
 
+    def plot(self, path: str | os.PathLike | None = None, **options: Any) -> Any:
+        """Draw the run: q and q_ref, |error| (log), torques, velocity, stick intervals.
+
+        A thin front of :func:`stickslip.results.plot.plot_trajectory` (same ``options``:
+        ``q_max``, ``joints``, ``title``, ``max_rows``); writes a PNG to ``path`` if given
+        and returns the matplotlib figure. Needs ``pip install "stickslip[plot]"``.
+        """
+        from .plot import plot_trajectory
+
+        return plot_trajectory(self, path, **options)
+
     # --------------------------------------------------------------- I/O
     def save(self, path: str | os.PathLike) -> Path:
         """Write all arrays, events and metadata to one ``.npz`` file (atomically)."""

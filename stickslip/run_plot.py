@@ -1,0 +1,73 @@
+"""Pictures of finished runs: ``stickslip plot DIR`` and ``stickslip run --plot``.
+
+A run folder (``stickslip run --out DIR``) gets ``DIR/plot.png``; a paper case's folder
+(``stickslip paper CASE --out DIR``) gets ``DIR/plot_<run>.png`` for each of its runs.
+The regulator's ``q_max`` band is drawn where the summary records one.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from .exceptions import ParameterError, RunNotFoundError
+from .results import Trajectory
+from .results.plot import plot_trajectory, pyplot
+from .results.summary import regulator_q_max
+from .run_dir import read_results, read_summary, run_title
+
+PLOT_FILE = "plot.png"
+
+
+def plot_run(traj: Trajectory, summary: dict[str, Any], path: str | os.PathLike,
+             title: str | None = None, joints: Sequence[int | str] | None = None) -> Path:
+    """Draw one run (with its ``q_max`` band, if any) into the PNG ``path``."""
+    head = f"{title}: {traj.method} ({traj.control} control)" if title else None
+    fig = plot_trajectory(traj, path, q_max=regulator_q_max(summary), title=head,
+                          joints=joint_indices(traj, joints))
+    pyplot("Plotting a run").close(fig)
+    return Path(path)
+
+
+def plot_dir(directory: str | os.PathLike,
+             joints: Sequence[int | str] | None = None) -> list[Path]:
+    """Write the picture(s) of a run folder or of a paper case's folder; return the files.
+
+    Raises:
+        RunNotFoundError: not a finished run folder (nor a paper case's folder).
+        ParameterError: ``joints`` names a joint the run does not have.
+    """
+    path = Path(directory)
+    summary = read_summary(path)
+    runs = summary.get("runs")
+    if "case" in summary and isinstance(runs, dict):  # stickslip paper CASE --out DIR
+        written = []
+        for name, entry in runs.items():
+            file = entry.get("file") if isinstance(entry, dict) else None
+            if not file:
+                raise RunNotFoundError(f"{path / 'summary.json'}: run {name!r} names no "
+                                       "trajectory file (written by an older stickslip?)")
+            _, traj = read_results(path, file)
+            written.append(plot_run(traj, entry, path / f"plot_{name}.png",
+                                    f"{summary['case']}, {name}", joints))
+        return written
+    _, traj = read_results(path)
+    return [plot_run(traj, summary, path / PLOT_FILE, run_title(path), joints)]
+
+
+def joint_indices(traj: Trajectory, joints: Sequence[int | str] | None) -> list[int] | None:
+    """Joint names or 0-based indices -> indices (None stays None: the default choice)."""
+    if joints is None:
+        return None
+    out = []
+    for item in joints:
+        if isinstance(item, str) and not item.lstrip("-").isdigit():
+            if item not in traj.joint_names:
+                raise ParameterError(f"joint {item!r}: not a joint of the run; its joints: "
+                                     f"{', '.join(traj.joint_names)}")
+            out.append(traj.joint_names.index(item))
+        else:
+            out.append(int(item))
+    return out
