@@ -277,7 +277,7 @@ def _cmd_plot(args) -> int:
 def parse_assignments(items: Sequence[str]) -> dict:
     """``["controller.kp=40", "simulation.method=\\"timestep\\""]`` -> dotted dict."""
     from .exceptions import ScenarioError
-    from .scenario import tomllib
+    from .results.io import tomllib
 
     out = {}
     for item in items:

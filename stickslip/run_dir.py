@@ -14,11 +14,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .robot.catalog import RobotSource
+from typing import TYPE_CHECKING
+
 from .exceptions import RunNotFoundError, StickslipError, URDFNotFoundError
-from .robot import Robot
-from .scenario import tomllib
 from .results import Trajectory
+from .results.io import tomllib
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .robot import Robot
 
 
 @dataclass
@@ -109,6 +112,9 @@ def _scenario_tables(file: Path) -> dict[str, Any]:
 
 
 def _robot(summary: dict, scenario: dict, path: Path) -> Robot:
+    from .robot import Robot
+    from .robot.catalog import RobotSource
+
     info = summary.get("robot") or {}
     urdf = info.get("urdf")
     if urdf and Path(urdf).is_file():

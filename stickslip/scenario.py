@@ -17,7 +17,6 @@ from __future__ import annotations
 import copy
 import json
 import os
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -33,14 +32,10 @@ from .reference import REFERENCES, Reference
 from .robot import Robot
 from .simulation import ClosedLoop, SimulationOptions, simulate
 from .results import Trajectory
+from .results.io import tomllib
 
 if TYPE_CHECKING:
     from .results import BatchTrajectory
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 TOP_LEVEL_KEYS = {"title": str, "description": str}
 FIXED_TABLES = {

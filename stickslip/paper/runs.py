@@ -10,7 +10,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..scenario import Scenario, tomllib
+from ..results.io import tomllib
+from ..scenario import Scenario
 from ..results.summary import summarize
 from ..results import Trajectory
 

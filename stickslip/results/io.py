@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -14,6 +15,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+if sys.version_info >= (3, 11):  # the TOML reader of scenario files and run folders
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
 
 
 @contextmanager

@@ -213,7 +213,7 @@ def _spacing(key: str, name: str, args: str) -> list[float]:
 
 
 def _literals(key: str, text: str) -> list[Any]:
-    from ..scenario import tomllib
+    from ..results.io import tomllib
 
     try:
         return list(tomllib.loads(f"v = [{text}]")["v"])
