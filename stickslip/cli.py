@@ -304,6 +304,10 @@ def _add_paper(sub) -> None:
 
 
 def _cmd_paper(args) -> int:
+    if not args.no_figures:  # before minutes of runs: a missing matplotlib is said at once
+        from .results.plot import pyplot
+
+        pyplot("stickslip paper's figures (--no-figures skips them)")
     from .paper import CASES
 
     summary = CASES[args.case](args.out, figures=not args.no_figures, workers=args.workers)
@@ -335,13 +339,16 @@ def _add_robots(sub) -> None:
 
 
 def _cmd_robots(args) -> int:
-    from .robot.catalog import erd_robots, robots_dir, shipped_robots
+    from .robot.catalog import ERD_HINT, erd_robots, have_erd, robots_dir, shipped_robots
 
     print(f"robots/ ({robots_dir()}):")
     for name in shipped_robots():
         print(f"  {name}")
-    print("example-robot-data:")
-    print("  " + ", ".join(erd_robots()))
+    if have_erd():
+        print("example-robot-data:")
+        print("  " + ", ".join(erd_robots()))
+    else:
+        print(f"example-robot-data: not installed ({ERD_HINT})")
     return 0
 
 

@@ -44,6 +44,9 @@ def robots_dir() -> Path:
     return Path(__file__).resolve().parent.parent / "robots"
 
 
+ERD_HINT = 'pip install "stickslip[robots]"'
+
+
 def shipped_robots() -> list[str]:
     """File stems of the URDFs in ``robots/``."""
     return sorted(p.stem for p in robots_dir().glob("*.urdf"))
@@ -77,7 +80,18 @@ def locate(spec: str | os.PathLike, base_dir: Path | None = None) -> RobotSource
     source = _locate_erd(text)
     if source is not None:
         return source
-    raise UnknownNameError("robot", text, shipped_robots() + erd_robots())
+    error = UnknownNameError("robot", text, shipped_robots() + erd_robots())
+    if not have_erd():
+        error.args = (f"{error.args[0]} (example-robot-data's arms, e.g. ur5 or panda, are not "
+                      f"installed: {ERD_HINT})",)
+    raise error
+
+
+def have_erd() -> bool:
+    """Whether example-robot-data's loaders (the ``robots`` extra) are installed."""
+    import importlib.util
+
+    return importlib.util.find_spec("example_robot_data") is not None
 
 
 def _locate_erd(name: str) -> RobotSource | None:

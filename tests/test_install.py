@@ -1,0 +1,44 @@
+"""Without an extra, what needs it says which one to install (checked by hiding it)."""
+
+from __future__ import annotations
+
+import builtins
+
+import pytest
+
+from stickslip.cli import main
+from stickslip.exceptions import OptionalDependencyError, UnknownNameError
+from stickslip.robot import Robot, catalog
+from stickslip.results.plot import pyplot
+
+
+@pytest.fixture
+def no_erd(monkeypatch):
+    monkeypatch.setattr(catalog, "have_erd", lambda: False)
+    monkeypatch.setattr(catalog, "_locate_erd", lambda name: None)
+    monkeypatch.setattr(catalog, "erd_robots", lambda: [])
+
+
+def test_an_arm_of_example_robot_data_names_the_robots_extra(no_erd):
+    with pytest.raises(UnknownNameError, match=r'ur5 or panda.*stickslip\[robots\]'):
+        Robot.load("ur5")
+    assert Robot.load("cai_song_2link").nv == 2  # the shipped robots need no extra
+
+
+def test_robots_command_says_example_robot_data_is_missing(no_erd, capsys):
+    assert main(["robots"]) == 0
+    out = capsys.readouterr().out
+    assert "cai_song_2link" in out and 'not installed (pip install "stickslip[robots]")' in out
+
+
+def test_plotting_without_matplotlib_names_the_plot_extra(monkeypatch):
+    real_import = builtins.__import__
+
+    def hide_matplotlib(name, *args, **kwargs):
+        if name.split(".")[0] == "matplotlib":
+            raise ImportError(f"No module named {name!r}")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", hide_matplotlib)
+    with pytest.raises(OptionalDependencyError, match=r'pip install "stickslip\[plot\]"'):
+        pyplot("Plotting a run")
