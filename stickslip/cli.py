@@ -1,7 +1,8 @@
 """The ``stickslip`` command: a thin dispatcher over library functions.
 
-Exit codes: 0 success, 1 the simulation ran but failed (diverged), 2 bad input
-(one line on stderr naming the culprit; ``--debug`` shows the traceback).
+Exit codes: 0 success, 1 the simulation ran but failed (diverged) or a paper check
+missed its bar, 2 bad input (one line on stderr naming the culprit; ``--debug`` shows
+the traceback).
 """
 
 from __future__ import annotations
@@ -312,12 +313,14 @@ def _cmd_paper(args) -> int:
 
     summary = CASES[args.case](args.out, figures=not args.no_figures, workers=args.workers)
     failed = [name for name, run in summary["runs"].items() if not run["success"]]
+    missed = [name for name, check in summary.get("checks", {}).items() if not check["pass"]]
     for line in summary_lines(summary):
         print(line)
     if failed:
         print(f"stickslip: runs failed: {', '.join(failed)}", file=sys.stderr)
-        return 1
-    return 0
+    if missed:
+        print(f"stickslip: checks failed: {', '.join(missed)}", file=sys.stderr)
+    return 1 if failed or missed else 0
 
 
 def summary_lines(summary: dict) -> list[str]:
@@ -327,8 +330,10 @@ def summary_lines(summary: dict) -> list[str]:
         rate = ", ".join(f"{r:.3g}" for r in run["max_torque_rate"])
         lines.append(f"  {name:30s} {run['method']:8s} final error [{err}] rad, "
                      f"max torque rate [{rate}] N·m/s")
+    from .paper.checks import check_line
+
     for key, value in summary.get("checks", {}).items():
-        lines.append(f"  check {key}: {value}")
+        lines.append(f"  {check_line(key, value)}")
     return lines
 
 

@@ -39,8 +39,32 @@ def test_paper_command_without_figures(tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(paper.CASES, "case1",
                         lambda out, **kw: run_case1(out, karnopp_dt=1e-3, **kw))
     assert main(["paper", "case1", "--out", str(tmp_path), "--no-figures", "--workers", "1"]) == 0
-    assert "with_compensator" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    # each check with its bar and verdict, not raw numbers
+    assert "PASS  with_compensator_within_q_max: |final error| = [" in captured.out
+    assert "<= q_max = [1.97e-08, 2.17e-08] rad (Theorem 1, Eq. 8)" in captured.out
+    assert "PASS  without_compensator_at_the_dead_band:" in captured.out
+    # every warning names its run (the Karnopp runs' step is too coarse for alpha and DV)
+    warned = [ln for ln in captured.err.splitlines() if ln.startswith("stickslip: warning:")]
+    assert warned and all(ln.startswith("stickslip: warning: run karnopp_") for ln in warned)
+    assert any("run karnopp_without_compensator: karnopp: zero_velocity_band" in ln
+               for ln in warned)
     assert not list(tmp_path.glob("fig*.png"))
+    checks = json.loads((tmp_path / "summary.json").read_text())["checks"]
+    assert all(c["pass"] and len(c["bar"]) == 2 for c in checks.values())
+
+
+def test_a_missed_bar_fails_the_command(tmp_path, capsys, monkeypatch):
+    import stickslip.paper as paper
+    from stickslip.paper.checks import check
+
+    summary = {"case": "case1", "wall_time_s": 1.0, "runs": {}, "checks": {
+        "x": check("|e|", [2e-8, 1e-9], [1.97e-8, 2.17e-8], "rad", "Eq. 8", bar_name="q_max")}}
+    monkeypatch.setitem(paper.CASES, "case1", lambda out, **kw: summary)
+    assert main(["paper", "case1", "--out", str(tmp_path), "--no-figures"]) == 1
+    captured = capsys.readouterr()
+    assert "FAIL  x: |e| = [2e-08, 1e-09] rad <= q_max = [1.97e-08, 2.17e-08] rad" in captured.out
+    assert "checks failed: x" in captured.err
 
 
 def test_case2_tracks_smoothly_while_sliding_mode_chatters(tmp_path):

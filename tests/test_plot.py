@@ -133,3 +133,24 @@ def test_plot_of_a_folder_that_is_not_a_run_is_one_line(tmp_path, capsys):
     assert main(["plot", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "no summary.json" in err and len(err.strip().splitlines()) == 1
+
+
+def test_paper_figure_titles_are_shrunk_to_fit():
+    from stickslip.paper.figures import fit_titles
+
+    plt = pyplot("test")
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+    axes[0].set_title("short")
+    axes[1].set_title("around our arrival, t = 6.062 s (bands: ±q_max) " * 2)
+    fig.suptitle("Fig. 7: joint positions with the nonlinear compensator (close-up)")
+    fig.tight_layout()
+    short_size = axes[0].title.get_fontsize()
+    assert fit_titles(fig)
+    renderer = fig.canvas.get_renderer()
+    for ax in axes:
+        box = ax.title.get_window_extent(renderer)
+        assert box.x0 >= ax.bbox.x0 - 0.05 * ax.bbox.width - 1e-6
+        assert box.x1 <= min(fig.bbox.width, ax.bbox.x1 + 0.05 * ax.bbox.width) + 1e-6
+    assert axes[0].title.get_fontsize() == short_size  # the short one is left alone
+    assert not fit_titles(fig)  # and once fitted, nothing more to do
+    plt.close(fig)

@@ -17,10 +17,13 @@ import numpy as np
 
 from ..controllers import q_max
 from ..results.io import write_json, write_text
+from .checks import check
 from .runs import Variant, case_data, case_text, run_summary, run_variants, save_trajectories
 
 #: fixed step of the Karnopp runs [s]; DV = 1e-7 would need ~1e-7 s to be landed in.
 KARNOPP_DT = 1e-4
+#: relative distance of PD + gravity's final error to the dead band tau_max/kp, at most
+DEAD_BAND_TOL = 0.1
 #: what summary.json keeps of each run
 RUN_KEYS = ("success", "message", "method", "control", "final_error", "max_abs_final_error",
             "stuck_at_end", "stick_time", "events", "rms_error", "max_torque_rate",
@@ -67,9 +70,12 @@ def run_case1(out: str | os.PathLike, figures: bool = True, workers: int | None 
     with_err = np.abs(trajectories["with_compensator"].error[-1])
     without_err = np.abs(trajectories["without_compensator"].error[-1])
     summary["checks"] = {
-        "with_compensator_within_q_max": (with_err <= bound).tolist(),
-        "without_compensator_dead_band_relative_error":
-            (np.abs(without_err - dead_band) / dead_band).tolist(),
+        "with_compensator_within_q_max": check(
+            "|final error|", with_err, bound, "rad", "Theorem 1, Eq. 8", bar_name="q_max"),
+        "without_compensator_at_the_dead_band": check(
+            "relative distance of |final error| to tau_max/kp",
+            np.abs(without_err - dead_band) / dead_band, DEAD_BAND_TOL, "",
+            "Fig. 6: the error stops at the friction dead band"),
     }
     if figures:
         from .figures import case1_figures

@@ -25,10 +25,13 @@ import numpy as np
 from .. import metrics
 from ..results.io import write_json, write_text
 from ..results import Trajectory
+from .checks import check
 from .runs import Variant, case_data, case_text, run_summary, run_variants, save_trajectories
 
 #: errors and torque smoothness are judged after the start-up transient [s]
 T_SETTLE = 1.0
+#: the bars of the checks: largest |e| [rad] and torque rate [N·m/s] after T_SETTLE
+ERROR_BAR, TORQUE_RATE_BAR = 1e-3, 5e3
 RUN_KEYS = ("success", "message", "method", "control", "final_error", "rms_error",
             "max_torque_rate", "torque_total_variation", "chattering_count", "control_effort",
             "events", "sliding", "steps", "wall_time_s")
@@ -74,8 +77,13 @@ def run_case2(out: str | os.PathLike, figures: bool = True,
     summary["rms_error"] = main["rms_error"]
     summary["max_torque_rate_after_1s"] = main["max_torque_rate_late"]
     summary["checks"] = {
-        "error_after_1s_within_1e-3": [e <= 1e-3 for e in main["max_abs_error_late"]],
-        "torque_rate_after_1s_below_5e3": [r < 5e3 for r in main["max_torque_rate_late"]],
+        "error_after_1s": check(f"largest |e| after {T_SETTLE:g} s",
+                                main["max_abs_error_late"], ERROR_BAR, "rad",
+                                "Figs. 16-17: 'follows the desired trajectory precisely'"),
+        "torque_rate_after_1s": check(
+            f"largest |d tau/dt| after {T_SETTLE:g} s (1 kHz samples)",
+            main["max_torque_rate_late"], TORQUE_RATE_BAR, "N·m/s",
+            "Figs. 20-21: 'the applied torques are smooth'", relation="<"),
     }
     if figures:
         from .figures import case2_figures

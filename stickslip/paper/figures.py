@@ -25,12 +25,36 @@ def _plt():
 def _save(fig, out: Path, name: str, caption: str) -> str:
     fig.suptitle(caption, fontsize=10)
     fig.tight_layout()
+    if fit_titles(fig):
+        fig.tight_layout()
     path = out / f"{name}.png"
     tmp = out / f".{name}.tmp.png"
     fig.savefig(tmp, dpi=110)
     tmp.replace(path)
     _plt().close(fig)
     return path.name
+
+
+def fit_titles(fig, smallest: float = 6.0) -> bool:
+    """Shrink any title that overflows its room, down to ``smallest`` points: the
+    figure's title the figure's width, a panel's title its panel's width (+5 % a side)
+    within the figure. Returns whether one was shrunk."""
+    renderer = fig.canvas.get_renderer()
+    width = fig.bbox.width
+    rooms = [(fig._suptitle, 0.0, width)] + [
+        (ax.title, max(0.0, ax.bbox.x0 - 0.05 * ax.bbox.width),
+         min(width, ax.bbox.x1 + 0.05 * ax.bbox.width)) for ax in fig.axes]
+    shrunk = False
+    for text, left, right in rooms:
+        if text is None or not text.get_text():
+            continue
+        while text.get_fontsize() > smallest:
+            box = text.get_window_extent(renderer)
+            if box.x0 >= left and box.x1 <= right:
+                break
+            text.set_fontsize(text.get_fontsize() - 0.5)
+            shrunk = True
+    return shrunk
 
 
 def _window(traj: Trajectory, t0: float, t1: float) -> np.ndarray:
@@ -82,7 +106,7 @@ def case1_figures(out: Path, runs: Mapping[str, Trajectory], q_max: np.ndarray,
         axes[1].axhspan(-q_max[j], q_max[j], color=f"C{j}", alpha=0.12)
     axes[1].set_yscale("symlog", linthresh=1e-8)
     axes[1].set(xlabel="t [s]", ylabel="q [rad] (symlog)",
-                title=f"around our arrival, t = {t_stick:.3f} s (bands: ±q_max)")
+                title=f"around our arrival, t = {t_stick:.3f} s\n(bands: ±q_max)")
     for ax in axes:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)

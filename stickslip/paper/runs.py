@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.resources
 import os
+import warnings
 from collections.abc import Mapping
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -54,8 +55,33 @@ def build(data: Mapping[str, Any], changes: Mapping[str, Any]) -> Scenario:
     return scenario.with_values(changes) if changes else scenario
 
 
-def _run(data: Mapping[str, Any], changes: Mapping[str, Any]) -> Trajectory:
-    return build(data, changes).run()
+#: the warnings of one run, as (category, message) (picklable, to leave a worker process)
+Caught = list[tuple[type[Warning], str]]
+
+
+def _caught(records: list[warnings.WarningMessage]) -> Caught:
+    return [(w.category, str(w.message)) for w in records]
+
+
+def _run(data: Mapping[str, Any], changes: Mapping[str, Any]) -> tuple[Trajectory, Caught]:
+    """Build and run one variant in a worker; its warnings come back with it."""
+    with warnings.catch_warnings(record=True):  # building: already said by the parent
+        scenario = build(data, changes)
+    with warnings.catch_warnings(record=True) as records:
+        traj = scenario.run()
+    return traj, _caught(records)
+
+
+def _run_here(scenario: Scenario) -> tuple[Trajectory, Caught]:
+    with warnings.catch_warnings(record=True) as records:
+        traj = scenario.run()
+    return traj, _caught(records)
+
+
+def _say(name: str, caught: Caught) -> None:
+    """Issue each warning again, tagged with the run it belongs to."""
+    for category, message in caught:
+        warnings.warn(f"run {name}: {message}", category, stacklevel=3)
 
 
 def run_variants(data: Mapping[str, Any], variants: list[Variant],
@@ -63,15 +89,24 @@ def run_variants(data: Mapping[str, Any], variants: list[Variant],
     """Run every variant, in ``workers`` processes (default: one per core, at most 4).
 
     Every variant is built (validated) before any runs; returns name -> (scenario,
-    trajectory).
+    trajectory). Each warning, of building or of running, is issued here tagged with
+    its run (``run karnopp_with_compensator: ...``).
     """
-    scenarios = {v.name: build(data, v.changes) for v in variants}
+    scenarios = {}
+    for v in variants:
+        with warnings.catch_warnings(record=True) as records:
+            scenarios[v.name] = build(data, v.changes)
+        _say(v.name, _caught(records))
     workers = workers or min(len(variants), os.cpu_count() or 1, 4)
     if workers <= 1:
-        return {v.name: (scenarios[v.name], scenarios[v.name].run()) for v in variants}
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = {v.name: pool.submit(_run, data, v.changes) for v in variants}
-        return {name: (scenarios[name], f.result()) for name, f in futures.items()}
+        results = {v.name: _run_here(scenarios[v.name]) for v in variants}
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = {v.name: pool.submit(_run, data, v.changes) for v in variants}
+            results = {name: f.result() for name, f in futures.items()}
+    for name, (_, caught) in results.items():
+        _say(name, caught)
+    return {name: (scenarios[name], traj) for name, (traj, _) in results.items()}
 
 
 def run_summary(scenario: Scenario, traj: Trajectory, keep: tuple[str, ...]) -> dict[str, Any]:
