@@ -29,7 +29,7 @@ class UnknownNameError(StickslipError, LookupError):
     """A name (robot, friction model, controller, key) is not one of the valid choices."""
 
     def __init__(self, what: str, name: object, choices: Iterable[str]) -> None:
-        self.what, self.name, self.choices = what, name, sorted(choices)
+        self.what, self.name, self.choices = what, name, sorted(set(choices))
         super().__init__(unknown_message(what, name, self.choices))
 
     def __str__(self) -> str:  # LookupError would quote the message otherwise
@@ -99,8 +99,8 @@ class StickslipWarning(UserWarning):
 
 
 def unknown_message(what: str, name: object, choices: Iterable[str]) -> str:
-    """Message for an unknown name: the closest valid choice, then all of them."""
-    choices = sorted(choices)
+    """Message for an unknown name: the closest valid choice, then all of them (once each)."""
+    choices = sorted(set(choices))
     close = difflib.get_close_matches(str(name), choices, n=1, cutoff=0.6)
     hint = f" (did you mean '{close[0]}'?)" if close else ""
     return f"unknown {what} {name!r}{hint}; valid: {', '.join(choices)}"

@@ -42,3 +42,11 @@ def test_plotting_without_matplotlib_names_the_plot_extra(monkeypatch):
     monkeypatch.setattr(builtins, "__import__", hide_matplotlib)
     with pytest.raises(OptionalDependencyError, match=r'pip install "stickslip\[plot\]"'):
         pyplot("Plotting a run")
+
+
+def test_unknown_name_lists_each_choice_once():
+    from stickslip.exceptions import unknown_message
+
+    message = unknown_message("robot", "ur6", ["ur5", "panda", "ur5"])
+    assert message.count("ur5") == 2  # the hint and the list, once each
+    assert message.endswith("valid: panda, ur5")

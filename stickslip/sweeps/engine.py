@@ -65,7 +65,7 @@ def batch_reason(scenario: Any, keys: Sequence[str], points: Sequence[dict]) -> 
 
     reason = unsupported_reason(scenario.loop, scenario.options)
     if reason is not None:
-        return f"run_batch cannot: {reason}"
+        return f"batch runs: {reason}"  # e.g. "batch runs: they use method = 'timestep', ..."
     specs = {"friction": type(scenario.friction).params,
              "controller": type(scenario.controller).params}
     for key in keys:
@@ -110,7 +110,7 @@ def make_engine(name: str, scenario: Any, keys: Sequence[str], points: Sequence[
 
             return BatchEngine(scenario, workers=workers, chunk=chunk, threads=threads)
         engine: Engine = _process(workers)
-        engine.note = f"batch path not used: {reason}"
+        engine.note = f"batch path not used; {reason}"
         return engine
     if name == "dask":
         from .cluster import DaskEngine
