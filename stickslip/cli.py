@@ -301,6 +301,9 @@ def _add_paper(sub) -> None:
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--workers", type=int, default=None,
                    help="processes for the runs (default: one per core, at most 4)")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress line (there is none when stderr is not a terminal); "
+                        "the checks are still printed")
     p.set_defaults(func=_cmd_paper)
 
 
@@ -310,8 +313,10 @@ def _cmd_paper(args) -> int:
 
         pyplot("stickslip paper's figures (--no-figures skips them)")
     from .paper import CASES
+    from .progress import wanted
 
-    summary = CASES[args.case](args.out, figures=not args.no_figures, workers=args.workers)
+    summary = CASES[args.case](args.out, figures=not args.no_figures, workers=args.workers,
+                               progress=wanted(args.quiet))
     failed = [name for name, run in summary["runs"].items() if not run["success"]]
     missed = [name for name, check in summary.get("checks", {}).items() if not check["pass"]]
     for line in summary_lines(summary):
@@ -432,12 +437,15 @@ def _add_sweep(sub) -> None:
                         "--engine dask)")
     p.add_argument("--retry-failed", action="store_true",
                    help="when resuming, run again the points recorded as failed")
-    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary line")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bar (there is none when stderr is not a terminal), no "
+                        "summary line")
     p.set_defaults(func=_cmd_sweep, axes=[])
 
 
 def _cmd_sweep(args) -> int:
     from .exceptions import SweepError
+    from .progress import wanted
     from .scenario import Scenario
     from .sweeps import parse_axes, sweep
 
@@ -460,7 +468,7 @@ def _cmd_sweep(args) -> int:
         result = sweep(scenario, grid, out=args.out, engine=engine, workers=args.workers,
                        chunk=args.chunk, threads=args.batch_threads, scheduler=args.scheduler,
                        processes=not args.dask_threads,
-                       progress=not args.quiet, retry_failed=args.retry_failed)
+                       progress=wanted(args.quiet), retry_failed=args.retry_failed)
     except KeyboardInterrupt:
         saved = len(list((Path(args.out) / "points").glob("[0-9]*.json")))
         print(f"stickslip: sweep interrupted: {saved} points saved in {args.out}; run the same "

@@ -14,7 +14,7 @@ from stickslip import Scenario
 from stickslip.exceptions import SweepError
 from stickslip.cli import main
 from stickslip.sweeps import Axis, Grid, batch_reason, parse_axes, parse_axis, sweep
-from stickslip.sweeps.progress import Progress
+from stickslip.progress import Progress
 from stickslip.sweeps.table import METRIC_KEYS, csv_text, metrics_of
 
 TWO_LINK = {
@@ -352,13 +352,13 @@ def test_retry_failed_runs_the_failed_points_again(two_link, tmp_path):
 def test_plain_progress_line_and_quiet():
     stream = io.StringIO()
     bar = Progress(3, done=1, bar="plain", stream=stream)
-    bar.update({"status": "failed"})
-    bar.update({"status": "ok"})
+    bar.update(failed=True)
+    bar.update()
     bar.close()
     assert stream.getvalue().splitlines()[-1].startswith("sweep: 3/3 points, 1 failed")
     quiet = io.StringIO()
     bar = Progress(2, enabled=False, stream=quiet)
-    bar.update({"status": "ok"})
+    bar.update()
     bar.close()
     assert quiet.getvalue() == ""
 

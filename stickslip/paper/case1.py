@@ -47,13 +47,14 @@ def variants(karnopp_dt: float = KARNOPP_DT) -> list[Variant]:
 
 
 def run_case1(out: str | os.PathLike, figures: bool = True, workers: int | None = None,
-              karnopp_dt: float = KARNOPP_DT) -> dict[str, Any]:
-    """Run Case 1 into ``out``: ``summary.json``, one ``.npz`` per run, Figures 6-13."""
+              karnopp_dt: float = KARNOPP_DT, progress: bool = False) -> dict[str, Any]:
+    """Run Case 1 into ``out``: ``summary.json``, one ``.npz`` per run, Figures 6-13
+    (``progress``: count the finished runs on stderr)."""
     start = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     data = case_data("case1")
-    runs = run_variants(data, variants(karnopp_dt), workers)
+    runs = run_variants(data, variants(karnopp_dt), workers, progress, "paper case1")
     files = save_trajectories(out, runs)
     trajectories = {name: traj for name, (_, traj) in runs.items()}
     write_text(out / "case1.toml", case_text("case1"))

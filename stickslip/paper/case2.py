@@ -57,14 +57,15 @@ def variants() -> list[Variant]:
     ]
 
 
-def run_case2(out: str | os.PathLike, figures: bool = True,
-              workers: int | None = None) -> dict[str, Any]:
+def run_case2(out: str | os.PathLike, figures: bool = True, workers: int | None = None,
+              progress: bool = False) -> dict[str, Any]:
     """Run Case 2 into ``out``: ``summary.json``, ``trajectory.npz`` (Eq. 35), the other
-    runs as ``<name>.npz``, Figures 14-23."""
+    runs as ``<name>.npz``, Figures 14-23 (``progress``: count the finished runs on
+    stderr)."""
     start = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    runs = run_variants(case_data("case2"), variants(), workers)
+    runs = run_variants(case_data("case2"), variants(), workers, progress, "paper case2")
     files = save_trajectories(out, runs, names={"cai_song_tracking": "trajectory.npz"})
     write_text(out / "case2.toml", case_text("case2"))
     summary: dict[str, Any] = {"case": "case2", "settle_time": T_SETTLE, "runs": {}}

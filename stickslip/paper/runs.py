@@ -6,7 +6,7 @@ import importlib.resources
 import os
 import warnings
 from collections.abc import Mapping
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -85,28 +85,39 @@ def _say(name: str, caught: Caught) -> None:
 
 
 def run_variants(data: Mapping[str, Any], variants: list[Variant],
-                 workers: int | None = None) -> dict[str, tuple[Scenario, Trajectory]]:
+                 workers: int | None = None, progress: bool = False,
+                 label: str = "paper") -> dict[str, tuple[Scenario, Trajectory]]:
     """Run every variant, in ``workers`` processes (default: one per core, at most 4).
 
     Every variant is built (validated) before any runs; returns name -> (scenario,
     trajectory). Each warning, of building or of running, is issued here tagged with
-    its run (``run karnopp_with_compensator: ...``).
+    its run (``run karnopp_with_compensator: ...``). ``progress``: a line on stderr
+    counting the finished runs (:class:`~stickslip.progress.Progress`), headed ``label``.
     """
+    from ..progress import Progress
+
     scenarios = {}
     for v in variants:
         with warnings.catch_warnings(record=True) as records:
             scenarios[v.name] = build(data, v.changes)
         _say(v.name, _caught(records))
     workers = workers or min(len(variants), os.cpu_count() or 1, 4)
-    if workers <= 1:
-        results = {v.name: _run_here(scenarios[v.name]) for v in variants}
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {v.name: pool.submit(_run, data, v.changes) for v in variants}
-            results = {name: f.result() for name, f in futures.items()}
-    for name, (_, caught) in results.items():
-        _say(name, caught)
-    return {name: (scenarios[name], traj) for name, (traj, _) in results.items()}
+    results: dict[str, tuple[Trajectory, Caught]] = {}
+    with Progress(len(variants), label, "run", enabled=progress) as bar:
+        if workers <= 1:
+            for v in variants:
+                results[v.name] = _run_here(scenarios[v.name])
+                bar.update(failed=not results[v.name][0].success, note=v.name)
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futures = {pool.submit(_run, data, v.changes): v.name for v in variants}
+                for future in as_completed(futures):
+                    results[futures[future]] = future.result()
+                    bar.update(failed=not results[futures[future]][0].success,
+                               note=futures[future])
+    for v in variants:  # the warnings in the variants' order, whatever finished first
+        _say(v.name, results[v.name][1])
+    return {v.name: (scenarios[v.name], results[v.name][0]) for v in variants}
 
 
 def run_summary(scenario: Scenario, traj: Trajectory, keep: tuple[str, ...]) -> dict[str, Any]:

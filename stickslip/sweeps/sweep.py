@@ -14,7 +14,7 @@ from ..results.io import to_jsonable
 from .engine import make_engine
 from .grid import Axis, Grid
 from .point import PointTask, ScenarioSpec
-from .progress import Progress
+from ..progress import Progress
 from .store import SweepStore, table_of
 from .table import SweepResult
 
@@ -87,7 +87,7 @@ def sweep(scenario: Any, grid: Grid | Mapping[str, Sequence[Any]] | Sequence[Axi
             store.add(record)
         records[int(record["index"])] = record
         used[record["engine"]] = None
-        bar_.update(record)
+        bar_.update(failed=record.get("status") != "ok")
 
     note = runner.note if runner else f"nothing to run: all {len(points)} points were in {out}"
     try:
