@@ -59,7 +59,10 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="stickslip", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="stickslip", description="Robot arms with stick-slip joint friction and the "
+        "smooth robust compensators of Cai & Song (1994), on Pinocchio.",
+        epilog="`stickslip COMMAND --help` for a command's options.")
     parser.add_argument("--version", action="version", version=f"stickslip {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     sub = parser.add_subparsers(title="commands", metavar="COMMAND")
