@@ -1,7 +1,8 @@
 """The ``stickslip`` command: a thin dispatcher over library functions.
 
-Exit codes: 0 success, 1 the simulation ran but failed (diverged), 2 bad input
-(one line on stderr naming the culprit; ``--debug`` shows the traceback).
+Exit codes: 0 success, 1 the simulation ran but failed (diverged) or a paper check
+missed its bar, 2 bad input (one line on stderr naming the culprit; ``--debug`` shows
+the traceback).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import os
 import sys
 import warnings
 from collections.abc import Sequence
+from pathlib import Path
 
 from . import __version__
 from .exceptions import StickslipError, StickslipWarning
@@ -57,13 +59,17 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="stickslip", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="stickslip", description="Robot arms with stick-slip joint friction and the "
+        "smooth robust compensators of Cai & Song (1994), on Pinocchio.",
+        epilog="`stickslip COMMAND --help` for a command's options.")
     parser.add_argument("--version", action="version", version=f"stickslip {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     sub = parser.add_subparsers(title="commands", metavar="COMMAND")
     _add_run(sub)
     _add_paper(sub)
     _add_view(sub)
+    _add_plot(sub)
     _add_robots(sub)
     _add_bench(sub)
     _add_sweep(sub)
@@ -81,6 +87,8 @@ def _add_run(sub) -> None:
                         '"timestep"; repeatable')
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
     _add_package_dir(p)
+    p.add_argument("--plot", action="store_true",
+                   help="also draw the run into OUT/plot.png (needs stickslip[plot])")
     g = p.add_argument_group("MeshCat viewer (needs stickslip[meshcat])")
     g.add_argument("--meshcat", action="store_true",
                    help="stream the run to MeshCat (a server is started on 127.0.0.1 unless "
@@ -107,6 +115,10 @@ def _cmd_run(args) -> int:
     from .runner import run_to_dir
     from .scenario import Scenario
 
+    if args.plot:  # before the run: a missing matplotlib is said at once
+        from .results.plot import pyplot
+
+        pyplot("stickslip run --plot")
     scenario = Scenario.from_toml(args.scenario)
     if args.set:
         scenario = scenario.with_values(parse_assignments(args.set))
@@ -123,6 +135,11 @@ def _cmd_run(args) -> int:
     finally:
         if viewer is not None:
             viewer.close()
+    if args.plot:
+        from .run_plot import PLOT_FILE, plot_run
+        from .run_dir import run_title
+
+        plot_run(traj, summary, os.path.join(args.out, PLOT_FILE), run_title(Path(args.out)))
     if not traj.success:
         print(f"stickslip: run failed: {one_line(traj.message)} (partial trajectory kept in "
               f"{args.out})", file=sys.stderr)
@@ -280,10 +297,32 @@ def _cmd_view(args) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------- plot
+def _add_plot(sub) -> None:
+    p = sub.add_parser("plot", help="draw a finished run (q, error, torques, velocity, "
+                                    "stick intervals) into DIR/plot.png")
+    p.add_argument("run_dir", metavar="DIR",
+                   help="a folder written by `stickslip run --out` (-> DIR/plot.png) or by "
+                        "`stickslip paper --out` (-> DIR/plot_<run>.png per run)")
+    p.add_argument("--joints", metavar="J1,J2,...",
+                   help="the joints to draw, by name or 0-based index (default: all, or the "
+                        "7 with the largest RMS error)")
+    p.set_defaults(func=_cmd_plot)
+
+
+def _cmd_plot(args) -> int:
+    from .run_plot import plot_dir
+
+    joints = [j.strip() for j in args.joints.split(",")] if args.joints else None
+    for path in plot_dir(args.run_dir, joints):
+        print(path)
+    return 0
+
+
 def parse_assignments(items: Sequence[str]) -> dict:
     """``["controller.kp=40", "simulation.method=\\"timestep\\""]`` -> dotted dict."""
     from .exceptions import ScenarioError
-    from .scenario import tomllib
+    from .results.io import tomllib
 
     out = {}
     for item in items:
@@ -306,20 +345,31 @@ def _add_paper(sub) -> None:
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--workers", type=int, default=None,
                    help="processes for the runs (default: one per core, at most 4)")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress line (there is none when stderr is not a terminal); "
+                        "the checks are still printed")
     p.set_defaults(func=_cmd_paper)
 
 
 def _cmd_paper(args) -> int:
-    from .paper import CASES
+    if not args.no_figures:  # before minutes of runs: a missing matplotlib is said at once
+        from .results.plot import pyplot
 
-    summary = CASES[args.case](args.out, figures=not args.no_figures, workers=args.workers)
+        pyplot("stickslip paper's figures (--no-figures skips them)")
+    from .paper import CASES
+    from .progress import wanted
+
+    summary = CASES[args.case](args.out, figures=not args.no_figures, workers=args.workers,
+                               progress=wanted(args.quiet))
     failed = [name for name, run in summary["runs"].items() if not run["success"]]
+    missed = [name for name, check in summary.get("checks", {}).items() if not check["pass"]]
     for line in summary_lines(summary):
         print(line)
     if failed:
         print(f"stickslip: runs failed: {', '.join(failed)}", file=sys.stderr)
-        return 1
-    return 0
+    if missed:
+        print(f"stickslip: checks failed: {', '.join(missed)}", file=sys.stderr)
+    return 1 if failed or missed else 0
 
 
 def summary_lines(summary: dict) -> list[str]:
@@ -329,8 +379,10 @@ def summary_lines(summary: dict) -> list[str]:
         rate = ", ".join(f"{r:.3g}" for r in run["max_torque_rate"])
         lines.append(f"  {name:30s} {run['method']:8s} final error [{err}] rad, "
                      f"max torque rate [{rate}] N·m/s")
+    from .paper.checks import check_line
+
     for key, value in summary.get("checks", {}).items():
-        lines.append(f"  check {key}: {value}")
+        lines.append(f"  {check_line(key, value)}")
     return lines
 
 
@@ -341,13 +393,16 @@ def _add_robots(sub) -> None:
 
 
 def _cmd_robots(args) -> int:
-    from .robot.catalog import erd_robots, robots_dir, shipped_robots
+    from .robot.catalog import ERD_HINT, erd_robots, have_erd, robots_dir, shipped_robots
 
     print(f"robots/ ({robots_dir()}):")
     for name in shipped_robots():
         print(f"  {name}")
-    print("example-robot-data:")
-    print("  " + ", ".join(erd_robots()))
+    if have_erd():
+        print("example-robot-data:")
+        print("  " + ", ".join(erd_robots()))
+    else:
+        print(f"example-robot-data: not installed ({ERD_HINT})")
     return 0
 
 
@@ -426,14 +481,15 @@ def _add_sweep(sub) -> None:
                         "--engine dask)")
     p.add_argument("--retry-failed", action="store_true",
                    help="when resuming, run again the points recorded as failed")
-    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary line")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bar (there is none when stderr is not a terminal), no "
+                        "summary line")
     p.set_defaults(func=_cmd_sweep, axes=[])
 
 
 def _cmd_sweep(args) -> int:
-    from pathlib import Path
-
     from .exceptions import SweepError
+    from .progress import wanted
     from .scenario import Scenario
     from .sweeps import parse_axes, sweep
 
@@ -456,7 +512,7 @@ def _cmd_sweep(args) -> int:
         result = sweep(scenario, grid, out=args.out, engine=engine, workers=args.workers,
                        chunk=args.chunk, threads=args.batch_threads, scheduler=args.scheduler,
                        processes=not args.dask_threads,
-                       progress=not args.quiet, retry_failed=args.retry_failed)
+                       progress=wanted(args.quiet), retry_failed=args.retry_failed)
     except KeyboardInterrupt:
         saved = len(list((Path(args.out) / "points").glob("[0-9]*.json")))
         print(f"stickslip: sweep interrupted: {saved} points saved in {args.out}; run the same "

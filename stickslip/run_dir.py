@@ -22,16 +22,17 @@ import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .exceptions import RunNotFoundError, StickslipError, URDFNotFoundError
 from .results import Trajectory
+from .results.io import tomllib
 from .results.trajectory import ARRAYS
-from .robot import Robot
-from .robot.catalog import RobotSource, locate_name, with_package_dirs
-from .scenario import tomllib
+
+if TYPE_CHECKING:  # pragma: no cover - the robot (Pinocchio) loads only when asked for
+    from .robot import Robot
 
 #: the largest trajectory.npz (its arrays once loaded) that read_run accepts [bytes]
 MAX_TRAJECTORY_BYTES = 1 << 28  # 256 MiB; raise with read_run(..., max_bytes=...)
@@ -70,32 +71,61 @@ def read_run(directory: str | os.PathLike, *, package_dirs: Sequence[str | os.Pa
         URDFNotFoundError: the robot's URDF has gone and no robot name can replace it.
     """
     path = Path(directory)
-    summary_file, traj_file = path / "summary.json", path / "trajectory.npz"
-    if not _exists(path, dir=True):
-        raise RunNotFoundError(f"run folder not found: {_clip(str(path))}")
-    if not _exists(summary_file):
-        raise RunNotFoundError(f"{path}: no summary.json, so not a finished run folder "
-                               "(written by `stickslip run SCENARIO --out DIR`)")
-    if not _exists(traj_file):
-        raise RunNotFoundError(f"{path}: no trajectory.npz")
-    try:
-        summary = json.loads(summary_file.read_text(encoding="utf-8"))
-    except (OSError, ValueError, RecursionError) as exc:
-        raise RunNotFoundError(f"{summary_file}: cannot read: {_clip(str(exc))}") from None
-    if not isinstance(summary, dict):
-        raise RunNotFoundError(f"{summary_file}: not a JSON object (got {type(summary).__name__})")
-    traj = load_trajectory(traj_file, max_bytes)
+    summary, traj = read_results(path, max_bytes=max_bytes)
     scenario = _scenario_tables(path / "scenario.toml")
-    robot = _robot(summary, scenario, path, summary_file)
+    robot = _robot(summary, scenario, path, path / "summary.json")
     if package_dirs:
+        from .robot.catalog import with_package_dirs
+
         robot.source = with_package_dirs(robot.source, package_dirs)
     if robot.nv != traj.nv:
         raise RunNotFoundError(f"{path}: the trajectory has nv = {traj.nv} but the robot "
                                f"{robot.name} ({robot.source.urdf if robot.source else '?'}) "
                                f"has nv = {robot.nv}")
-    title = scenario.get("title")
-    title = title if isinstance(title, str) else path.name
-    return RunRecord(path, robot, traj, summary, title)
+    return RunRecord(path, robot, traj, summary, run_title(path, scenario))
+
+
+def read_results(directory: str | os.PathLike, trajectory: str = "trajectory.npz", *,
+                 max_bytes: int = MAX_TRAJECTORY_BYTES) -> tuple[dict[str, Any], Trajectory]:
+    """``DIR/summary.json`` and ``DIR/<trajectory>``, checked (no robot is loaded).
+
+    Raises:
+        RunNotFoundError: the folder or one of its files is missing, unreadable or damaged.
+    """
+    path = Path(directory)
+    summary, traj_file = read_summary(path), path / trajectory
+    if not _exists(traj_file):
+        raise RunNotFoundError(f"{path}: no {_clip(trajectory)}")
+    return summary, load_trajectory(traj_file, max_bytes)
+
+
+def read_summary(directory: str | os.PathLike) -> dict[str, Any]:
+    """``DIR/summary.json`` of a finished run (or of a paper case's folder), a JSON object.
+
+    Raises:
+        RunNotFoundError: the folder or its summary is missing, unreadable or not an object.
+    """
+    path = Path(directory)
+    file = path / "summary.json"
+    if not _exists(path, dir=True):
+        raise RunNotFoundError(f"run folder not found: {_clip(str(path))}")
+    if not _exists(file):
+        raise RunNotFoundError(f"{path}: no summary.json, so not a finished run folder "
+                               "(written by `stickslip run SCENARIO --out DIR`)")
+    try:
+        summary = json.loads(file.read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError) as exc:
+        raise RunNotFoundError(f"{file}: cannot read: {_clip(str(exc))}") from None
+    if not isinstance(summary, dict):
+        raise RunNotFoundError(f"{file}: not a JSON object (got {type(summary).__name__})")
+    return summary
+
+
+def run_title(path: Path, scenario: dict[str, Any] | None = None) -> str:
+    """The run's scenario ``title`` (from ``scenario.toml``), else the folder's name."""
+    tables = _scenario_tables(path / "scenario.toml") if scenario is None else scenario
+    title = tables.get("title")
+    return title if isinstance(title, str) else path.name
 
 
 def load_trajectory(file: Path, max_bytes: int = MAX_TRAJECTORY_BYTES) -> Trajectory:
@@ -190,6 +220,9 @@ def _scenario_tables(file: Path) -> dict[str, Any]:
 
 
 def _robot(summary: dict, scenario: dict, path: Path, summary_file: Path) -> Robot:
+    from .robot import Robot
+    from .robot.catalog import RobotSource, locate_name
+
     info = summary.get("robot") or {}
     if not isinstance(info, dict):
         raise RunNotFoundError(f"{summary_file}: 'robot' must be an object, got {info!r:.60}")

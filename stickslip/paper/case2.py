@@ -25,10 +25,13 @@ import numpy as np
 from .. import metrics
 from ..results.io import write_json, write_text
 from ..results import Trajectory
+from .checks import check
 from .runs import Variant, case_data, case_text, run_summary, run_variants, save_trajectories
 
 #: errors and torque smoothness are judged after the start-up transient [s]
 T_SETTLE = 1.0
+#: the bars of the checks: largest |e| [rad] and torque rate [N·m/s] after T_SETTLE
+ERROR_BAR, TORQUE_RATE_BAR = 1e-3, 5e3
 RUN_KEYS = ("success", "message", "method", "control", "final_error", "rms_error",
             "max_torque_rate", "torque_total_variation", "chattering_count", "control_effort",
             "events", "sliding", "steps", "wall_time_s")
@@ -54,28 +57,34 @@ def variants() -> list[Variant]:
     ]
 
 
-def run_case2(out: str | os.PathLike, figures: bool = True,
-              workers: int | None = None) -> dict[str, Any]:
+def run_case2(out: str | os.PathLike, figures: bool = True, workers: int | None = None,
+              progress: bool = False) -> dict[str, Any]:
     """Run Case 2 into ``out``: ``summary.json``, ``trajectory.npz`` (Eq. 35), the other
-    runs as ``<name>.npz``, Figures 14-23."""
+    runs as ``<name>.npz``, Figures 14-23 (``progress``: count the finished runs on
+    stderr)."""
     start = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    runs = run_variants(case_data("case2"), variants(), workers)
-    save_trajectories(out, runs, names={"cai_song_tracking": "trajectory.npz"})
+    runs = run_variants(case_data("case2"), variants(), workers, progress, "paper case2")
+    files = save_trajectories(out, runs, names={"cai_song_tracking": "trajectory.npz"})
     write_text(out / "case2.toml", case_text("case2"))
     summary: dict[str, Any] = {"case": "case2", "settle_time": T_SETTLE, "runs": {}}
     for name, (scenario, traj) in runs.items():
         entry = run_summary(scenario, traj, RUN_KEYS)
-        entry.update(late_window(traj))
+        entry.update(late_window(traj), file=files[name])
         summary["runs"][name] = entry
     main = summary["runs"]["cai_song_tracking"]
     summary["max_abs_error_after_1s"] = main["max_abs_error_late"]
     summary["rms_error"] = main["rms_error"]
     summary["max_torque_rate_after_1s"] = main["max_torque_rate_late"]
     summary["checks"] = {
-        "error_after_1s_within_1e-3": [e <= 1e-3 for e in main["max_abs_error_late"]],
-        "torque_rate_after_1s_below_5e3": [r < 5e3 for r in main["max_torque_rate_late"]],
+        "error_after_1s": check(f"largest |e| after {T_SETTLE:g} s",
+                                main["max_abs_error_late"], ERROR_BAR, "rad",
+                                "Figs. 16-17: 'follows the desired trajectory precisely'"),
+        "torque_rate_after_1s": check(
+            f"largest |d tau/dt| after {T_SETTLE:g} s (1 kHz samples)",
+            main["max_torque_rate_late"], TORQUE_RATE_BAR, "N·m/s",
+            "Figs. 20-21: 'the applied torques are smooth'", relation="<"),
     }
     if figures:
         from .figures import case2_figures

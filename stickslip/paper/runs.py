@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import importlib.resources
 import os
+import warnings
 from collections.abc import Mapping
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..scenario import Scenario, tomllib
+from ..results.io import tomllib
+from ..scenario import Scenario
 from ..results.summary import summarize
 from ..results import Trajectory
 
@@ -53,24 +55,69 @@ def build(data: Mapping[str, Any], changes: Mapping[str, Any]) -> Scenario:
     return scenario.with_values(changes) if changes else scenario
 
 
-def _run(data: Mapping[str, Any], changes: Mapping[str, Any]) -> Trajectory:
-    return build(data, changes).run()
+#: the warnings of one run, as (category, message) (picklable, to leave a worker process)
+Caught = list[tuple[type[Warning], str]]
+
+
+def _caught(records: list[warnings.WarningMessage]) -> Caught:
+    return [(w.category, str(w.message)) for w in records]
+
+
+def _run(data: Mapping[str, Any], changes: Mapping[str, Any]) -> tuple[Trajectory, Caught]:
+    """Build and run one variant in a worker; its warnings come back with it."""
+    with warnings.catch_warnings(record=True):  # building: already said by the parent
+        scenario = build(data, changes)
+    with warnings.catch_warnings(record=True) as records:
+        traj = scenario.run()
+    return traj, _caught(records)
+
+
+def _run_here(scenario: Scenario) -> tuple[Trajectory, Caught]:
+    with warnings.catch_warnings(record=True) as records:
+        traj = scenario.run()
+    return traj, _caught(records)
+
+
+def _say(name: str, caught: Caught) -> None:
+    """Issue each warning again, tagged with the run it belongs to."""
+    for category, message in caught:
+        warnings.warn(f"run {name}: {message}", category, stacklevel=3)
 
 
 def run_variants(data: Mapping[str, Any], variants: list[Variant],
-                 workers: int | None = None) -> dict[str, tuple[Scenario, Trajectory]]:
+                 workers: int | None = None, progress: bool = False,
+                 label: str = "paper") -> dict[str, tuple[Scenario, Trajectory]]:
     """Run every variant, in ``workers`` processes (default: one per core, at most 4).
 
     Every variant is built (validated) before any runs; returns name -> (scenario,
-    trajectory).
+    trajectory). Each warning, of building or of running, is issued here tagged with
+    its run (``run karnopp_with_compensator: ...``). ``progress``: a line on stderr
+    counting the finished runs (:class:`~stickslip.progress.Progress`), headed ``label``.
     """
-    scenarios = {v.name: build(data, v.changes) for v in variants}
+    from ..progress import Progress
+
+    scenarios = {}
+    for v in variants:
+        with warnings.catch_warnings(record=True) as records:
+            scenarios[v.name] = build(data, v.changes)
+        _say(v.name, _caught(records))
     workers = workers or min(len(variants), os.cpu_count() or 1, 4)
-    if workers <= 1:
-        return {v.name: (scenarios[v.name], scenarios[v.name].run()) for v in variants}
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = {v.name: pool.submit(_run, data, v.changes) for v in variants}
-        return {name: (scenarios[name], f.result()) for name, f in futures.items()}
+    results: dict[str, tuple[Trajectory, Caught]] = {}
+    with Progress(len(variants), label, "run", enabled=progress) as bar:
+        if workers <= 1:
+            for v in variants:
+                results[v.name] = _run_here(scenarios[v.name])
+                bar.update(failed=not results[v.name][0].success, note=v.name)
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futures = {pool.submit(_run, data, v.changes): v.name for v in variants}
+                for future in as_completed(futures):
+                    results[futures[future]] = future.result()
+                    bar.update(failed=not results[futures[future]][0].success,
+                               note=futures[future])
+    for v in variants:  # the warnings in the variants' order, whatever finished first
+        _say(v.name, results[v.name][1])
+    return {v.name: (scenarios[v.name], results[v.name][0]) for v in variants}
 
 
 def run_summary(scenario: Scenario, traj: Trajectory, keep: tuple[str, ...]) -> dict[str, Any]:
@@ -80,7 +127,10 @@ def run_summary(scenario: Scenario, traj: Trajectory, keep: tuple[str, ...]) -> 
 
 
 def save_trajectories(out: Path, runs: Mapping[str, tuple[Scenario, Trajectory]],
-                      names: Mapping[str, str] | None = None) -> None:
-    """Each run's trajectory as ``out/<name>.npz`` (or the file name ``names`` gives)."""
+                      names: Mapping[str, str] | None = None) -> dict[str, str]:
+    """Each run's trajectory as ``out/<name>.npz`` (or the file name ``names`` gives);
+    returns run name -> file name (kept as ``file`` in each run's summary entry)."""
+    files = {name: (names or {}).get(name, f"{name}.npz") for name in runs}
     for name, (_, traj) in runs.items():
-        traj.save(out / (names or {}).get(name, f"{name}.npz"))
+        traj.save(out / files[name])
+    return files
