@@ -123,7 +123,6 @@ def single_solves(robot: Robot, n_problems: int = 40, calls: int = 50) -> dict[s
                          rng.uniform(0.3, 2.0, active.size), active))
     solvers = {
         "exact (compiled)": lambda A, c, b, act: _compiled(dt * A, c, b),
-        "exact (numpy)": lambda A, c, b, act: solve_box_lcp(dt * A, c, b)[0],
         "pgs": _pin_solver(robot, "pgs", dt),
         "admm": _pin_solver(robot, "admm", dt),
     }

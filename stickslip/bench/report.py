@@ -108,7 +108,7 @@ def markdown(results: dict[str, Any], title: bool = True, figure: bool = True) -
               "same stuck flags | one solve [µs] | one solve max error [N·m] |",
               "|---|---|---|---|---|---|---|"]
     single = fs["single_solve"]
-    pairs = {"exact (fast loop)": "exact (compiled)", "exact (general loop)": "exact (numpy)",
+    pairs = {"exact (fast loop)": "exact (compiled)", "exact (general loop)": "exact (compiled)",
              "pgs": "pgs", "admm": "admm"}
     for name, r in fs["runs"].items():
         s = single[pairs[name]]

@@ -6,6 +6,6 @@ and load themselves; :mod:`.metrics` holds pure functions of a trajectory and
 """
 
 from .batch_trajectory import BatchTrajectory
-from .trajectory import EVENT_KINDS, Event, Trajectory
+from .trajectory import EVENT_KINDS, Event, EventKind, Trajectory
 
-__all__ = ["EVENT_KINDS", "BatchTrajectory", "Event", "Trajectory"]
+__all__ = ["EVENT_KINDS", "BatchTrajectory", "Event", "EventKind", "Trajectory"]

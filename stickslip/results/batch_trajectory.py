@@ -21,11 +21,10 @@ from typing import Any
 import numpy as np
 
 from .io import atomic_path
-from .trajectory import Event, Trajectory
+from .trajectory import EVENT_KINDS, Event, Trajectory
 
 BATCH_ARRAYS = ("t", "q", "v", "tau", "tau_friction", "stuck", "q_ref", "v_ref", "n_samples",
                 "success")
-EVENT_KINDS = ("stick", "slip", "reverse")
 
 
 @dataclass

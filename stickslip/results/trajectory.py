@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import dataclass, field
+from enum import IntEnum
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +20,22 @@ import numpy as np
 from .io import atomic_path
 
 ARRAYS = ("t", "q", "v", "tau", "tau_friction", "stuck", "q_ref", "v_ref")
-EVENT_KINDS = ("stick", "slip", "reverse")
+
+
+class EventKind(IntEnum):
+    """The kinds of stick/slip event: the one table of them. The compiled loops write
+    these integer values; :attr:`Event.kind` and saved files hold :attr:`label`."""
+
+    STICK = 0  # came to rest and is held
+    SLIP = 1  # broke away
+    REVERSE = 2  # reached zero velocity and could not be held
+
+    @property
+    def label(self) -> str:
+        return self.name.lower()
+
+
+EVENT_KINDS = tuple(k.label for k in EventKind)  # ("stick", "slip", "reverse"), by code
 
 
 @dataclass(frozen=True)
@@ -96,7 +112,7 @@ class Trajectory:
         for j in range(self.nv):
             last = self.events_of(j)
             stuck_end = bool(self.stuck[-1, j]) if len(self) else False
-            if stuck_end and last and last[-1].kind == "stick":
+            if stuck_end and last and last[-1].kind == EventKind.STICK.label:
                 out.append(float(last[-1].t))
             elif stuck_end and not last:
                 out.append(float(self.t[0]))  # stuck from the start and never moved

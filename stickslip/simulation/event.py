@@ -22,9 +22,11 @@ from scipy.optimize import brentq
 
 from ..exceptions import DivergenceError, SimulationError
 from ..reference import RefSample
+from ..results.trajectory import EventKind
 from .closed_loop import ClosedLoop
 from .options import SimulationOptions
 from .recorder import Recorder
+from .method import register
 from .stiction import Mode, held_dynamics, resolve_stuck_set
 
 _ZENO_LIMIT = 200  # events in a row without time advancing
@@ -40,6 +42,7 @@ class _Eval:
     xdot: np.ndarray
 
 
+@register("event")
 class EventSimulator:
     """Integrates a :class:`ClosedLoop` with exact stick/slip events."""
 
@@ -250,7 +253,7 @@ class EventSimulator:
         """Re-resolve the stuck set after a zero-order-hold sample; record breakaways."""
         new = self.resolve(t, x, mode)
         for i in np.flatnonzero(mode.stuck & ~new.stuck):
-            self.rec.event(t, i, "slip")
+            self.rec.event(t, i, EventKind.SLIP)
         return new
 
     def handle_events(self, t: float, x: np.ndarray, mode: Mode, fired: list) -> Mode:
@@ -271,9 +274,9 @@ class EventSimulator:
         new = self.resolve(t, x, Mode(candidates, mode.direction.copy()), release)
         for i in range(nv):
             if stopped[i]:
-                self.rec.event(t, i, "stick" if new.stuck[i] else "reverse")
+                self.rec.event(t, i, EventKind.STICK if new.stuck[i] else EventKind.REVERSE)
             elif mode.stuck[i] and not new.stuck[i]:
-                self.rec.event(t, i, "slip")
+                self.rec.event(t, i, EventKind.SLIP)
         self.stats["event_stops"] += 1
         return new
 

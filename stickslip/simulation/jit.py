@@ -1,9 +1,9 @@
 """The optional compiler boundary: numba's ``njit`` when the ``fast`` extra is installed.
 
-Kernels in :mod:`.box_kernel` and :mod:`.step_kernel` are written in the subset of
-Python and numpy that numba compiles. Without numba they run as plain Python (correct,
-slower): the batch path still uses them per copy, while the single-robot ``timestep``
-method then uses its general numpy loop instead of the compiled one.
+Kernels in :mod:`.box_kernel`, :mod:`.step_rules` and :mod:`.timestep_kernel` are written
+in the subset of Python and numpy that numba compiles. Without numba they run as plain
+Python (correct, slower): the batch path still uses them, while the single-robot
+``timestep`` method then uses its numpy reference loop instead (:mod:`.plan`).
 
 Setting the environment variable ``STICKSLIP_NO_NUMBA=1`` disables numba even where
 it is installed (to check the fallback).

@@ -18,12 +18,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..exceptions import DivergenceError
+from ..results.trajectory import EventKind
 from .closed_loop import ClosedLoop
+from .method import register
 from .options import SimulationOptions
 from .recorder import Recorder
+from .step_rules import FINE, diverged, divergence_error
 
 
+@register("karnopp")
 class KarnoppSimulator:
     """Fixed-step RK4 with Karnopp's zero-velocity band and the per-joint stiction rule."""
 
@@ -74,7 +77,7 @@ class KarnoppSimulator:
                 stuck = np.zeros(nv, bool)
             if stuck_prev is not None:
                 for i in np.flatnonzero(stuck != stuck_prev):
-                    self.rec.event(t, i, "stick" if stuck[i] else "slip")
+                    self.rec.event(t, i, EventKind.STICK if stuck[i] else EventKind.SLIP)
                     self.stats["events"] += 1
             stuck_prev = stuck
             if k % opts.record_every == 0 or k == n_steps:
@@ -85,12 +88,12 @@ class KarnoppSimulator:
             k3 = self.evaluate(t + dt / 2, x + dt / 2 * k2)[0]
             k4 = self.evaluate(t + dt, x + dt * k3)[0]
             x_next = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            v_next = x_next[nv:2 * nv]
-            if not (np.all(np.isfinite(x_next)) and np.max(np.abs(v_next)) <= opts.max_velocity):
+            check = diverged(x_next[nv:2 * nv], tau, f, opts.max_velocity)
+            if check != FINE or not np.all(np.isfinite(x_next)):
                 if k % opts.record_every:  # keep the last finite state
                     self.rec.sample(t, x[:nv], x[nv:2 * nv], tau, f, stuck, ref.q, ref.v)
-                raise DivergenceError.too_fast(t + dt, float(np.max(np.abs(v_next))),
-                                               opts.max_velocity)
+                raise divergence_error(t + dt, np.nan if check == FINE else check,
+                                       opts.max_velocity)
             x = x_next
             self.stats["steps"] += 1
         return True, ""

@@ -8,8 +8,8 @@ from dataclasses import dataclass, fields, replace
 from typing import Any
 
 from ..exceptions import ParameterError, UnknownNameError
+from .method import METHODS  # the registry: filled as the method modules load
 
-METHODS = ("event", "timestep", "karnopp")
 LOOPS = ("auto", "fast", "general")
 FRICTION_SOLVERS = ("exact", "pgs", "admm")
 _STRING_FIELDS = ("method", "integrator", "loop", "friction_solver")

@@ -11,7 +11,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from ..results.trajectory import ARRAYS, Event, Trajectory
+from ..results.trajectory import ARRAYS, EVENT_KINDS, Event, Trajectory
 
 
 class Observer(Protocol):
@@ -64,8 +64,10 @@ class Recorder:
                     if hasattr(o, "on_sample"):
                         o.on_sample(float(t[i]), q[i], v[i], stuck[i])
 
-    def event(self, t: float, joint: int, kind: str) -> None:
-        self.events.append(Event(float(t), int(joint), kind))
+    def event(self, t: float, joint: int, kind: int) -> None:
+        """Record an event of ``kind``, an :class:`~stickslip.results.trajectory.EventKind`
+        (or its integer code, as the compiled loops write it)."""
+        self.events.append(Event(float(t), int(joint), EVENT_KINDS[int(kind)]))
 
     @property
     def last_time(self) -> float | None:

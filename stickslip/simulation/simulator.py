@@ -7,19 +7,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..exceptions import ParameterError, SimulationError, StickslipError
+from ..exceptions import SimulationError, StickslipError
 from ..params import joint_vector
 from ..results import Trajectory
+from . import event, karnopp, plan  # noqa: F401  (they register their methods)
 from .closed_loop import ClosedLoop
-from .event import EventSimulator
-from .fast_timestep import FastTimestepSimulator, unsupported_reason
 from .guards import check_run
-from .karnopp import KarnoppSimulator
+from .method import METHODS
 from .options import SimulationOptions
 from .recorder import Recorder
-from .timestep import TimestepSimulator
-
-SIMULATORS = {"event": EventSimulator, "timestep": TimestepSimulator, "karnopp": KarnoppSimulator}
 
 
 def simulate(loop: ClosedLoop, q0: Sequence[float] | np.ndarray, v0: Sequence[float] | np.ndarray,
@@ -58,7 +54,7 @@ def simulate(loop: ClosedLoop, q0: Sequence[float] | np.ndarray, v0: Sequence[fl
     v0 = joint_vector("initial", "v", v0, robot.nv, robot.joint_names)
     check_run(loop, q0, v0, opts)
     recorder = Recorder(robot.joint_names, tuple(observers))
-    sim = _simulator(loop, opts, recorder, tuple(observers))
+    sim = METHODS[opts.method](loop, opts, recorder)
     recorder.start(robot, opts)
     start = time.perf_counter()
     failed_at = None
@@ -98,20 +94,3 @@ def _library_message(exc: BaseException) -> str:
 # Errors of the numerical libraries that mean "this state cannot be computed" (a singular
 # matrix, an overflow, Pinocchio refusing its input, a SciPy solver giving up).
 _NUMERICAL_FAILURES = (np.linalg.LinAlgError, ArithmeticError, RuntimeError, ValueError)
-
-
-def _simulator(loop: ClosedLoop, opts: SimulationOptions, recorder: Recorder, observers: tuple):
-    """The method's simulator; for ``timestep`` the compiled loop where it applies."""
-    if opts.method != "timestep":
-        return SIMULATORS[opts.method](loop, opts, recorder)
-    reason = None if opts.loop == "general" else unsupported_reason(loop, opts, observers)
-    if opts.loop == "fast" and reason is not None:
-        raise ParameterError(f"simulation: loop = 'fast' is not available: {reason}; "
-                             "use loop = 'auto' or 'general'")
-    if opts.loop != "general" and reason is None:
-        return FastTimestepSimulator(loop, opts, recorder)
-    sim = TimestepSimulator(loop, opts, recorder)
-    sim.stats["loop"] = "general"
-    if opts.loop == "auto":
-        sim.stats["loop_note"] = f"general loop: {reason}"
-    return sim

@@ -25,6 +25,7 @@ import numpy as np
 import scipy.linalg
 
 from ..exceptions import SimulationError
+from .box_kernel import MESSAGES, OK, box_lcp
 
 
 @dataclass
@@ -123,47 +124,23 @@ def solve_box_lcp(W: np.ndarray, c: np.ndarray, bound: np.ndarray,
         w_i = 0 if |f_i| < bound_i,
 
     i.e. ``min 1/2 f'Wf + c'f`` over the box, exactly, by block principal pivoting
-    (Júdice & Pires, 1994) with a single-pivot safeguard against cycling.
+    (Júdice & Pires, 1994): the one box solve, :func:`~.box_kernel.box_lcp`, with its
+    status turned into an exception.
 
     Returns:
         ``f``, ``w`` (with ``w_i = 0`` exactly for held joints) and the held mask.
+
+    Raises:
+        SimulationError: the solve did not converge, or ``W`` is not positive definite.
     """
-    n = len(c)
-    fixed = bound <= 0.0
-    state = np.where(c > 0, -1, np.where(c < 0, 1, 0))  # start from "everything slides"
-    state[fixed] = 1
-    scale_w = 1e-12 * (1.0 + np.max(np.abs(c), initial=0.0))
-    scale_f = 1e-12 * (1.0 + np.max(bound, initial=0.0))
-    best, stalls = n + 1, 0
-    for _ in range(max_iter):
-        f, w = _box_solution(W, c, bound, state)
-        free = state == 0
-        wrong = (free & (np.abs(f) > bound + scale_f)) | (~free & ~fixed & (w * state > scale_w))
-        count = int(wrong.sum())
-        if count == 0:
-            held = free & ~fixed
-            w = w.copy()
-            w[held] = 0.0
-            return np.clip(f, -bound, bound), w, held
-        if count < best:
-            best, stalls = count, 0
-            flip = wrong
-        else:
-            stalls += 1
-            flip = wrong if stalls < 3 else (np.arange(n) == np.flatnonzero(wrong)[-1])
-        for i in np.flatnonzero(flip):
-            state[i] = (-1 if f[i] < 0 else 1) if free[i] else 0
-    raise SimulationError("box-constrained friction solve did not converge")
-
-
-def _box_solution(W: np.ndarray, c: np.ndarray, bound: np.ndarray,
-                  state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    f = np.where(state == 0, 0.0, state * bound).astype(float)
-    free = state == 0
-    if free.any():
-        rhs = -(c[free] + W[np.ix_(free, ~free)] @ f[~free])
-        f[free] = _solve_spd(W[np.ix_(free, free)], rhs)
-    return f, W @ f + c
+    c = np.ascontiguousarray(c, dtype=float)
+    n = c.shape[0]
+    f, w, held = np.zeros(n), np.zeros(n), np.zeros(n, bool)
+    status = box_lcp(np.ascontiguousarray(W, dtype=float), c,
+                     np.ascontiguousarray(bound, dtype=float), f, w, held, max_iter)
+    if status != OK:
+        raise SimulationError(MESSAGES[status])
+    return f, w, held
 
 
 def _solve_spd(A: np.ndarray, b: np.ndarray) -> np.ndarray:

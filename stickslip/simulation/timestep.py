@@ -8,31 +8,47 @@ controller is sampled at ``dt``, as on a digital controller):
 2. If no joint is at rest and none would reach zero velocity (``v_free`` keeps the
    sign of ``v``), that is the new velocity.
 3. Otherwise the joints at rest or crossing zero get a friction torque in their box
-   ``|f_i| <= tau_max_i``, solved exactly (:func:`~.stiction.solve_box_lcp`) so that
+   ``|f_i| <= tau_max_i``, solved exactly (:func:`~.box_kernel.box_lcp`) so that
    every joint the box can hold ends the step with ``v = 0`` exactly; those that
    break away slide on with their slip friction (their box shrinks to the slip level
-   and the whole box is solved again). ``friction_solver = "pgs"`` or ``"admm"``
+   and the whole box is solved again: :func:`~.box_kernel.box_friction`). A robot
+   entirely at rest whose holding torque fits every box is held without that solve
+   (:func:`~.step_rules.hold_all`). ``friction_solver = "pgs"`` or ``"admm"``
    solves each box with Pinocchio's iterative constraint solvers instead
    (:mod:`.pin_friction`).
 4. ``q_{k+1} = q_k + dt v_{k+1}`` (semi-implicit Euler).
 
-LuGre's bristle state is advanced implicitly with the velocity (its stiff damping
-would make an explicit step unstable at usual ``dt``).
+This module is the numpy reference loop: it evaluates the friction model and the
+controller through their Python classes (any model, LuGre, controllers with state)
+and applies the step rules of :mod:`.step_rules`, the ones the compiled loop
+(:mod:`.timestep_kernel`) applies. LuGre's bristle state is advanced implicitly with
+the velocity (its stiff damping would make an explicit step unstable at usual ``dt``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..exceptions import DivergenceError
+from ..exceptions import SimulationError
+from .box_kernel import MESSAGES, OK, box_friction
 from .closed_loop import ClosedLoop
 from .options import SimulationOptions
 from .recorder import Recorder
-from .stiction import solve_box_lcp
+from .step_rules import (
+    EV_NONE,
+    EV_REVERSE,
+    FINE,
+    advance_state,
+    diverged,
+    divergence_error,
+    hold_all,
+    needs_box,
+    step_events,
+)
 
 
 class TimestepSimulator:
-    """Fixed-step velocity-level integration of a :class:`ClosedLoop`."""
+    """Fixed-step velocity-level integration of a :class:`ClosedLoop` (numpy reference)."""
 
     def __init__(self, loop: ClosedLoop, options: SimulationOptions, recorder: Recorder) -> None:
         self.loop, self.opts, self.rec = loop, options, recorder
@@ -44,57 +60,62 @@ class TimestepSimulator:
             self.box_solver = PinocchioBoxSolver(loop.robot.model, options.friction_solver,
                                                  options.dt, options.solver_tol,
                                                  options.solver_max_iter)
+        nv = loop.nv
+        self._work = (np.zeros((8 + 3 * nv, max(nv, 1))), np.zeros((9, max(nv, 1)), np.int64))
 
-    def friction_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-                      terms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """New velocity, friction torque over the step, and which joints were held."""
+    def friction_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, terms,
+                      guess: np.ndarray | None = None
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """New velocity, friction torque over the step, and which joints were held
+        (``guess``: joints likely held, e.g. on the previous step; it only speeds up the
+        box solve)."""
         robot, fr, dt = self.loop.robot, self.loop.friction, self.opts.dt
         nv = self.loop.nv
         moving = v != 0.0
-        slip = fr.tau_slip(q, v)
+        slip = np.ascontiguousarray(fr.tau_slip(q, v), dtype=float)
         f = np.where(moving, -np.sign(v) * slip, 0.0)
         v_free = v + dt * robot.aba(q, v, tau + f)
-        box = ~moving | (v_free * np.sign(v) <= 0.0)
-        if not box.any():
+        if not needs_box(v, v_free):
             return v_free, f, np.zeros(nv, bool)
-        bound = fr.tau_max(q)
-        if not moving.any():  # everything at rest: holding needs no inertia matrix
-            hold = terms.nle - tau
-            if np.all(np.abs(hold) <= bound):
-                return np.zeros(nv), hold, np.ones(nv, bool)
+        bound = np.ascontiguousarray(fr.tau_max(q), dtype=float)
+        v_next, f_step, held = np.zeros(nv), np.zeros(nv), np.zeros(nv, bool)
+        if not moving.any() and hold_all(np.asarray(terms.nle, dtype=float), tau, bound,
+                                         f_step, v_next, held):
+            return v_next, f_step, held
         self.stats["friction_solves"] += 1
         Minv = robot.Minv(q)
+        if self.box_solver is not None:
+            return self._iterative_box(Minv, v, v_free, f, slip, bound)
+        guess = np.zeros(nv) if guess is None else np.asarray(guess, dtype=float)
+        status = box_friction(Minv, v, v_free, f, slip, bound, dt, v_next, f_step, held,
+                              *self._work, guess)
+        if status != OK:
+            raise SimulationError(MESSAGES[status])
+        return v_next, f_step, held
+
+    def _iterative_box(self, Minv, v, v_free, f_slip, slip, bound):
+        """:func:`~.box_kernel.box_friction` with Pinocchio's PGS/ADMM solving each box
+        (``friction_solver = "pgs"``/``"admm"``): the same boxed set, breakaway and
+        crossing rules, around an iterative solve."""
+        moving = v != 0.0
+        box = ~moving | (v_free * np.sign(v) <= 0.0)
         while True:
-            v_next, f_step, held = self._box_solve(Minv, v_free, f, box, bound, slip)
-            # Coupling through M^-1 can carry a sliding joint across zero: box it too.
+            v_next, f_step, held = self._pin_box(Minv, v_free, f_slip, box, bound, slip)
             crossed = moving & ~box & (v_next * np.sign(v) <= 0.0)
             if not crossed.any():
                 return v_next, f_step, held
             box |= crossed
 
-    def _box_solve(self, Minv, v_free, f_slip, box, bound, slip):
-        """Friction of the boxed joints: an exact box solve, bounds lowered on breakaway.
-
-        The boxed joints first get the box ``|f_i| <= tau_max_i``. A joint that ends at
-        its bound breaks away and slides, so its friction drops to the slip level at rest
-        (``<= tau_max``): its box shrinks to that level and the whole box is solved again,
-        until no further joint breaks away (at most once per joint). Every solve is a
-        complete box problem, so the result keeps box, complementarity and dissipation
-        (``f_i v_i <= 0``) for all boxed joints together, including the inertial coupling
-        between a joint that breaks away and the ones still held.
-        """
+    def _pin_box(self, Minv, v_free, f_slip, box, bound, slip):
         dt, nv = self.opts.dt, self.loop.nv
         f = f_slip.copy()
         active = np.flatnonzero(box)
         c = v_free - dt * Minv[:, active] @ f[active]  # without the boxed joints' friction
         level = np.minimum(slip[active], bound[active])
         limit = bound[active].astype(float)
-        W = dt * Minv[np.ix_(active, active)]
+        W = Minv[np.ix_(active, active)]
         while True:
-            if self.box_solver is None:
-                fa, _, held_a = solve_box_lcp(W, c[active], limit)
-            else:
-                fa, _, held_a = self.box_solver.solve(W / dt, c[active], limit, active)
+            fa, _, held_a = self.box_solver.solve(W, c[active], limit, active)  # type: ignore[union-attr]
             broke = ~held_a & (limit > level)
             if not broke.any():
                 break
@@ -123,6 +144,7 @@ class TimestepSimulator:
         q, v = q0.astype(float).copy(), v0.astype(float).copy()
         z, xc = loop.initial_extra()
         held_prev = None
+        codes, times = np.zeros(nv, np.int64), np.zeros(nv)
         last_step = None  # torques of the step that led to the current state
         recorded = 0  # index of the last recorded step
         for k in range(n_steps):
@@ -133,7 +155,7 @@ class TimestepSimulator:
                 v_next, f, z_next = self.stateful_step(q, v, tau, z, terms)
                 held = np.abs(v_next) < opts.zero_velocity_band
             elif loop.set_valued:
-                v_next, f, held = self.friction_step(q, v, tau, terms)
+                v_next, f, held = self.friction_step(q, v, tau, terms, held_prev)
                 z_next = z
             else:
                 f = loop.friction.slip_torque(q, v)
@@ -141,18 +163,18 @@ class TimestepSimulator:
             if held_prev is None:
                 rec.sample(t, q, v, tau, f, held & (v == 0), ref.q, ref.v)
             else:
-                self._transitions(t, held_prev, held, v, v_next)
+                self.stats["events"] += step_events(held_prev, held, v, v_next, t, dt, codes,
+                                                    times)
+                record_events(rec, codes, times)
             held_prev = held
-            q_next = q + dt * v_next
-            if not (np.all(np.isfinite(v_next)) and np.max(np.abs(v_next)) <= opts.max_velocity
-                    and np.all(np.isfinite(q_next))):
+            check = diverged(v_next, tau, f, opts.max_velocity)
+            if check != FINE:
                 if last_step is not None and recorded < k:  # keep the last finite state
                     rec.sample(t, q, v, *last_step, ref.q, ref.v)
-                raise DivergenceError.too_fast(t + dt, float(np.max(np.abs(v_next))),
-                                               opts.max_velocity)
+                raise divergence_error(t + dt, check, opts.max_velocity)
             xc = xc + dt * loop.controller_rate(t, q, v, ref, xc)
-            q = q_next
-            v, z = v_next, z_next
+            advance_state(q, v, v_next, dt)
+            z = z_next
             self.stats["steps"] += 1
             last_step = (tau, f, held)
             if (k + 1) % every == 0 or k + 1 == n_steps:
@@ -161,13 +183,11 @@ class TimestepSimulator:
                 rec.sample(t + dt, q, v, tau, f, held, ref_next.q, ref_next.v)
         return True, ""
 
-    def _transitions(self, t, held_prev, held, v, v_next) -> None:
-        """A joint held over [t, t + dt] is at rest from t + dt; one released starts at t."""
-        for i in np.flatnonzero(held != held_prev):
-            if held[i]:
-                self.rec.event(t + (self.opts.dt if v[i] != 0.0 else 0.0), i, "stick")
-            else:
-                self.rec.event(t, i, "slip")
-            self.stats["events"] += 1
-        for i in np.flatnonzero((v * v_next < 0) & ~held):
-            self.rec.event(t, i, "reverse")
+
+def record_events(rec: Recorder, codes: np.ndarray, times: np.ndarray) -> None:
+    """Hand a step's event codes (:func:`~.step_rules.step_events`) to the recorder: held
+    changes, then reversals, each in joint order."""
+    for i in np.flatnonzero((codes != EV_NONE) & (codes != EV_REVERSE)):
+        rec.event(times[i], int(i), int(codes[i]))
+    for i in np.flatnonzero(codes == EV_REVERSE):
+        rec.event(times[i], int(i), EV_REVERSE)

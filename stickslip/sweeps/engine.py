@@ -54,16 +54,16 @@ def default_workers() -> int:
 def batch_reason(scenario: Any, keys: Sequence[str], points: Sequence[dict]) -> str | None:
     """Why the batch path cannot run these points (None if it can).
 
-    It can when :func:`stickslip.simulation.batch.unsupported_reason` has no objection
+    It can when :func:`stickslip.simulation.plan.plan` has no objection
     (method ``timestep``, exact solve, no internal state, a controller that batches)
     and every grid key
     is a per-joint numeric parameter of ``[friction]`` / ``[controller]`` or
     ``initial.q`` / ``initial.v``.
     """
     from ..scenario import CONTROLLER_MODEL_KEYS
-    from ..simulation.batch import unsupported_reason
+    from ..simulation.plan import plan
 
-    reason = unsupported_reason(scenario.loop, scenario.options)
+    reason = plan(scenario.loop, scenario.options, batch=max(1, len(points))).refusal
     if reason is not None:
         return f"run_batch cannot: {reason}"
     specs = {"friction": type(scenario.friction).params,

@@ -1,0 +1,122 @@
+"""Which loop runs a simulation, and why not the faster one: the one place that decides.
+
+:func:`plan` answers for a single run (``batch=None``) and for a batch of B copies; the
+simulator, :func:`~.batch.simulate_batch`, the sweeps and ``bench`` ask it. Its answer
+goes into the trajectory's ``stats["loop"]`` (and ``stats["loop_note"]``: why the
+faster loop did not run) and from there into ``summary.json``. Observers (a viewer)
+never change it: they get their samples from the loop that runs.
+
+For ``timestep``, the compiled loop (:mod:`.timestep_loop`) runs where numba is installed
+and the friction model and controller have compiled laws; a single run falls back to
+the numpy reference (:mod:`.timestep`), a batch to laws evaluated in Python around the
+same compiled step. ``loop = "fast"`` asks for the compiled laws or an error saying why
+not; ``loop = "general"`` for the numpy reference (single) or Python laws (batch).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..exceptions import ParameterError
+from .closed_loop import ClosedLoop
+from .jit import HAVE_NUMBA, INSTALL_HINT
+from .method import register
+from .model_kernels import GRAVITY_CONTROLLERS
+from .options import SimulationOptions
+from .recorder import Recorder
+from .timestep import TimestepSimulator
+from .timestep_loop import CompiledRun, compiled_laws
+
+#: controllers whose torque law broadcasts over (B, nv) with the batch's dynamics terms
+#: (G by Pools.gravity, nle by rneaInParallel; the tracking family's matrices M, C and the
+#: computed torque's single-robot RNEA do not batch)
+BATCH_CONTROLLERS = ("pd", "pd_gravity", "cai_song_regulator", "bang_bang",
+                     "friction_feedforward")
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The answer of :func:`plan`.
+
+    Attributes:
+        loop: ``"fast"`` (compiled laws and step), ``"general"`` (numpy reference),
+            ``"batch"``, or the method's name for ``event`` and ``karnopp``.
+        laws: the compiled laws the compiled loop runs (None: the Python classes).
+        note: why the faster loop does not run (None if it does, or was not asked for).
+        refusal: why a batch cannot run at all (None if it can).
+    """
+
+    loop: str
+    laws: tuple | None = None
+    note: str | None = None
+    refusal: str | None = None
+
+
+def plan(loop: ClosedLoop, options: SimulationOptions, batch: int | None = None) -> Plan:
+    """Which loop simulates ``loop`` with ``options`` (``batch``: B copies).
+
+    Raises:
+        ParameterError: ``loop = "fast"`` was asked for and cannot run (the message says why).
+    """
+    if batch is not None:
+        refusal = _batch_refusal(loop, options)
+        if refusal is not None:
+            return Plan("batch", refusal=refusal)
+    elif options.method != "timestep":
+        return Plan(options.method)
+    if options.loop == "general":
+        return Plan("batch" if batch is not None else "general")
+    laws = _compiled(loop, options, batch)
+    if isinstance(laws, tuple):
+        return Plan("fast" if batch is None else "batch", laws=laws)
+    if options.loop == "fast":
+        where = "simulation" if batch is None else "batch runs"
+        raise ParameterError(f"{where}: loop = 'fast' is not available: {laws}; "
+                             "use loop = 'auto' or 'general'")
+    if batch is not None:
+        return Plan("batch", note=f"laws evaluated in Python: {laws}")
+    return Plan("general", note=f"general loop: {laws}")
+
+
+def _compiled(loop: ClosedLoop, options: SimulationOptions, batch: int | None) -> tuple | str:
+    """The compiled laws, or why the compiled loop cannot run them."""
+    if not HAVE_NUMBA:
+        return f"numba is not installed ({INSTALL_HINT})"
+    if options.friction_solver != "exact":
+        return f"friction_solver = {options.friction_solver!r} (the fast loop solves exactly)"
+    ctrl = loop.controller
+    if ctrl.n_state:
+        return "the controller has internal state"
+    if isinstance(ctrl, GRAVITY_CONTROLLERS) and ctrl.gravity_model is not None:
+        return "the controller compensates gravity with a separate gravity_model"
+    return compiled_laws(loop, batch)
+
+
+def _batch_refusal(loop: ClosedLoop, options: SimulationOptions) -> str | None:
+    """Why a batch run cannot simulate ``loop`` with ``options`` (None if it can)."""
+    if options.method != "timestep":
+        return f"they use method = 'timestep', not {options.method!r}"
+    if options.friction_solver != "exact":
+        return "they use friction_solver = 'exact'"
+    if loop.stateful or loop.nc:
+        return "friction or controllers with internal state (LuGre, integrators) do not batch"
+    ctrl = loop.controller
+    if ctrl.name not in BATCH_CONTROLLERS:
+        return (f"controller '{ctrl.name}' does not batch (these do: "
+                f"{', '.join(BATCH_CONTROLLERS)})")
+    if ctrl.gravity_model is not None:
+        return "a controller with an Appendix-A gravity estimate does not batch"
+    return None
+
+
+@register("timestep")
+def timestep(loop: ClosedLoop, options: SimulationOptions, recorder: Recorder):
+    """The ``timestep`` method: the compiled loop or the numpy reference, as planned."""
+    chosen = plan(loop, options)
+    if chosen.loop == "fast":
+        return CompiledRun(loop, options, recorder, chosen.laws)
+    sim = TimestepSimulator(loop, options, recorder)
+    sim.stats["loop"] = "general"
+    if chosen.note:
+        sim.stats["loop_note"] = chosen.note
+    return sim

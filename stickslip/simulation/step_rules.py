@@ -1,0 +1,108 @@
+"""The rules of one ``timestep`` step of one copy, each written once.
+
+Every timestep loop (the numpy reference :mod:`.timestep`, the compiled loop of
+:mod:`.timestep_kernel`, single or batch) calls these functions; they are compiled
+with numba when it is installed (:mod:`.jit`) and run as plain Python otherwise.
+
+- :func:`needs_box`: which joints get a friction box (at rest, or crossing zero);
+- :func:`hold_all`: the hold-all-at-rest rule;
+- the box solve itself is :func:`~.box_kernel.box_friction`;
+- :func:`step_events`: stick, slip and reversal events of the step (codes of
+  :class:`~stickslip.results.trajectory.EventKind`);
+- :func:`diverged`: the divergence check;
+- :func:`advance_state`: the semi-implicit Euler update ``q += dt v_next``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..exceptions import DivergenceError
+from ..results.trajectory import EventKind
+from .jit import njit
+
+EV_NONE = -1
+EV_STICK, EV_SLIP, EV_REVERSE = int(EventKind.STICK), int(EventKind.SLIP), int(EventKind.REVERSE)
+TORQUE_NOT_FINITE = -2.0  # what diverged() returns when a torque is not finite
+FINE = -1.0  # what diverged() returns when the step is fine
+
+
+@njit
+def needs_box(v, v_free) -> bool:
+    """True if a joint is at rest (``v_i = 0``) or its free velocity crosses zero
+    (``v_free_i sgn(v_i) <= 0``): the step then needs the box solve."""
+    for i in range(v.shape[0]):
+        if v[i] == 0.0:
+            return True
+        if v_free[i] * (1.0 if v[i] > 0.0 else -1.0) <= 0.0:
+            return True
+    return False
+
+
+@njit
+def hold_all(nle, tau, bound, f, v_next, held) -> bool:
+    """The hold-all-at-rest rule: every joint at rest is held by ``f = nle - tau`` if that
+    fits every box ``|f_i| <= tau_max_i`` (no inertia matrix needed). Writes ``f``,
+    ``v_next = 0`` and ``held`` when it does; a NaN torque never fits."""
+    for i in range(nle.shape[0]):
+        if not abs(nle[i] - tau[i]) <= bound[i]:
+            return False
+    for i in range(nle.shape[0]):
+        f[i] = nle[i] - tau[i]
+        v_next[i] = 0.0
+        held[i] = True
+    return True
+
+
+@njit
+def step_events(held_prev, held, v, v_next, t, dt, codes, times) -> int:
+    """Each joint's event of the step from ``t`` to ``t + dt`` (at most one): a held flag
+    that changed (stick, or slip), else a reversal of a joint not held (``EV_NONE`` if
+    nothing). A joint held over the step is at rest from ``t + dt`` if it was moving; one
+    released starts at ``t``. Writes ``codes`` (int) and ``times`` [s]; returns the number
+    of held changes."""
+    changes = 0
+    for i in range(v.shape[0]):
+        codes[i] = EV_NONE
+        times[i] = t
+        now, before = held[i] != 0, held_prev[i] != 0
+        if now != before:
+            changes += 1
+            codes[i] = EV_STICK if now else EV_SLIP
+            if now and v[i] != 0.0:
+                times[i] = t + dt
+        elif v[i] * v_next[i] < 0.0 and not now:
+            codes[i] = EV_REVERSE
+    return changes
+
+
+@njit
+def diverged(v_next, tau, f, max_velocity) -> float:
+    """The divergence check of a step: :data:`FINE` if the new velocity is finite and
+    within ``max_velocity`` and the torques ``tau`` and ``f`` are finite; else the speed
+    reached (NaN if not finite) or :data:`TORQUE_NOT_FINITE`."""
+    for i in range(tau.shape[0]):
+        if not (np.isfinite(tau[i]) and np.isfinite(f[i])):
+            return TORQUE_NOT_FINITE
+    speed = 0.0
+    for i in range(v_next.shape[0]):
+        if not np.isfinite(v_next[i]):
+            return np.nan
+        speed = max(speed, abs(v_next[i]))
+    return FINE if speed <= max_velocity else speed
+
+
+def divergence_error(t: float, check: float, max_velocity: float) -> DivergenceError:
+    """The error of a step ending at ``t`` [s] that :func:`diverged` flagged (``check``)."""
+    if check == TORQUE_NOT_FINITE:
+        return DivergenceError(f"diverged at t = {t:.6g} s: the applied or friction torque "
+                               "is not finite", t)
+    return DivergenceError.too_fast(t, check, max_velocity)
+
+
+@njit
+def advance_state(q, v, v_next, dt) -> None:
+    """Semi-implicit Euler: ``v = v_next``, ``q += dt v_next`` (in place)."""
+    for i in range(q.shape[0]):
+        q[i] = q[i] + dt * v_next[i]
+        v[i] = v_next[i]

@@ -1,0 +1,289 @@
+"""The driver of the compiled ``timestep`` loop (:mod:`.timestep_kernel`), for B >= 1 copies.
+
+:class:`CompiledTimestep` answers the kernel's requests. A single run (``batch=False``)
+calls Pinocchio directly, one call per request: ``aba`` when a joint moves,
+``computeGeneralizedGravity`` to hold a robot at rest (none when the controller cancels
+``G``), ``computeMinverse`` for a box solve. A batch answers the same requests for all
+copies at once: ``abaInParallel`` over a ``pin.ModelPool``, and ``G`` and ``M^-1`` of
+the copies that need them by :mod:`.tree_kernel` where the tree packs, else Pinocchio
+per copy. The laws are compiled (:mod:`.model_kernels`) or, for a batch whose laws have
+no compiled version, evaluated by the Python classes on ``(B, nv)`` arrays
+(``REQ_LAWS``).
+
+When the controller compensates gravity with the plant's own model, ``G`` cancels: the
+copies run on a gravity-free copy of the model, and ``G`` is added to the recorded
+torques at each flush, in one call (:meth:`~.batch_terms.Pools.gravity`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from . import timestep_kernel as K
+from .batch_terms import BatchTerms, Pools
+from .closed_loop import ClosedLoop
+from ..exceptions import SimulationError
+from .box_kernel import MESSAGES, OK
+from .model_kernels import CTRL_ROWS, FRICTION_ROWS, GRAVITY_CONTROLLERS, cancels_gravity, \
+    pack_controller, pack_friction, without_gravity
+from .options import SimulationOptions
+from .recorder import Recorder
+from .step_rules import divergence_error
+from .tree_kernel import inverse_inertia_many
+
+EVENT_CAPACITY = 4096
+ROWS = 1 << 14  # recorded samples (and reference steps) held between flushes
+
+
+def compiled_laws(loop: ClosedLoop, batch: int | None = None):
+    """The compiled laws of ``loop``: ``(fkind, P_f, ckind, P_c)``, or a string saying why
+    there are none. The one place the timestep loop packs them (``batch``: B copies
+    with per-copy parameters)."""
+    nv = loop.nv
+    fric = pack_friction(loop.friction, nv, batch)
+    if fric is None:
+        return f"friction {type(loop.friction).__name__} has no compiled kernel"
+    ctrl = pack_controller(loop.controller, nv, batch)
+    if ctrl is None:
+        return f"controller {type(loop.controller).__name__} has no compiled kernel"
+    return (*fric, *ctrl)
+
+
+class CompiledTimestep:
+    """B copies of ``loop`` stepped by the compiled kernel.
+
+    Args:
+        loop: the closed loop (parameters may be (B, nv) in a batch).
+        options: the ``timestep`` options.
+        q0, v0: initial states, (B, nv).
+        laws: :func:`compiled_laws`'s tuple, or None for laws evaluated in Python.
+        batch: answer requests for all copies through pools (else one robot, direct calls).
+        threads: Pinocchio's threads (batch).
+        record_torques: record ``tau``, ``tau_friction`` (else NaN).
+        live: flush often (an observer wants the samples as they come).
+        on_flush: called with each block ``(t, Q, V, TAU, F, STUCK, q_ref, v_ref, events)``
+            (``Q``...: (n, B, nv); events: (m, 4) rows ``copy, t, joint, kind``).
+    """
+
+    def __init__(self, loop: ClosedLoop, options: SimulationOptions, q0: np.ndarray,
+                 v0: np.ndarray, laws, batch: bool, threads: int, record_torques: bool,
+                 on_flush: Callable, live: bool = False) -> None:
+        self.loop, self.opts, self.batch = loop, options, batch
+        self.on_flush, self.record_torques = on_flush, record_torques
+        B, nv = q0.shape
+        self.B, self.nv = B, nv
+        self.pools = Pools(threads)
+        ctrl = loop.controller
+        self.cancel = cancels_gravity(loop)
+        if self.cancel:
+            gmode = K.G_CANCEL
+        elif laws is not None and isinstance(ctrl, GRAVITY_CONTROLLERS):
+            gmode = K.G_NOMINAL  # the compiled law leaves out G: the nominal model's, here
+        else:
+            gmode = K.G_NONE
+        self.model = without_gravity(loop.robot.model) if self.cancel else loop.robot.model
+        self.data = self.model.createData()
+        self.g_model = ctrl.model.model if gmode == K.G_NOMINAL else None
+        self.g_data = self.g_model.createData() if self.g_model is not None else None
+        self.tree = self.pools.tree(self.model) if batch else None
+        n_steps, every = options.n_steps, options.record_every
+        n_rec = 1 + n_steps // every + (1 if n_steps % every else 0)
+        self.n_ref = 1 if loop.reference.constant else min(n_steps + 1, ROWS)
+        self.FB, self.IB = K.layout(B, nv, CTRL_ROWS, FRICTION_ROWS, min(n_rec + 1, ROWS),
+                                    EVENT_CAPACITY + 2 * B * nv, self.n_ref)
+        FB, IB = self.FB, self.IB
+        IB[K.I_NSTEPS], IB[K.I_EVERY], IB[K.I_GMODE] = n_steps, every, gmode
+        IB[K.I_SET_VALUED], IB[K.I_TORQUES] = int(loop.set_valued), int(record_torques)
+        IB[K.I_ALIVE] = B
+        # a live observer (a viewer) gets the samples at each flush: every ~20 ms simulated
+        IB[K.I_FLUSH_EVERY] = max(1, int(0.02 / options.dt)) if live else K.YIELD_EVERY
+        self.C = IB[IB[K.O_C]:IB[K.O_C] + K.N_C * B].reshape(K.N_C, B)
+        self.C[K.C_ALIVE] = 1
+        self.X = FB[IB[K.O_X]:IB[K.O_X] + K.N_X * B * nv].reshape(K.N_X, B, nv)
+        self.X[K.R_Q], self.X[K.R_V] = q0, v0
+        FB[IB[K.O_SCAL]], FB[IB[K.O_SCAL] + 1] = options.dt, options.max_velocity
+        if laws is None:
+            IB[K.I_LAWS] = K.LAWS_GIVEN
+        else:
+            fkind, Pf, ckind, Pc = laws
+            IB[K.I_FKIND], IB[K.I_CKIND] = fkind, ckind
+            for offset, P, rows in ((K.O_PC, Pc, CTRL_ROWS), (K.O_PF, Pf, FRICTION_ROWS)):
+                FB[IB[offset]:IB[offset] + B * rows * nv] = np.broadcast_to(
+                    P, (B, rows, nv)).ravel()
+        cap = IB[K.I_RECCAP]
+        self.REC = FB[IB[K.O_REC]:IB[K.O_REC] + K.N_REC * cap * B * nv].reshape(
+            K.N_REC, cap, B, nv)
+        self.TREC = FB[IB[K.O_TREC]:IB[K.O_TREC] + cap * (1 + 2 * nv)].reshape(cap, -1)
+        self.EV = FB[IB[K.O_EV]:IB[K.O_EV] + IB[K.I_EVCAP] * 4].reshape(-1, 4)
+        self.REF = FB[IB[K.O_REF]:IB[K.O_REF] + self.n_ref * 2 * nv].reshape(self.n_ref, -1)
+        self.REF[:] = self._reference_block(0)
+        self.vec, self.mat = np.zeros(B * nv), np.zeros((B * nv, nv))
+
+    def _reference_block(self, k0: int) -> np.ndarray:
+        """``[q_ref | v_ref]`` for steps ``k0 .. k0 + n_ref - 1`` (one row for a set-point)."""
+        ref, dt, nv = self.loop.reference, self.opts.dt, self.nv
+        samples = [ref.sample((k0 + k) * dt) for k in range(self.n_ref)]
+        return np.array([np.concatenate([np.broadcast_to(r.q, (nv,)), np.broadcast_to(r.v, (nv,))])
+                         for r in samples], dtype=float)
+
+    def run(self) -> None:
+        """Step to the end (or until every copy stopped), flushing as the kernel asks."""
+        FB, IB, X, C = self.FB, self.IB, self.X, self.C
+        advance = K.advance
+        vec, mat = self.vec, self.mat
+        model, data = self.model, self.data
+        q, v, tau_in = X[K.R_Q, 0], X[K.R_V, 0], X[K.R_TAU_IN, 0]
+        single = not self.batch
+        aba, minv, grav = pin.aba, pin.computeMinverse, pin.computeGeneralizedGravity
+        try:
+            request = advance(FB, IB, vec, mat)
+            while request != K.REQ_DONE:
+                if request == K.REQ_ABA:
+                    vec = aba(model, data, q, v, tau_in) if single else self._aba()
+                elif request == K.REQ_MINV:
+                    mat = minv(model, data, q) if single else self._minv()
+                elif request == K.REQ_GRAV:
+                    vec = grav(model, data, q) if single else self._gravity(self.model)
+                elif request == K.REQ_GNOM:
+                    vec = (grav(self.g_model, self.g_data, q) if single
+                           else self._gravity(self.g_model))
+                elif request == K.REQ_LAWS:
+                    self._laws()
+                elif request == K.REQ_REF:
+                    k = int(IB[K.I_K])
+                    self.REF[:] = self._reference_block(k)
+                    IB[K.I_REFK0] = k
+                else:  # REQ_FLUSH
+                    self.flush()
+                request = advance(FB, IB, vec, mat)
+        finally:
+            self.flush()
+
+    # ---------------------------------------------------------------- answers
+    def _aba(self) -> np.ndarray:
+        X = self.X
+        self.pools.aba(self.model, X[K.R_Q], X[K.R_V], X[K.R_TAU_IN], self.vec.reshape(self.B, -1))
+        return self.vec
+
+    def _rows(self, *stages: int) -> np.ndarray:
+        return np.flatnonzero((self.C[K.C_ALIVE] != 0) & np.isin(self.C[K.C_STAGE], stages))
+
+    def _gravity(self, model: pin.Model) -> np.ndarray:
+        """``G`` of the copies that ask for it (all, for the nominal model's)."""
+        rows = (np.flatnonzero(self.C[K.C_ALIVE] != 0) if model is self.g_model
+                else self._rows(K.PS_GRAV))
+        if rows.size:
+            self.vec.reshape(self.B, -1)[rows] = self.pools.gravity(model, self.X[K.R_Q][rows])
+        return self.vec
+
+    def _minv(self) -> np.ndarray:
+        """``M^-1`` of the copies that need a box solve: the compiled tree kernel where
+        the model packs, else ``computeMinverse`` per copy."""
+        rows = self._rows(K.PS_MINV, K.PS_MINV_REST)
+        nv = self.nv
+        out = self.mat.reshape(self.B, nv, nv)
+        Q = self.X[K.R_Q]
+        if self.tree is not None:
+            block, ok = np.empty((rows.size, nv, nv)), np.empty(rows.size, bool)
+            inverse_inertia_many(*self.tree, Q, rows, block, ok)
+            block[~ok] = np.nan  # the box solve reports the matrix is not positive definite
+            out[rows] = block
+        else:
+            for b in rows:
+                out[b] = pin.computeMinverse(self.model, self.data, Q[b])
+        return self.mat
+
+    def _laws(self) -> None:
+        """The Python laws of every copy at once, on ``(B, nv)`` arrays."""
+        loop, X, B, nv = self.loop, self.X, self.B, self.nv
+        q, v = X[K.R_Q].copy(), X[K.R_V].copy()
+        t = int(self.IB[K.I_K]) * self.opts.dt
+        terms = BatchTerms(loop.robot, q, v, self.pools, gravity_free=self.cancel)
+        tau, _ = loop.control(t, q, v, terms, np.zeros(0))
+        X[K.R_U] = np.broadcast_to(tau, (B, nv))
+        slip = np.broadcast_to(loop.friction.tau_slip(q, v), (B, nv))
+        X[K.R_SLIP] = slip
+        if loop.set_valued:
+            X[K.R_FSLIP] = np.where(v != 0.0, -np.sign(v) * slip, 0.0)
+            X[K.R_BOUND] = np.broadcast_to(loop.friction.tau_max(q), (B, nv))
+        else:
+            X[K.R_FSLIP] = np.broadcast_to(loop.friction.slip_torque(q, v), (B, nv))
+
+    # ---------------------------------------------------------------- output
+    def flush(self) -> None:
+        """Hand the recorded rows and events to ``on_flush``, adding ``G`` where it cancelled."""
+        IB = self.IB
+        n, m = int(IB[K.I_ROW]), int(IB[K.I_NEV])
+        if n == 0 and m == 0:
+            return
+        nv = self.nv
+        Q, V, TAU, F, STUCK, QSTEP = (self.REC[r, :n].copy() for r in range(K.N_REC))
+        if self.cancel and self.record_torques and n:
+            valid = ~np.isnan(QSTEP[..., 0])
+            if valid.any():
+                TAU[valid] += self.pools.gravity(self.loop.robot.model, QSTEP[valid])
+        T = self.TREC[:n]
+        self.on_flush(T[:, 0].copy(), Q, V, TAU, F, STUCK == 1.0, T[:, 1:1 + nv].copy(),
+                      T[:, 1 + nv:].copy(), self.EV[:m].copy())
+        IB[K.I_ROW], IB[K.I_NEV] = 0, 0
+
+    def last_state(self) -> tuple[np.ndarray, ...]:
+        """Copy 0 before the step that failed: ``q, v`` and the torques of the step that
+        led there (``G`` added where it cancelled)."""
+        X = self.X
+        tau = X[K.R_TAU_LAST, 0].copy()
+        if self.cancel:
+            tau += self.pools.gravity(self.loop.robot.model, X[K.R_QSTEP, :1])[0]
+        return (X[K.R_Q, 0].copy(), X[K.R_V, 0].copy(), tau, X[K.R_F_LAST, 0].copy(),
+                X[K.R_HELD_LAST, 0] != 0.0)
+
+    def check(self, b: int) -> float:
+        """What the divergence check said of copy ``b`` (:func:`~.step_rules.diverged`)."""
+        return float(self.X[K.R_CHECK, b, 0])
+
+
+class CompiledRun:
+    """The ``timestep`` method of one robot, compiled: a batch of one, answered by direct
+    Pinocchio calls. Same interface as :class:`~.timestep.TimestepSimulator`."""
+
+    def __init__(self, loop: ClosedLoop, options: SimulationOptions, recorder: Recorder,
+                 laws) -> None:
+        self.loop, self.opts, self.rec, self.laws = loop, options, recorder, laws
+        self.stats: dict = {"steps": 0, "friction_solves": 0, "events": 0, "loop": "fast"}
+
+    def run(self, q0: np.ndarray, v0: np.ndarray) -> tuple[bool, str]:
+        opts = self.opts
+        core = CompiledTimestep(self.loop, opts, np.asarray(q0, float)[None],
+                                np.asarray(v0, float)[None], self.laws, batch=False,
+                                threads=1, record_torques=True, on_flush=self._store,
+                                live=bool(self.rec.observers))
+        try:
+            core.run()
+        finally:
+            C = core.C
+            dead = C[K.C_ALIVE, 0] == 0
+            self.stats.update(steps=int(C[K.C_FAILK, 0] if dead else core.IB[K.I_K]),
+                              friction_solves=int(C[K.C_SOLVES, 0]),
+                              events=int(C[K.C_EVENTS, 0]))
+        status, k = int(C[K.C_STATUS, 0]), int(C[K.C_FAILK, 0])
+        if status == K.DIVERGED:
+            if k > 0 and k % opts.record_every:  # keep the last finite state, off the grid
+                ref = self.loop.reference.sample(k * opts.dt)
+                q, v, tau, f, held = core.last_state()
+                self.rec.extend(np.array([k * opts.dt]), q[None], v[None], tau[None],
+                                f[None], held[None], np.broadcast_to(ref.q, q.shape)[None],
+                                np.broadcast_to(ref.v, q.shape)[None])
+            raise divergence_error(k * opts.dt + opts.dt, core.check(0), opts.max_velocity)
+        if status != OK:
+            raise SimulationError(MESSAGES[status])
+        return True, ""
+
+    def _store(self, t, Q, V, TAU, F, STUCK, q_ref, v_ref, events) -> None:
+        for _, t_event, joint, kind in events:
+            self.rec.event(t_event, int(joint), int(kind))
+        valid = ~np.isnan(Q[:, 0, 0])  # a row after the copy stopped is NaN
+        self.rec.extend(t[valid], Q[valid, 0], V[valid, 0], TAU[valid, 0], F[valid, 0],
+                        STUCK[valid, 0], q_ref[valid], v_ref[valid])
