@@ -19,7 +19,7 @@ import numpy as np
 
 from ..exceptions import DivergenceError
 from ..results.trajectory import EventKind
-from .jit import njit
+from .jit import njit_inline as njit
 
 EV_NONE = -1
 EV_STICK, EV_SLIP, EV_REVERSE = int(EventKind.STICK), int(EventKind.SLIP), int(EventKind.REVERSE)

@@ -92,100 +92,121 @@ class CompiledTimestep:
         n_steps, every = options.n_steps, options.record_every
         n_rec = 1 + n_steps // every + (1 if n_steps % every else 0)
         self.n_ref = 1 if loop.reference.constant else min(n_steps + 1, ROWS)
-        self.FB, self.IB = K.layout(B, nv, CTRL_ROWS, FRICTION_ROWS, min(n_rec + 1, ROWS),
-                                    EVENT_CAPACITY + 2 * B * nv, self.n_ref)
-        FB, IB = self.FB, self.IB
+        self.F, self.IB = K.layout(B, nv, CTRL_ROWS, FRICTION_ROWS, min(n_rec + 1, ROWS),
+                                   EVENT_CAPACITY + 2 * B * nv, self.n_ref)
+        F, IB = self.F, self.IB
+        w = F.shape[1]
         IB[K.I_NSTEPS], IB[K.I_EVERY], IB[K.I_GMODE] = n_steps, every, gmode
         IB[K.I_SET_VALUED], IB[K.I_TORQUES] = int(loop.set_valued), int(record_torques)
         IB[K.I_ALIVE] = B
         # a live observer (a viewer) gets the samples at each flush: every ~20 ms simulated
         IB[K.I_FLUSH_EVERY] = max(1, int(0.02 / options.dt)) if live else K.YIELD_EVERY
-        self.C = IB[IB[K.O_C]:IB[K.O_C] + K.N_C * B].reshape(K.N_C, B)
+        # numpy views of the kernel's blocks: C[C_*] (B,), X[R_*] (B, nv), X[R_*, c] (nv,)
+        self.C = IB[IB[K.O_C]:IB[K.O_C] + K.N_C * B].reshape(B, K.N_C).T
         self.C[K.C_ALIVE] = 1
-        self.X = FB[IB[K.O_X]:IB[K.O_X] + K.N_X * B * nv].reshape(K.N_X, B, nv)
+        self.X = _block(F, IB[K.O_X], B, K.N_X)[:, :, :nv].transpose(1, 0, 2)
         self.X[K.R_Q], self.X[K.R_V] = q0, v0
-        FB[IB[K.O_SCAL]], FB[IB[K.O_SCAL] + 1] = options.dt, options.max_velocity
+        F[IB[K.O_SCAL], :2] = options.dt, options.max_velocity
         if laws is None:
             IB[K.I_LAWS] = K.LAWS_GIVEN
         else:
             fkind, Pf, ckind, Pc = laws
             IB[K.I_FKIND], IB[K.I_CKIND] = fkind, ckind
             for offset, P, rows in ((K.O_PC, Pc, CTRL_ROWS), (K.O_PF, Pf, FRICTION_ROWS)):
-                FB[IB[offset]:IB[offset] + B * rows * nv] = np.broadcast_to(
-                    P, (B, rows, nv)).ravel()
-        cap = IB[K.I_RECCAP]
-        self.REC = FB[IB[K.O_REC]:IB[K.O_REC] + K.N_REC * cap * B * nv].reshape(
-            K.N_REC, cap, B, nv)
-        self.TREC = FB[IB[K.O_TREC]:IB[K.O_TREC] + cap * (1 + 2 * nv)].reshape(cap, -1)
-        self.EV = FB[IB[K.O_EV]:IB[K.O_EV] + IB[K.I_EVCAP] * 4].reshape(-1, 4)
-        self.REF = FB[IB[K.O_REF]:IB[K.O_REF] + self.n_ref * 2 * nv].reshape(self.n_ref, -1)
-        self.REF[:] = self._reference_block(0)
-        self.vec, self.mat = np.zeros(B * nv), np.zeros((B * nv, nv))
+                _block(F, IB[offset], B, rows)[:, :, :nv] = np.broadcast_to(P, (B, rows, nv))
+        cap = int(IB[K.I_RECCAP])
+        self.REC = _block(F, IB[K.O_REC], cap * B, K.N_REC).reshape(
+            cap, B, K.N_REC, w)[..., :nv].transpose(2, 0, 1, 3)
+        self.TREC = _block(F, IB[K.O_TREC], cap, 3)
+        self.EV = F[IB[K.O_EV]:IB[K.O_EV] + IB[K.I_EVCAP], :4]
+        self.REF = _block(F, IB[K.O_REF], self.n_ref, 2)
+        self._fill_reference(0)
+        IB[K.I_DIRECT] = int(not batch)
+        self.acc, self.nle, self.mat = np.zeros(B * nv), np.zeros(B * nv), np.zeros((B * nv, nv))
+        self._needs = np.array(K.NEEDS, np.int64)
 
-    def _reference_block(self, k0: int) -> np.ndarray:
-        """``[q_ref | v_ref]`` for steps ``k0 .. k0 + n_ref - 1`` (one row for a set-point)."""
+    def _fill_reference(self, k0: int) -> None:
+        """``q_ref, v_ref`` for steps ``k0 .. k0 + n_ref - 1`` (one pair for a set-point)."""
         ref, dt, nv = self.loop.reference, self.opts.dt, self.nv
-        samples = [ref.sample((k0 + k) * dt) for k in range(self.n_ref)]
-        return np.array([np.concatenate([np.broadcast_to(r.q, (nv,)), np.broadcast_to(r.v, (nv,))])
-                         for r in samples], dtype=float)
+        for k in range(self.n_ref):
+            r = ref.sample((k0 + k) * dt)
+            self.REF[k, 0, :nv], self.REF[k, 1, :nv] = r.q, r.v
 
     def run(self) -> None:
         """Step to the end (or until every copy stopped), flushing as the kernel asks."""
-        FB, IB, X, C = self.FB, self.IB, self.X, self.C
+        F, IB, X = self.F, self.IB, self.X
         advance = K.advance
-        vec, mat = self.vec, self.mat
+        acc, nle, mat = self.acc, self.nle, self.mat
         model, data = self.model, self.data
         q, v, tau_in = X[K.R_Q, 0], X[K.R_V, 0], X[K.R_TAU_IN, 0]
         single = not self.batch
-        aba, minv, grav = pin.aba, pin.computeMinverse, pin.computeGeneralizedGravity
+        ABA, NLE, MINV = K.NEED_ABA, K.NEED_NLE, K.NEED_MINV
+        CALLS, DONE = K.REQ_CALLS, K.REQ_DONE
+        # the usual requests of a single run, tested first (this loop's cost shows)
+        ASK_ABA, ASK_MINV, ASK_MINV_NLE = (CALLS + ABA, CALLS + MINV, CALLS + MINV + NLE) \
+            if single else (-1, -1, -1)
+        aba, minv, grav, bias = (pin.aba, pin.computeMinverse, pin.computeGeneralizedGravity,
+                                 pin.nonLinearEffects)
         try:
-            request = advance(FB, IB, vec, mat)
-            while request != K.REQ_DONE:
-                if request == K.REQ_ABA:
-                    vec = aba(model, data, q, v, tau_in) if single else self._aba()
-                elif request == K.REQ_MINV:
-                    mat = minv(model, data, q) if single else self._minv()
-                elif request == K.REQ_GRAV:
-                    vec = grav(model, data, q) if single else self._gravity(self.model)
+            request = advance(F, IB, acc, nle, mat)
+            while request != DONE:
+                if request == ASK_MINV_NLE:
+                    mat = minv(model, data, q)
+                    nle = bias(model, data, q, v)
+                elif request == ASK_ABA:
+                    acc = aba(model, data, q, v, tau_in)
+                elif request == ASK_MINV:
+                    mat = minv(model, data, q)
+                elif request >= CALLS:
+                    need = request - CALLS
+                    if single:  # one robot: one Pinocchio call per quantity
+                        if need & ABA:
+                            acc = aba(model, data, q, v, tau_in)
+                        if need & NLE:
+                            nle = bias(model, data, q, v)
+                        if need & MINV:
+                            mat = minv(model, data, q)
+                    else:
+                        self._answer(need)
                 elif request == K.REQ_GNOM:
-                    vec = (grav(self.g_model, self.g_data, q) if single
-                           else self._gravity(self.g_model))
+                    nle = (grav(self.g_model, self.g_data, q) if single else
+                           self._gravity(self.g_model, np.flatnonzero(self.C[K.C_ALIVE])))
                 elif request == K.REQ_LAWS:
                     self._laws()
                 elif request == K.REQ_REF:
                     k = int(IB[K.I_K])
-                    self.REF[:] = self._reference_block(k)
+                    self._fill_reference(k)
                     IB[K.I_REFK0] = k
                 else:  # REQ_FLUSH
                     self.flush()
-                request = advance(FB, IB, vec, mat)
+                request = advance(F, IB, acc, nle, mat)
         finally:
             self.flush()
 
     # ---------------------------------------------------------------- answers
-    def _aba(self) -> np.ndarray:
-        X = self.X
-        self.pools.aba(self.model, X[K.R_Q], X[K.R_V], X[K.R_TAU_IN], self.vec.reshape(self.B, -1))
-        return self.vec
+    def _answer(self, need: int) -> None:
+        """A batch's answers, for the copies that wait for each quantity."""
+        X, C, B, nv = self.X, self.C, self.B, self.nv
+        waiting = self._needs[C[K.C_STAGE]] * (C[K.C_ALIVE] != 0)
+        if need & K.NEED_ABA:  # every copy at once: abaInParallel
+            self.pools.aba(self.model, X[K.R_Q], X[K.R_V], X[K.R_TAU_IN], self.acc.reshape(B, nv))
+        if need & K.NEED_NLE:  # (in a batch only copies at rest ask: nle = G)
+            self._gravity(self.model, np.flatnonzero(waiting & K.NEED_NLE))
+        if need & K.NEED_MINV:
+            self._minv(np.flatnonzero(waiting & K.NEED_MINV))
 
-    def _rows(self, *stages: int) -> np.ndarray:
-        return np.flatnonzero((self.C[K.C_ALIVE] != 0) & np.isin(self.C[K.C_STAGE], stages))
-
-    def _gravity(self, model: pin.Model) -> np.ndarray:
-        """``G`` of the copies that ask for it (all, for the nominal model's)."""
-        rows = (np.flatnonzero(self.C[K.C_ALIVE] != 0) if model is self.g_model
-                else self._rows(K.PS_GRAV))
+    def _gravity(self, model: pin.Model, rows: np.ndarray) -> np.ndarray:
+        """``G`` of copies ``rows`` into ``nle``."""
         if rows.size:
-            self.vec.reshape(self.B, -1)[rows] = self.pools.gravity(model, self.X[K.R_Q][rows])
-        return self.vec
+            self.nle.reshape(self.B, -1)[rows] = self.pools.gravity(model, self.X[K.R_Q][rows])
+        return self.nle
 
-    def _minv(self) -> np.ndarray:
-        """``M^-1`` of the copies that need a box solve: the compiled tree kernel where
-        the model packs, else ``computeMinverse`` per copy."""
-        rows = self._rows(K.PS_MINV, K.PS_MINV_REST)
+    def _minv(self, rows: np.ndarray) -> None:
+        """``M^-1`` of copies ``rows``: the compiled tree kernel where the model packs,
+        else ``computeMinverse`` per copy."""
         nv = self.nv
         out = self.mat.reshape(self.B, nv, nv)
-        Q = self.X[K.R_Q]
+        Q = np.ascontiguousarray(self.X[K.R_Q])
         if self.tree is not None:
             block, ok = np.empty((rows.size, nv, nv)), np.empty(rows.size, bool)
             inverse_inertia_many(*self.tree, Q, rows, block, ok)
@@ -194,7 +215,6 @@ class CompiledTimestep:
         else:
             for b in rows:
                 out[b] = pin.computeMinverse(self.model, self.data, Q[b])
-        return self.mat
 
     def _laws(self) -> None:
         """The Python laws of every copy at once, on ``(B, nv)`` arrays."""
@@ -223,11 +243,14 @@ class CompiledTimestep:
         Q, V, TAU, F, STUCK, QSTEP = (self.REC[r, :n].copy() for r in range(K.N_REC))
         if self.cancel and self.record_torques and n:
             valid = ~np.isnan(QSTEP[..., 0])
-            if valid.any():
-                TAU[valid] += self.pools.gravity(self.loop.robot.model, QSTEP[valid])
+            model = self.loop.robot.model
+            if valid.all():
+                TAU += self.pools.gravity(model, QSTEP.reshape(-1, nv)).reshape(TAU.shape)
+            elif valid.any():
+                TAU[valid] += self.pools.gravity(model, QSTEP[valid])
         T = self.TREC[:n]
-        self.on_flush(T[:, 0].copy(), Q, V, TAU, F, STUCK == 1.0, T[:, 1:1 + nv].copy(),
-                      T[:, 1 + nv:].copy(), self.EV[:m].copy())
+        self.on_flush(T[:, 0, 0].copy(), Q, V, TAU, F, STUCK == 1.0, T[:, 1, :nv].copy(),
+                      T[:, 2, :nv].copy(), self.EV[:m].copy())
         IB[K.I_ROW], IB[K.I_NEV] = 0, 0
 
     def last_state(self) -> tuple[np.ndarray, ...]:
@@ -243,6 +266,11 @@ class CompiledTimestep:
     def check(self, b: int) -> float:
         """What the divergence check said of copy ``b`` (:func:`~.step_rules.diverged`)."""
         return float(self.X[K.R_CHECK, b, 0])
+
+
+def _block(F: np.ndarray, first: int, n: int, rows: int) -> np.ndarray:
+    """Rows ``first ..`` of ``F`` as ``(n, rows, width)``: block ``j``, row ``r``."""
+    return F[first:first + n * rows].reshape(n, rows, F.shape[1])
 
 
 class CompiledRun:
@@ -285,5 +313,7 @@ class CompiledRun:
         for _, t_event, joint, kind in events:
             self.rec.event(t_event, int(joint), int(kind))
         valid = ~np.isnan(Q[:, 0, 0])  # a row after the copy stopped is NaN
-        self.rec.extend(t[valid], Q[valid, 0], V[valid, 0], TAU[valid, 0], F[valid, 0],
-                        STUCK[valid, 0], q_ref[valid], v_ref[valid])
+        if not valid.all():
+            t, Q, V, TAU, F, STUCK, q_ref, v_ref = (x[valid] for x in (t, Q, V, TAU, F, STUCK,
+                                                                   q_ref, v_ref))
+        self.rec.extend(t, Q[:, 0], V[:, 0], TAU[:, 0], F[:, 0], STUCK[:, 0], q_ref, v_ref)
