@@ -1,15 +1,17 @@
-"""Batch runs on their two paths, one and two threads: wall time against abaInParallel.
+"""Batch runs: compiled vs Python laws, and the compiled tree kernels vs Pinocchio.
 
     python benchmarks/batch_paths.py [--robot ur5] [--batch 1024] [--steps 200]
         [--repeats 5] [--out FILE.json]
 
 The loop is the benchmark's (``stickslip.bench.speed.batch_loop``: ``pd_gravity`` with
 per-copy gains, Coulomb + viscous friction with per-copy levels), every step's torques
-recorded. Each repeat runs, interleaved, ``abaInParallel`` over the batch for the same
-number of steps and the batch on the compiled path (``simulation.loop = "fast"``) and on
-the numpy path (``"general"``), for each thread count; the least disturbed (minimum)
-time of each counts. Printed: the times, their ratio to ``abaInParallel`` on the same
-thread count, and the gain of the second thread.
+recorded, one thread. Each repeat runs, interleaved, ``abaInParallel`` over the batch for
+the same number of steps, timed in CPU time as the batches, the batch with compiled laws (``simulation.loop = "fast"``),
+with Python laws (``"general"``), and with compiled laws but Pinocchio instead of the
+tree kernels of :mod:`stickslip.simulation.tree_kernel` (``M^-1`` by ``computeMinverse``
+per copy, ``G`` by ``rneaInParallel(q, 0, 0)``); and the two kernels alone against those
+Pinocchio calls on the same configurations. The least disturbed (minimum) time of each
+counts. Printed: the times and their ratios.
 """
 
 from __future__ import annotations
@@ -17,8 +19,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
+from unittest import mock
+
+import numpy as np
+import pinocchio as pin
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -26,8 +31,29 @@ sys.path.insert(0, str(ROOT))
 from stickslip import Robot  # noqa: E402
 from stickslip.bench import cases  # noqa: E402
 from stickslip.bench.speed import ParallelAbaReference, batch_loop  # noqa: E402
-from stickslip.simulation import SimulationOptions  # noqa: E402
-from stickslip.simulation.batch import simulate_batch  # noqa: E402
+from stickslip.bench.timing import clock  # noqa: E402
+from stickslip.simulation import SimulationOptions, simulate_batch  # noqa: E402
+from stickslip.simulation.batch_terms import Pools  # noqa: E402
+from stickslip.simulation.tree_kernel import gravity_rows, inverse_inertia_many, pack_tree  # noqa: E402
+
+
+def kernels(robot: Robot, B: int, rng: np.random.Generator) -> dict[str, callable]:
+    """Timed callables: the tree kernels and Pinocchio's calls on the same states."""
+    model, data = robot.model, robot.model.createData()
+    pack = pack_tree(model)
+    Q = rng.uniform(-np.pi, np.pi, (B, robot.nv))
+    rows = np.sort(rng.choice(B, B // 5, replace=False))  # ~ the copies needing a box
+    out_m, ok = np.empty((rows.size, robot.nv, robot.nv)), np.empty(rows.size, bool)
+    out_g, zero = np.empty((B, robot.nv)), np.zeros((B, robot.nv))
+    pool = pin.ModelPool(model, 1)
+    return {
+        "M^-1, tree kernel": lambda: inverse_inertia_many(*pack, Q, rows, out_m, ok),
+        "M^-1, computeMinverse per copy": lambda: [pin.computeMinverse(model, data, Q[b])
+                                                  for b in rows],
+        "G, tree kernel": lambda: gravity_rows(pack, model.gravity.linear, Q, out_g),
+        "G, rneaInParallel(q, 0, 0)": lambda: pin.rneaInParallel(1, pool, Q.T, zero.T,
+                                                                   zero.T, out_g.T),
+    }
 
 
 def main() -> int:
@@ -42,33 +68,51 @@ def main() -> int:
     B, steps = args.batch, args.steps
     loop = batch_loop(robot, B)
     q0, v0 = cases.batch_states(robot.nv, B)
-    runs = {path: SimulationOptions(duration=steps * cases.DT, method="timestep",
-                                    dt=cases.DT, loop=path) for path in ("fast", "general")}
+    opts = SimulationOptions(duration=steps * cases.DT, method="timestep", dt=cases.DT)
+    no_tree = mock.patch.object(Pools, "tree", lambda self, model: None)
+    runs = {"compiled laws": (opts.with_(loop="fast"), None),
+            "Python laws": (opts.with_(loop="general"), None),
+            "compiled laws, Pinocchio for M^-1 and G": (opts.with_(loop="fast"), no_tree)}
+    calls = kernels(robot, B, np.random.default_rng(5))
+    ref = ParallelAbaReference(robot, B, 1, calls=steps)
     best: dict[str, float] = {}
-    for th in (1, 2):  # warm-up: compile, load caches
-        for opts in runs.values():
-            simulate_batch(loop, q0, v0, opts, threads=th)
-    refs = {th: ParallelAbaReference(robot, B, th, calls=steps) for th in (1, 2)}
+    now = clock(1)  # CPU time, as the reference's (the machine is shared)
+
+    def run(name: str, opts: SimulationOptions, patch) -> float:
+        if patch is None:
+            start = now()
+            simulate_batch(loop, q0, v0, opts)
+            return now() - start
+        with patch:
+            start = now()
+            simulate_batch(loop, q0, v0, opts)
+            return now() - start
+
+    for name, (o, patch) in runs.items():  # warm-up: compile, load caches
+        run(name, o, patch)
     for _ in range(args.repeats):
-        for th in (1, 2):
-            key = f"abaInParallel, {th} thread(s)"
-            best[key] = min(best.get(key, float("inf")), refs[th]() * B * steps)
-            for path, opts in runs.items():
-                start = time.perf_counter()
-                traj = simulate_batch(loop, q0, v0, opts, threads=th)
-                elapsed = time.perf_counter() - start
-                assert traj.stats["compiled"] == (path == "fast")
-                key = f"{'compiled' if path == 'fast' else 'numpy'} path, {th} thread(s)"
-                best[key] = min(best.get(key, float("inf")), elapsed)
-    print(f"{args.robot}, B = {B}, {steps} steps, every step's torques recorded; "
+        best["abaInParallel"] = min(best.get("abaInParallel", np.inf), ref() * B * steps)
+        for name, (o, patch) in runs.items():
+            best[name] = min(best.get(name, np.inf), run(name, o, patch))
+        for name, fn in calls.items():
+            start = now()
+            for _ in range(10):
+                fn()
+            best[name] = min(best.get(name, np.inf), (now() - start) / 10)
+    aba = best["abaInParallel"]
+    print(f"{args.robot}, B = {B}, {steps} steps, 1 thread, every step's torques recorded; "
           f"best of {args.repeats}")
-    print("| run | 1 thread [s] | 2 threads [s] | gain | / abaInParallel (1, 2 threads) |")
-    print("|---|---|---|---|---|")
-    for name in ("abaInParallel", "compiled path", "numpy path"):
-        one, two = best[f"{name}, 1 thread(s)"], best[f"{name}, 2 thread(s)"]
-        a1, a2 = best["abaInParallel, 1 thread(s)"], best["abaInParallel, 2 thread(s)"]
-        print(f"| {name} | {one:.3f} | {two:.3f} | {one / two:.2f} | "
-              f"{one / a1:.2f}, {two / a2:.2f} |")
+    print("| run | time [s] | / abaInParallel |")
+    print("|---|---|---|")
+    for name in ("abaInParallel", *runs):
+        print(f"| {name} | {best[name]:.3f} | {best[name] / aba:.2f} |")
+    print("| kernel | time per call [ms] | Pinocchio / kernel |")
+    print("|---|---|---|")
+    for kernel, pinocchio in (("M^-1, tree kernel", "M^-1, computeMinverse per copy"),
+                              ("G, tree kernel", "G, rneaInParallel(q, 0, 0)")):
+        print(f"| {kernel} ({B // 5 if 'M' in kernel else B} configurations) | "
+              f"{best[kernel] * 1e3:.3f} | {best[pinocchio] / best[kernel]:.2f} |")
+        print(f"| {pinocchio} | {best[pinocchio] * 1e3:.3f} | |")
     if args.out:
         Path(args.out).write_text(json.dumps({"robot": args.robot, "B": B, "steps": steps,
                                               "repeats": args.repeats, "best_s": best},

@@ -18,7 +18,7 @@ from ..results.io import write_json, write_text
 from . import accuracy, cases, speed
 from .report import markdown, plot
 
-BARS = {"timestep_ur5": 3.0, "batch_ur5": 2.0, "case1_wall_s": 5.0, "quick_wall_s": 120.0}
+BARS = {"timestep_ur5": 2.5, "batch_ur5": 1.6, "case1_wall_s": 5.0, "quick_wall_s": 120.0}
 
 
 def machine() -> dict[str, Any]:

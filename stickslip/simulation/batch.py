@@ -68,20 +68,17 @@ def simulate_batch(loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
 
 
 class _Collector:
-    """The flushed blocks of a batch run, joined into a :class:`BatchTrajectory`."""
+    """The events a batch run flushes, and its :class:`BatchTrajectory`."""
 
     def __init__(self) -> None:
-        self.blocks: list[tuple] = []
         self.events: list[np.ndarray] = []
 
-    def add(self, t, Q, V, TAU, F, STUCK, q_ref, v_ref, events) -> None:
-        self.blocks.append((t, Q, V, TAU, F, STUCK, q_ref, v_ref))
+    def add(self, events: np.ndarray) -> None:
         self.events.append(events)
 
     def result(self, core: CompiledTimestep, loop: ClosedLoop, opts: SimulationOptions,
                chosen) -> BatchTrajectory:
-        t, Q, V, TAU, F, STUCK, q_ref, v_ref = (np.concatenate(parts) for parts in
-                                                 zip(*self.blocks, strict=True))
+        t, Q, V, TAU, F, STUCK, q_ref, v_ref = core.recorded()
         ev = np.concatenate(self.events)
         ev = ev[np.argsort(ev[:, 1], kind="stable")]
         C, B = core.C, core.B

@@ -65,7 +65,8 @@ class CompiledTimestep:
         record_torques: record ``tau``, ``tau_friction`` (else NaN).
         live: flush often (an observer wants the samples as they come).
         on_flush: called with each block ``(t, Q, V, TAU, F, STUCK, q_ref, v_ref, events)``
-            (``Q``...: (n, B, nv); events: (m, 4) rows ``copy, t, joint, kind``).
+            (``Q``...: (n, B, nv); events: (m, 4) rows ``copy, t, joint, kind``); in a
+            batch with the events only (the rows stay: :meth:`recorded`).
     """
 
     def __init__(self, loop: ClosedLoop, options: SimulationOptions, q0: np.ndarray,
@@ -92,7 +93,10 @@ class CompiledTimestep:
         n_steps, every = options.n_steps, options.record_every
         n_rec = 1 + n_steps // every + (1 if n_steps % every else 0)
         self.n_ref = 1 if loop.reference.constant else min(n_steps + 1, ROWS)
-        self.F, self.IB = K.layout(B, nv, CTRL_ROWS, FRICTION_ROWS, min(n_rec + 1, ROWS),
+        # a batch keeps every sample in place (its result views them: no copy); a single
+        # run empties a buffer of at most ROWS samples into the recorder
+        rec_cap = n_rec + 1 if batch else min(n_rec + 1, ROWS)
+        self.F, self.IB = K.layout(B, nv, CTRL_ROWS, FRICTION_ROWS, rec_cap,
                                    EVENT_CAPACITY + 2 * B * nv, self.n_ref)
         F, IB = self.F, self.IB
         w = F.shape[1]
@@ -117,6 +121,7 @@ class CompiledTimestep:
         cap = int(IB[K.I_RECCAP])
         self.REC = _block(F, IB[K.O_REC], cap * B, K.N_REC).reshape(
             cap, B, K.N_REC, w)[..., :nv].transpose(2, 0, 1, 3)
+        self.REC[:] = np.nan  # copies that stop early keep NaN rows
         self.TREC = _block(F, IB[K.O_TREC], cap, 3)
         self.EV = F[IB[K.O_EV]:IB[K.O_EV] + IB[K.I_EVCAP], :4]
         self.REF = _block(F, IB[K.O_REF], self.n_ref, 2)
@@ -234,13 +239,27 @@ class CompiledTimestep:
 
     # ---------------------------------------------------------------- output
     def flush(self) -> None:
-        """Hand the recorded rows and events to ``on_flush``, adding ``G`` where it cancelled."""
+        """Hand the recorded rows and events to ``on_flush``, adding ``G`` where it
+        cancelled (a batch: the events only; its rows stay, see :meth:`recorded`)."""
         IB = self.IB
         n, m = int(IB[K.I_ROW]), int(IB[K.I_NEV])
+        if self.batch:
+            self.on_flush(self.EV[:m].copy())
+            IB[K.I_NEV] = 0
+            return
         if n == 0 and m == 0:
             return
-        nv = self.nv
-        Q, V, TAU, F, STUCK, QSTEP = (self.REC[r, :n].copy() for r in range(K.N_REC))
+        rows = self.recorded(copy=True)
+        self.on_flush(*rows, self.EV[:m].copy())
+        IB[K.I_ROW], IB[K.I_NEV] = 0, 0
+
+    def recorded(self, copy: bool = False) -> tuple[np.ndarray, ...]:
+        """The rows recorded since the last flush: ``t`` (n,), ``Q, V, TAU, F, STUCK``
+        (n, B, nv; views of the kernel's buffer unless ``copy``) and ``q_ref, v_ref``
+        (n, nv), with ``G`` added to ``TAU`` where it cancelled (call once per rows)."""
+        n, nv = int(self.IB[K.I_ROW]), self.nv
+        Q, V, TAU, F, STUCK, QSTEP = (self.REC[r, :n].copy() if copy else self.REC[r, :n]
+                                      for r in range(K.N_REC))
         if self.cancel and self.record_torques and n:
             valid = ~np.isnan(QSTEP[..., 0])
             model = self.loop.robot.model
@@ -249,9 +268,8 @@ class CompiledTimestep:
             elif valid.any():
                 TAU[valid] += self.pools.gravity(model, QSTEP[valid])
         T = self.TREC[:n]
-        self.on_flush(T[:, 0, 0].copy(), Q, V, TAU, F, STUCK == 1.0, T[:, 1, :nv].copy(),
-                      T[:, 2, :nv].copy(), self.EV[:m].copy())
-        IB[K.I_ROW], IB[K.I_NEV] = 0, 0
+        return (T[:, 0, 0].copy(), Q, V, TAU, F, STUCK == 1.0, T[:, 1, :nv].copy(),
+                T[:, 2, :nv].copy())
 
     def last_state(self) -> tuple[np.ndarray, ...]:
         """Copy 0 before the step that failed: ``q, v`` and the torques of the step that
