@@ -13,7 +13,7 @@ from stickslip import ClosedLoop, Robot, SetPoint, SimulationOptions, simulate
 from stickslip.exceptions import ParameterError
 from stickslip.controllers import make_controller
 from stickslip.friction import make_friction
-from stickslip.simulation import box_kernel, solve_box_lcp
+from stickslip.simulation import box_kernel
 from stickslip.simulation.jit import HAVE_NUMBA, python_version
 
 needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason="numba (the 'fast' extra) not installed")
@@ -150,20 +150,28 @@ def test_unsupported_combinations_fall_back_and_say_why():
                                                        loop="fast"))
 
 
-def test_box_kernel_matches_reference_solver_in_both_builds(rng):
+def test_the_box_solve_solves_its_problem_in_both_builds(rng):
+    """The one box solve, compiled and as plain Python: the box problem's conditions hold
+    and the two builds agree."""
     for _ in range(100):
         n = int(rng.integers(1, 7))
         A = rng.standard_normal((n, n))
         W = A @ A.T + 0.1 * np.eye(n)
         c = rng.standard_normal(n)
         bound = rng.uniform(0.0, 1.5, n)
-        f_ref, w_ref, held_ref = solve_box_lcp(W, c, bound)
+        solutions = []
         for kernel in (box_kernel.box_lcp, python_version(box_kernel.box_lcp)):
             f, w, held = np.empty(n), np.empty(n), np.empty(n, bool)
             assert kernel(W, c, bound, f, w, held) == box_kernel.OK
-            np.testing.assert_allclose(f, f_ref, atol=1e-10)
-            np.testing.assert_array_equal(held, held_ref)
-            assert np.all(w[held] == 0.0)
+            residual = W @ f + c
+            assert np.all(np.abs(f) <= bound) and np.all(w[held] == 0.0)
+            np.testing.assert_allclose(residual[held], 0.0, atol=1e-9)
+            slide = ~held & (bound > 0.0)  # at the bound, opposing the velocity
+            np.testing.assert_allclose(f[slide], -bound[slide] * np.sign(residual[slide]),
+                                       atol=1e-12)
+            solutions.append((f, held))
+        np.testing.assert_allclose(solutions[0][0], solutions[1][0], atol=1e-10)
+        np.testing.assert_array_equal(solutions[0][1], solutions[1][1])
 
 
 def test_without_numba_the_timestep_method_uses_the_general_loop():
@@ -199,3 +207,45 @@ def test_unknown_loop_or_solver_lists_the_choices(key, value):
 
     with pytest.raises(UnknownNameError, match="valid:"):
         SimulationOptions(method="timestep", **{key: value})
+
+
+def test_a_nan_torque_is_divergence_on_every_timestep_loop():
+    # a reference whose frequency overflows makes the controller's torque NaN while the
+    # slider is held at rest: the step rules call that divergence (issue 15), every loop
+    from stickslip.reference import Sinusoid
+    from stickslip.simulation import simulate_batch
+
+    robot = Robot.load("slider_1dof")
+    fr = make_friction("coulomb", robot, a=0.1)
+    ctrl = make_controller("pd", kp=1.0, kv=0.0)
+    ctrl.bind(robot)
+    with np.errstate(invalid="ignore"):
+        loop = ClosedLoop(robot, fr, ctrl, Sinusoid(1, robot.joint_names, amplitude=0.1,
+                                                   frequency=1e308))
+        options = SimulationOptions(method="timestep", duration=0.1)
+        runs = [simulate(loop, [0.0], [0.0], options.with_(loop=name))
+                for name in ("auto", "general")]
+        batch = simulate_batch(loop, np.zeros((2, 1)), np.zeros((2, 1)), options)
+    for traj in runs:
+        assert not traj.success and "torque is not finite" in traj.message
+        assert len(traj) >= 1 and traj.stats["failed_at"] == pytest.approx(1e-3)
+    assert not batch.success.any() and "torque is not finite" in batch.message[0]
+
+
+@needs_numba
+def test_an_observer_gets_every_sample_without_changing_the_loop():
+    class Watch:
+        def __init__(self):
+            self.t = []
+
+        def on_sample(self, t, q, v, stuck):
+            self.t.append(t)
+
+    loop = loop_of("cai_song_2link", EXP46, "pd_gravity", dict(kp=[41.9, 40.1], kv=3.0))
+    watch = Watch()
+    options = SimulationOptions(method="timestep", duration=0.5, dt=1e-3)
+    traj = simulate(loop, [1.0, 0.65], [0.0, 0.0], options, observers=[watch])
+    assert traj.stats["loop"] == "fast"
+    np.testing.assert_array_equal(watch.t, traj.t)
+    alone = simulate(loop, [1.0, 0.65], [0.0, 0.0], options)
+    np.testing.assert_array_equal(alone.q, traj.q)
