@@ -1,14 +1,14 @@
 """The ``timestep`` method's friction solve, as a compiled kernel (one robot, one step).
 
-The same algorithm as :meth:`~.timestep.TimestepSimulator.friction_step` after its
-early exits, written in the numba subset with preallocated outputs and status codes
-instead of exceptions:
+The one box solve of every ``timestep`` loop (:mod:`.timestep`, :mod:`.timestep_kernel`),
+written in the numba subset with preallocated outputs and status codes instead of
+exceptions (plain Python without numba):
 
 1. every joint at rest or whose free velocity ``v_free`` crosses zero is *boxed*;
 2. the boxed joints get the friction in ``|f_i| <= tau_max_i`` that zeroes every
    velocity it can hold: the box-constrained problem ``w = W f + c``,
    ``W = dt M^-1`` (restricted to the boxed joints), solved exactly by block
-   principal pivoting (Júdice & Pires, 1994), as :func:`~.stiction.solve_box_lcp`;
+   principal pivoting (Júdice & Pires, 1994), :func:`box_lcp`;
 3. boxed joints that break away slide on with their slip friction: their box shrinks
    to ``min(tau_slip, tau_max)`` and the whole box is solved again, until no further
    joint breaks away;
@@ -204,6 +204,14 @@ def _sign(x: float) -> float:
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
+@njit_inline
+def boxed(v_i: float, w_i: float) -> bool:
+    """Joint ``i`` gets a friction box: it is at rest (``v_i = 0``), or its velocity
+    ``w_i`` after the step (free, or with the boxed joints' friction) does not keep the
+    sign of ``v_i`` (it reaches zero)."""
+    return v_i == 0.0 or w_i * _sign(v_i) <= 0.0
+
+
 @njit
 def _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held, S, Z,
                  guess) -> int:
@@ -292,7 +300,7 @@ def box_friction(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held, S, Z
     nv = v.shape[0]
     box = Z[7, :nv]
     for i in range(nv):
-        box[i] = 1 if (v[i] == 0.0 or v_free[i] * _sign(v[i]) <= 0.0) else 0
+        box[i] = 1 if boxed(v[i], v_free[i]) else 0
     while True:
         status = _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held,
                               S, Z, guess)
@@ -300,25 +308,8 @@ def box_friction(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held, S, Z
             return status
         crossed = False
         for i in range(nv):
-            if v[i] != 0.0 and not box[i] and v_next[i] * _sign(v[i]) <= 0.0:
+            if not box[i] and boxed(v[i], v_next[i]):  # carried across zero
                 box[i] = 1
                 crossed = True
         if not crossed:
             return OK
-
-
-@njit
-def box_friction_many(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held,
-                      status, guess) -> None:
-    """:func:`box_friction` for K copies at once: every argument gains a leading axis K
-    (``Minv`` (K, nv, nv), upper triangles as Pinocchio fills them); ``status`` (K,):
-    in, copies already failed (not ``OK``: skipped); out, each copy's result."""
-    nv = v.shape[1]
-    S = np.zeros((8 + 3 * nv, max(nv, 1)))
-    Z = np.zeros((9, max(nv, 1)), np.int64)
-    for k in range(v.shape[0]):
-        if status[k] != OK:
-            continue
-        symmetrize_upper(Minv[k])
-        status[k] = box_friction(Minv[k], v[k], v_free[k], f_slip[k], slip[k], bound[k], dt,
-                                 v_next[k], f[k], held[k], S, Z, guess[k])

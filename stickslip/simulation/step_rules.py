@@ -19,6 +19,7 @@ import numpy as np
 
 from ..exceptions import DivergenceError
 from ..results.trajectory import EventKind
+from .box_kernel import boxed
 from .jit import njit_inline as njit
 
 EV_NONE = -1
@@ -29,12 +30,10 @@ FINE = -1.0  # what diverged() returns when the step is fine
 
 @njit
 def needs_box(v, v_free) -> bool:
-    """True if a joint is at rest (``v_i = 0``) or its free velocity crosses zero
-    (``v_free_i sgn(v_i) <= 0``): the step then needs the box solve."""
+    """True if a joint gets a friction box (:func:`~.box_kernel.boxed`: at rest, or its
+    free velocity reaches zero): the step then needs the box solve."""
     for i in range(v.shape[0]):
-        if v[i] == 0.0:
-            return True
-        if v_free[i] * (1.0 if v[i] > 0.0 else -1.0) <= 0.0:
+        if boxed(v[i], v_free[i]):
             return True
     return False
 

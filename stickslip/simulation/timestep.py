@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import SimulationError
-from .box_kernel import MESSAGES, OK, box_friction
+from .box_kernel import MESSAGES, OK, box_friction, boxed
 from .closed_loop import ClosedLoop
 from .options import SimulationOptions
 from .recorder import Recorder
@@ -97,11 +97,10 @@ class TimestepSimulator:
         """:func:`~.box_kernel.box_friction` with Pinocchio's PGS/ADMM solving each box
         (``friction_solver = "pgs"``/``"admm"``): the same boxed set, breakaway and
         crossing rules, around an iterative solve."""
-        moving = v != 0.0
-        box = ~moving | (v_free * np.sign(v) <= 0.0)
+        box = np.array([boxed(a, b) for a, b in zip(v, v_free, strict=True)])
         while True:
             v_next, f_step, held = self._pin_box(Minv, v_free, f_slip, box, bound, slip)
-            crossed = moving & ~box & (v_next * np.sign(v) <= 0.0)
+            crossed = ~box & np.array([boxed(a, b) for a, b in zip(v, v_next, strict=True)])
             if not crossed.any():
                 return v_next, f_step, held
             box |= crossed
