@@ -5,12 +5,12 @@
 
 The loop is the benchmark's (``stickslip.bench.speed.batch_loop``: ``pd_gravity`` with
 per-copy gains, Coulomb + viscous friction with per-copy levels), every step's torques
-recorded, one thread. Each repeat runs, interleaved, ``abaInParallel`` over the batch for
-the same number of steps, timed in CPU time as the batches, the batch with compiled laws (``simulation.loop = "fast"``),
-with Python laws (``"general"``), and with compiled laws but Pinocchio instead of the
-tree kernels of :mod:`stickslip.simulation.tree_kernel` (``M^-1`` by ``computeMinverse``
-per copy, ``G`` by ``rneaInParallel(q, 0, 0)``); and the two kernels alone against those
-Pinocchio calls on the same configurations. The least disturbed (minimum) time of each
+recorded, one thread. Each repeat runs, interleaved (all timed in CPU time),
+``abaInParallel`` over the batch for the same number of steps, the batch with compiled
+laws (``simulation.loop = "fast"``), with Python laws (``"general"``), and with compiled
+laws but Pinocchio instead of the tree kernels of :mod:`stickslip.simulation.tree_kernel`
+(``M^-1`` by ``computeMinverse`` per copy, ``G`` by ``rneaInParallel(q, 0, 0)``); and
+the two kernels alone against those Pinocchio calls on the same configurations. The least disturbed (minimum) time of each
 counts. Printed: the times and their ratios.
 """
 

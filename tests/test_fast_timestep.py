@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from stickslip import ClosedLoop, Robot, SetPoint, SimulationOptions, simulate
-from stickslip.exceptions import ParameterError
 from stickslip.controllers import make_controller
+from stickslip.exceptions import ParameterError
 from stickslip.friction import make_friction
 from stickslip.simulation import box_kernel
 from stickslip.simulation.jit import HAVE_NUMBA, python_version

@@ -7,13 +7,13 @@ they implement :class:`~.method.Method` and are found in :data:`METHODS`; :func:
 says which loop runs and why not the faster one.
 """
 
+from .batch import simulate_batch
 from .closed_loop import ClosedLoop
+from .method import Method
 from .options import METHODS, SimulationOptions
+from .plan import Plan, plan
 from .recorder import Observer
 from .simulator import simulate
-from .batch import simulate_batch
-from .method import Method
-from .plan import Plan, plan
 from .stiction import held_dynamics, resolve_stuck_set, solve_box_lcp
 
 __all__ = ["METHODS", "ClosedLoop", "Method", "Observer", "Plan", "SimulationOptions",

@@ -24,9 +24,9 @@ from ..exceptions import DivergenceError, SimulationError
 from ..reference import RefSample
 from ..results.trajectory import EventKind
 from .closed_loop import ClosedLoop
+from .method import register
 from .options import SimulationOptions
 from .recorder import Recorder
-from .method import register
 from .stiction import Mode, held_dynamics, resolve_stuck_set
 
 _ZENO_LIMIT = 200  # events in a row without time advancing

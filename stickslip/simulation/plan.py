@@ -19,13 +19,14 @@ from dataclasses import dataclass
 
 from ..exceptions import ParameterError
 from .closed_loop import ClosedLoop
+from .compiled_run import CompiledRun
 from .jit import HAVE_NUMBA, INSTALL_HINT
 from .method import register
 from .model_kernels import GRAVITY_CONTROLLERS
 from .options import SimulationOptions
 from .recorder import Recorder
 from .timestep import TimestepSimulator
-from .timestep_loop import CompiledRun, compiled_laws
+from .timestep_loop import compiled_laws
 
 #: controllers whose torque law broadcasts over (B, nv) with the batch's dynamics terms
 #: (G by Pools.gravity, nle by rneaInParallel; the tracking family's matrices M, C and the
