@@ -10,8 +10,8 @@ recorded, one thread. Each repeat runs, interleaved (all timed in CPU time),
 laws (``simulation.loop = "fast"``), with Python laws (``"general"``), and with compiled
 laws but Pinocchio instead of the tree kernels of :mod:`stickslip.simulation.tree_kernel`
 (``M^-1`` by ``computeMinverse`` per copy, ``G`` by ``rneaInParallel(q, 0, 0)``); and
-the two kernels alone against those Pinocchio calls on the same configurations. The least disturbed (minimum) time of each
-counts. Printed: the times and their ratios.
+the two kernels alone against those Pinocchio calls on the same configurations. The least
+disturbed (minimum) time of each counts. Printed: the times and their ratios.
 """
 
 from __future__ import annotations
