@@ -4,8 +4,8 @@ Each copy may start from its own state and carry its own controller and friction
 parameters (arrays with a leading batch axis, ``(B, nv)`` or ``(B, 1)``; the friction
 models and controllers broadcast over it). The copies run through the compiled
 ``timestep`` loop of a single run (:mod:`.timestep_loop`, :mod:`.timestep_kernel`,
-:mod:`.copy_step`), a batch of B instead of one: the same step rules, with ``abaInParallel`` (``threads``
-threads over a ``pin.ModelPool``) for the free velocities and ``G`` and ``M^-1`` of the
+:mod:`.copy_step`), a batch of B instead of one: the same step rules, with
+``abaInParallel`` (``threads`` threads over a ``pin.ModelPool``) for the free velocities and ``G`` and ``M^-1`` of the
 copies that need them compiled from the model's tree (:mod:`.tree_kernel`) where it
 packs. The laws are compiled where they have a compiled version
 (``stats["compiled"]``), else evaluated by the Python classes on ``(B, nv)`` arrays
