@@ -5,13 +5,14 @@ parameters (arrays with a leading batch axis, ``(B, nv)`` or ``(B, 1)``; the fri
 models and controllers broadcast over it). The copies run through the compiled
 ``timestep`` loop of a single run (:mod:`.timestep_loop`, :mod:`.timestep_kernel`,
 :mod:`.copy_step`), a batch of B instead of one: the same step rules, with
-``abaInParallel`` (``threads`` threads over a ``pin.ModelPool``) for the free velocities and ``G`` and ``M^-1`` of the
-copies that need them compiled from the model's tree (:mod:`.tree_kernel`) where it
-packs. The laws are compiled where they have a compiled version
-(``stats["compiled"]``), else evaluated by the Python classes on ``(B, nv)`` arrays
-(``simulation.loop = "general"`` asks for that; ``"fast"`` for the compiled laws or an
-error saying why not): :func:`~.plan.plan` decides. Each copy follows the same steps, to
-rounding, as a single ``timestep`` run with its parameters; tests check it.
+``abaInParallel`` (``threads`` threads over a ``pin.ModelPool``) for the free
+velocities, and ``G`` and ``M^-1`` of the copies that need them compiled from the
+model's tree (:mod:`.tree_kernel`) where it packs. The laws are compiled where they
+have a compiled version (``stats["compiled"]``), else evaluated by the Python classes
+on ``(B, nv)`` arrays (``simulation.loop = "general"`` asks for that; ``"fast"`` for the
+compiled laws or an error saying why not): :func:`~.plan.plan` decides. Each copy
+follows the same steps, to rounding, as a single ``timestep`` run with its parameters;
+tests check it.
 """
 
 from __future__ import annotations

@@ -40,21 +40,17 @@ DIVERGED = 99  # C_STATUS of a copy whose step failed the divergence check
 I_B, I_NV, I_NSTEPS, I_EVERY, I_K, I_STAGE, I_ROW, I_NEV, I_FKIND, I_CKIND, I_GMODE, \
     I_LAWS, I_SET_VALUED, I_TORQUES, I_REFK0, I_NREF, I_RECCAP, I_EVCAP, I_ALIVE, I_NPC, \
     I_NPF, I_FLUSH_EVERY, I_DIRECT, O_X, O_PC, O_PF, O_REC, O_TREC, O_EV, O_REF, O_S, \
-    O_SCAL, O_C, O_Z = range(34)
-N_I = 34
+    O_SCAL, O_C, O_Z, O_ABA = range(35)
+N_I = 35
 G_CANCEL, G_NOMINAL, G_NONE = range(3)  # the controller's gravity term
 LAWS_COMPILED, LAWS_GIVEN = range(2)
-# per-copy stage of the current step
-# PS_ABA: moving; PS_NLE: at rest, for the hold-all rule; PS_MINV_NLE (single run) and
-# PS_ABA_MINV (batch): partly at rest; PS_MINV_REST: at rest and not held by the hold-all
-# rule; PS_MINV: crossing zero; PS_BOX (v_free known) and PS_BOX_MINV (v_free from M^-1
-# and nle): M^-1 is in, solve the box
-PS_DONE, PS_ABA, PS_NLE, PS_MINV_NLE, PS_ABA_MINV, PS_MINV_REST, PS_MINV, PS_BOX, \
-    PS_BOX_MINV = range(9)
+# per-copy stage of the current step: PS_ABA: needs aba (moving, or a batch copy partly
+# at rest); PS_NLE: at rest, nle for the hold-all rule; PS_MINV_NLE: a single run partly
+# at rest; PS_MINV_REST: at rest and not held by the hold-all rule; PS_MINV: the box after
+# aba; PS_BOX_MINV: M^-1 is in, solve the box with v_free from M^-1 and nle
+PS_DONE, PS_ABA, PS_NLE, PS_MINV_NLE, PS_MINV_REST, PS_MINV, PS_BOX_MINV = range(7)
 NEED_ABA, NEED_NLE, NEED_MINV = 1, 2, 4
-NEEDS = (0, NEED_ABA, NEED_NLE, NEED_MINV | NEED_NLE, NEED_ABA | NEED_MINV, NEED_MINV,
-         NEED_MINV, 0, 0)  # what each PS_* waits for
-
+NEEDS = (0, NEED_ABA, NEED_NLE, NEED_MINV | NEED_NLE, NEED_MINV, NEED_MINV, 0)  # per PS_*
 
 
 @njit_inline
@@ -81,8 +77,8 @@ def copy_needs(X, c, nv, gmode, set_valued, direct) -> int:
             n_rest += 1
     if not set_valued or n_rest == 0:
         return PS_ABA
-    if n_rest < nv:
-        return PS_MINV_NLE if direct else PS_ABA_MINV
+    if n_rest < nv:  # the box follows: a batch has aba of every copy, then M^-1
+        return PS_MINV_NLE if direct else PS_ABA
     if gmode != G_CANCEL:
         return PS_NLE
     for i in range(nv):  # at rest on the gravity-free plant: nle = 0
@@ -119,9 +115,6 @@ def copy_first(X, ps, c, nv, set_valued, acc, nle, dt) -> int:
     """Copy ``c`` after the first request: its free step or hold, or what its box needs."""
     if ps == PS_ABA:
         return copy_free(X, c, nv, set_valued, acc, dt)
-    if ps == PS_ABA_MINV:
-        copy_free(X, c, nv, set_valued, acc, dt)  # a joint is at rest: the box follows
-        return PS_BOX
     if ps == PS_NLE or ps == PS_MINV_NLE:
         for i in range(nv):
             X[c * N_X + R_GHOLD, i] = nle[c * nv + i]

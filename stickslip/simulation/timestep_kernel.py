@@ -84,6 +84,7 @@ from .copy_step import (  # noqa: F401  (the layout, for the driver)
     NEED_MINV,
     NEED_NLE,
     NEEDS,
+    O_ABA,
     O_C,
     O_EV,
     O_PC,
@@ -96,8 +97,6 @@ from .copy_step import (  # noqa: F401  (the layout, for the driver)
     O_X,
     O_Z,
     PS_ABA,
-    PS_ABA_MINV,
-    PS_BOX,
     PS_BOX_MINV,
     PS_DONE,
     PS_MINV,
@@ -163,7 +162,7 @@ def layout(B: int, nv: int, n_ctrl_rows: int, n_fric_rows: int, rec_cap: int, ev
     w = width(nv)
     rows = ((O_X, N_X * B), (O_PC, B * n_ctrl_rows), (O_PF, B * n_fric_rows),
             (O_REC, N_REC * rec_cap * B), (O_TREC, 3 * rec_cap), (O_EV, ev_cap),
-            (O_REF, 2 * n_ref), (O_S, 8 + 3 * w), (O_SCAL, 1))
+            (O_REF, 2 * n_ref), (O_S, 8 + 3 * w), (O_SCAL, 1), (O_ABA, 3 * B))
     IB = np.zeros(N_I + N_C * B + 9 * w, np.int64)
     end = 0
     for key, size in rows:
@@ -213,6 +212,8 @@ def advance(F, IB, acc, nle, mat) -> int:
                     ps = copy_needs(X, c, nv, gmode, set_valued, IB[I_DIRECT] != 0)
                     C[c * N_C + C_STAGE] = ps
                     need |= NEEDS[ps]
+            if need & NEED_ABA and not IB[I_DIRECT]:  # aba's input rows, (3, B) x nv
+                stage_aba_input(X, F, IB[O_ABA], B, nv)
             IB[I_STAGE] = stage = S_FIRST
             if need:
                 return REQ_CALLS + need
@@ -243,6 +244,17 @@ def advance(F, IB, acc, nle, mat) -> int:
             IB[I_STAGE] = stage = S_START
             if _finish_step(F, IB, X, C, B, nv, dt):
                 return REQ_FLUSH  # the driver empties the buffers (and may take a Ctrl-C)
+
+
+@njit_inline
+def stage_aba_input(X, F, first, B, nv) -> None:
+    """``q``, ``v`` and ``tau + f_slip`` of every copy into rows ``first ..`` of ``F``,
+    each (B, nv) block contiguous when ``nv >= 4``: what ``abaInParallel`` reads."""
+    for c in range(B):
+        for i in range(nv):
+            F[first + c, i] = X[c * N_X + R_Q, i]
+            F[first + B + c, i] = X[c * N_X + R_V, i]
+            F[first + 2 * B + c, i] = X[c * N_X + R_TAU_IN, i]
 
 
 @njit_inline

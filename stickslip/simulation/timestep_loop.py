@@ -197,7 +197,8 @@ class CompiledTimestep:
         X, C, B, nv = self.X, self.C, self.B, self.nv
         waiting = self._needs[C[K.C_STAGE]] * (C[K.C_ALIVE] != 0)
         if need & K.NEED_ABA:  # every copy at once: abaInParallel
-            self.pools.aba(self.model, X[K.R_Q], X[K.R_V], X[K.R_TAU_IN], self.acc.reshape(B, nv))
+            q, v, tau = _block(self.F, self.IB[K.O_ABA], 3, B)[:, :, :nv]  # (kernel-staged)
+            self.pools.aba(self.model, q, v, tau, self.acc.reshape(B, nv))
         if need & K.NEED_NLE:  # (in a batch only copies at rest ask: nle = G)
             self._gravity(self.model, np.flatnonzero(waiting & K.NEED_NLE))
         if need & K.NEED_MINV:
@@ -214,15 +215,15 @@ class CompiledTimestep:
         else ``computeMinverse`` per copy."""
         nv = self.nv
         out = self.mat.reshape(self.B, nv, nv)
-        Q = np.ascontiguousarray(self.X[K.R_Q])
+        Q = self.X[K.R_Q][rows]
         if self.tree is not None:
             block, ok = np.empty((rows.size, nv, nv)), np.empty(rows.size, bool)
-            inverse_inertia_many(*self.tree, Q, rows, block, ok)
+            inverse_inertia_many(*self.tree, Q, np.arange(rows.size), block, ok)
             block[~ok] = np.nan  # the box solve reports the matrix is not positive definite
             out[rows] = block
         else:
-            for b in rows:
-                out[b] = pin.computeMinverse(self.model, self.data, Q[b])
+            for i, b in enumerate(rows):
+                out[b] = pin.computeMinverse(self.model, self.data, Q[i])
 
     def _laws(self) -> None:
         """The Python laws of every copy at once, on ``(B, nv)`` arrays."""
