@@ -194,7 +194,7 @@ class CompiledTimestep:
     # ---------------------------------------------------------------- answers
     def _answer(self, need: int) -> None:
         """A batch's answers, for the copies that wait for each quantity."""
-        X, C, B, nv = self.X, self.C, self.B, self.nv
+        C, B, nv = self.C, self.B, self.nv
         waiting = self._needs[C[K.C_STAGE]] * (C[K.C_ALIVE] != 0)
         if need & K.NEED_ABA:  # every copy at once: abaInParallel
             q, v, tau = _block(self.F, self.IB[K.O_ABA], 3, B)[:, :, :nv]  # (kernel-staged)
