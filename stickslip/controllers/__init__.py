@@ -1,16 +1,20 @@
 """Joint-torque controllers: the paper's two and the baselines they are compared with.
 
-``CONTROLLERS`` maps each scenario name (``[controller] type = ...``) to its class.
+``CONTROLLERS`` maps each scenario name (``[controller] type = ...``) to its class. Every
+module of this package is imported here, and each controller in it registers its name
+when its class is defined: a new controller is one new file (docs/extending.md).
 """
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
 from typing import Any
 
 from ..exceptions import UnknownNameError
 from .bang_bang import BangBang
 from .computed_torque import ComputedTorque
-from .controller import Controller
+from .controller import CONTROLLERS, Controller
 from .friction_feedforward import FrictionFeedforward
 from .pd import PD, PDGravity
 from .pid import PID
@@ -26,11 +30,8 @@ from .sliding import Sliding, SlidingController
 from .switching import BoundaryLayer, SlidingMode
 from .tracking import CaiSongTracking, CaiSongTrackingPractical
 
-CONTROLLERS: dict[str, type[Controller]] = {
-    cls.name: cls for cls in (PD, PDGravity, PID, ComputedTorque, BangBang, FrictionFeedforward,
-                              CaiSongRegulator, CaiSongTracking, CaiSongTrackingPractical,
-                              SlidingMode, BoundaryLayer)
-}
+for _module in pkgutil.iter_modules(__path__):  # controllers in files not named above
+    importlib.import_module(f"{__name__}.{_module.name}")
 
 
 def make_controller(kind: str, **params: Any) -> Controller:

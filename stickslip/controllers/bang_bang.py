@@ -37,6 +37,8 @@ class BangBang(Controller):
     )
     uses_gravity = True
     continuous = False
+    stiffness, damping = "kp", "kv"
+    batches = True
 
     @property
     def tau_ms(self) -> np.ndarray:

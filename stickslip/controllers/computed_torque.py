@@ -29,6 +29,7 @@ class ComputedTorque(Controller):
         Param("kv", doc="derivative gain of the error dynamics [1/s]"),
     )
     uses_gravity = True
+    stiffness, damping = "kp", "kv"  # of the error dynamics, read as torque gains
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: RefSample, terms: Terms,
                 state: np.ndarray | None = None) -> np.ndarray:

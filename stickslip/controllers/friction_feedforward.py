@@ -46,6 +46,8 @@ class FrictionFeedforward(Controller):
               doc="velocity the model is evaluated at: 'measured' (v) or 'desired' (qdot_d)"),
     )
     uses_gravity = True
+    stiffness, damping = "kp", "kv"
+    batches = True
 
     def __init__(self, **values: Any) -> None:
         super().__init__(**values)

@@ -2,11 +2,7 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from ..params import Param
-from ..reference import RefSample
-from ..robot import Terms
 from .controller import Controller
 
 KP = Param("kp", doc="proportional gain [N·m/rad]")
@@ -18,10 +14,12 @@ class PD(Controller):
 
     name = "pd"
     params = (KP, KV)
+    stiffness, damping = "kp", "kv"
+    batches = True
 
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: RefSample, terms: Terms,
-                state: np.ndarray | None = None) -> np.ndarray:
-        return -self.p.kp * (q - ref.q) - self.p.kv * (v - ref.v)
+    @staticmethod
+    def law(q, v, q_ref, v_ref, kp, kv):  # type: ignore[no-untyped-def]
+        return -kp * (q - q_ref) - kv * (v - v_ref)
 
 
 class PDGravity(PD):
@@ -31,8 +29,4 @@ class PDGravity(PD):
     """
 
     name = "pd_gravity"
-    uses_gravity = True
-
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: RefSample, terms: Terms,
-                state: np.ndarray | None = None) -> np.ndarray:
-        return self.gravity(terms) + super().compute(t, q, v, ref, terms)
+    uses_gravity = True  # G(q) + the law of PD

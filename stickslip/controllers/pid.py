@@ -36,6 +36,7 @@ class PID(Controller):
               doc="anti-windup limit on |ki z| per joint [N·m]; None for no limit"),
     )
     n_state = 1
+    stiffness, damping = "kp", "kv"
 
     def integral_torque(self, state: np.ndarray) -> np.ndarray:
         """``sat(ki z)`` [N·m], shape of ``state``."""

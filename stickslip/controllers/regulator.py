@@ -18,8 +18,7 @@ import numpy as np
 
 from ..exceptions import ParameterError, SamplingWarning
 from ..params import Param
-from ..reference import RefSample
-from ..robot import Robot, Terms
+from ..robot import Robot
 from .controller import Controller
 
 
@@ -131,6 +130,8 @@ class CaiSongRegulator(Controller):
 
     name = "cai_song_regulator"
     uses_gravity = True
+    stiffness, damping = "kp", "kv"
+    batches = True
     params = (
         Param("kp", minimum=0.0, strict=True, doc="proportional gain Kp [N·m/rad], > 0"),
         Param("kv", minimum=0.0, strict=True, doc="derivative gain Kv [N·m·s/rad], > 0"),
@@ -148,11 +149,14 @@ class CaiSongRegulator(Controller):
         """Eq. (8) with this controller's parameters [rad]."""
         return q_max(self.p.tau_max, self.p.eps, self.p.alpha)
 
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: RefSample, terms: Terms,
-                state: np.ndarray | None = None) -> np.ndarray:
-        e = q - ref.q
-        gamma_non = self.tau_ms * np.tanh(self.p.alpha * e)  # Eq. (7)
-        return self.gravity(terms) - self.p.kv * v - self.p.kp * e - gamma_non  # Eq. (6)
+    @staticmethod
+    def law(q, v, q_ref, v_ref, kp, kv, eps, alpha, tau_max):  # type: ignore[no-untyped-def]
+        e = q - q_ref
+        gamma_non = (tau_max + eps) * np.tanh(alpha * e)  # Eq. (7)
+        return -kv * v - kp * e - gamma_non  # Eq. (6) less G(q), which compute adds
+
+    def tanh_band(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        return self.p.alpha, self.tau_ms, self.q_max()
 
     # ------------------------------------------------------------- analysis
     def lyapunov(self, robot: Robot, q: np.ndarray, v: np.ndarray,

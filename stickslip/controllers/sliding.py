@@ -87,6 +87,10 @@ class SlidingController(Controller):
     params: ClassVar[tuple[Param, ...]] = SLIDING_PARAMS
     uses_gravity = True  # Ghat in Eq. (36), or an Appendix-A estimate
 
+    def linear_gains(self) -> tuple[np.ndarray, np.ndarray, str]:
+        """``kd r = kd (edot + lam e)``: stiffness ``kd lam``, damping ``kd`` (Eq. 33)."""
+        return self.p.kd * self.p.lam, self.p.kd, "kd*lam"
+
     def sliding(self, q: np.ndarray, v: np.ndarray, ref: RefSample) -> Sliding:
         """The sliding quantities of Eqs. (29)-(33) at ``(q, v)`` against ``ref``."""
         lam = self.p.lam

@@ -1,17 +1,21 @@
 """Per-joint friction models, vectorized over joints and a leading batch axis.
 
 ``FRICTION_MODELS`` maps each scenario name (``[friction] model = ...``) to its class;
-:func:`make_friction` builds one for a robot and checks its parameter lengths.
+:func:`make_friction` builds one for a robot and checks its parameter lengths. Every
+module of this package is imported here, and each model in it registers its name when
+its class is defined: a new model is one new file (docs/extending.md).
 """
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
 from typing import Any
 
 from ..exceptions import ParameterError, UnknownNameError
 from .coulomb import Coulomb, CoulombViscous
 from .exponential import Exponential, ExponentialViscous
-from .friction import Friction, StatefulFriction
+from .friction import FRICTION_MODELS, Friction, StatefulFriction
 from .gaz import GAZ_PANDA, GazSigmoid
 from .lugre import LuGre
 from .none import NoFriction
@@ -19,11 +23,8 @@ from .position import CaiSongCase2, PositionDependent
 from .stribeck import Stribeck
 from .urdf import UrdfFriction
 
-FRICTION_MODELS: dict[str, type[Friction]] = {
-    cls.name: cls
-    for cls in (Coulomb, CoulombViscous, Exponential, ExponentialViscous, PositionDependent,
-                CaiSongCase2, LuGre, Stribeck, GazSigmoid, UrdfFriction, NoFriction)
-}
+for _module in pkgutil.iter_modules(__path__):  # models in files not named above
+    importlib.import_module(f"{__name__}.{_module.name}")
 
 
 def make_friction(model: str, robot: Any = None, **params: Any) -> Friction:

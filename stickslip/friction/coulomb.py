@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import ParameterError
+from ..law import select
 from ..params import Param
-from .friction import Friction, constant
+from .friction import Friction
 
 _A = Param("a", doc="Coulomb (slip) friction torque [N·m]")
 _TAU_MAX = Param("tau_max", default=None,
@@ -20,17 +21,12 @@ class Coulomb(Friction):
     params = (_A, _TAU_MAX)
 
     def validate(self) -> None:
-        if self.p.tau_max is None:
-            self._breakaway = self.p.a
-        else:
-            self._breakaway = self.p.tau_max
+        if self.p.tau_max is not None:
             _check_not_below(self.name, self.p.tau_max, self.p.a)
 
-    def tau_slip(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return constant(self.p.a, v)
-
-    def tau_max(self, q: np.ndarray) -> np.ndarray:
-        return constant(self._breakaway, q)
+    @staticmethod
+    def law(q, v, a, tau_max):  # type: ignore[no-untyped-def]
+        return a, _breakaway(a, tau_max)
 
 
 class CoulombViscous(Coulomb):
@@ -39,8 +35,14 @@ class CoulombViscous(Coulomb):
     name = "coulomb_viscous"
     params = (_A, Param("b", doc="viscous coefficient [N·m·s/rad]"), _TAU_MAX)
 
-    def tau_slip(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return self.p.a + self.p.b * np.abs(v)
+    @staticmethod
+    def law(q, v, a, b, tau_max):  # type: ignore[no-untyped-def]
+        return a + b * np.abs(v), _breakaway(a, tau_max)
+
+
+def _breakaway(a, tau_max):  # type: ignore[no-untyped-def]
+    """``tau_max`` if given, else the Coulomb level ``a`` (Table I)."""
+    return select(np.isnan(tau_max), a, tau_max)
 
 
 def _check_not_below(model: str, tau_max: np.ndarray, level: np.ndarray) -> None:

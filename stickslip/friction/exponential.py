@@ -6,7 +6,7 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..params import Param
-from .friction import Friction, constant
+from .friction import Friction
 
 
 class Exponential(Friction):
@@ -31,11 +31,9 @@ class Exponential(Friction):
                 f"'tau_max' ({self.p.tau_max.tolist()}), or slip friction turns negative"
             )
 
-    def tau_slip(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return self.p.tau_max - self.p.tau_a * (1.0 - np.exp(-np.abs(v) / self.p.qdot0))
-
-    def tau_max(self, q: np.ndarray) -> np.ndarray:
-        return constant(self.p.tau_max, q)
+    @staticmethod
+    def law(q, v, tau_max, tau_a, qdot0):  # type: ignore[no-untyped-def]
+        return tau_max - tau_a * (1.0 - np.exp(-np.abs(v) / qdot0)), tau_max
 
 
 class ExponentialViscous(Exponential):
@@ -47,5 +45,7 @@ class ExponentialViscous(Exponential):
     name = "exponential_viscous"
     params = Exponential.params + (Param("k_v", doc="viscous coefficient [N·m·s/rad]"),)
 
-    def tau_slip(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return super().tau_slip(q, v) + self.p.k_v * np.abs(v)
+    @staticmethod
+    def law(q, v, tau_max, tau_a, qdot0, k_v):  # type: ignore[no-untyped-def]
+        speed = np.abs(v)
+        return tau_max - tau_a * (1.0 - np.exp(-speed / qdot0)) + k_v * speed, tau_max

@@ -9,6 +9,11 @@ do not depend on how stick/slip is resolved: the slip magnitude ``tau_slip(q, v)
 and the breakaway bound ``tau_max(q) >= 0``. Resolving which joints stick, and the
 holding torque they get, belongs to the simulator (``stickslip.simulation``).
 
+A static model states both answers once, as its ``law`` (:mod:`stickslip.law`): a
+per-joint function ``law(q, v, <parameter names>) -> (tau_slip, tau_max)``. The numpy
+methods below evaluate it on arrays and :mod:`stickslip.simulation.laws` compiles it for
+the fast loops, so a model has no second copy of its formula anywhere.
+
 Every method works on arrays with any leading batch axes: ``q, v`` of shape ``(nv,)``
 or ``(B, nv)``; parameters are ``()``, ``(nv,)`` or ``(B, nv)`` and broadcast.
 """
@@ -21,15 +26,24 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ..law import broadcast, law_of, law_parameters, law_values
 from ..params import Param, check_joint_shape, resolve_params
+
+#: scenario name (``[friction] model = ...``) -> class; filled as models are defined
+FRICTION_MODELS: dict[str, type[Friction]] = {}
 
 
 class Friction:
     """Base class of per-joint friction models.
 
-    Subclasses declare ``name`` (the scenario's ``model =``) and ``params`` and implement
-    :meth:`tau_slip` and :meth:`tau_max`. Parameter values are validated and frozen
-    once, in the constructor; they are read-only arrays in ``self.p`` (``self.p.a``).
+    Subclasses declare ``name`` (the scenario's ``model =``) and ``params`` and state
+    their ``law`` (a staticmethod, see the module docstring), from which
+    :meth:`tau_slip`, :meth:`tau_max` and :meth:`slip_torque` follow and which the
+    compiled loops run. Parameter values are validated and frozen once, in the
+    constructor; they are read-only arrays in ``self.p`` (``self.p.a``).
+
+    A model defined in the package registers its ``name`` in ``FRICTION_MODELS``; one
+    defined elsewhere does so with ``class MyModel(Friction, register=True)``.
 
     Class attributes:
         smooth: the friction torque is a continuous function of ``v`` that vanishes at
@@ -42,10 +56,20 @@ class Friction:
     smooth: ClassVar[bool] = False
     n_state: ClassVar[int] = 0
     symmetric: ClassVar[bool] = True
+    law_params: ClassVar[tuple[str, ...]] = ()  # the law's parameter names, in its order
+
+    def __init_subclass__(cls, register: bool | None = None, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        cls.law_params = law_parameters(cls, ("q", "v"), [p.name for p in cls.params])
+        if register is None:
+            register = cls.__module__.startswith(__package__ + ".")
+        if register and "name" in cls.__dict__ and cls.name:
+            FRICTION_MODELS[cls.name] = cls
 
     def __init__(self, **values: Any) -> None:
         self.values = resolve_params(f"friction '{self.name}'", self.params, values)
         self.p = SimpleNamespace(**self.values)
+        self.nv: int | None = None  # set by bind
         self.validate()
 
     def validate(self) -> None:
@@ -54,15 +78,29 @@ class Friction:
     def bind(self, nv: int, joint_names: Sequence[str]) -> None:
         """Check per-joint parameter lengths against a robot with ``nv`` joints."""
         check_joint_shape(f"friction '{self.name}'", self.values, self.params, nv, joint_names)
+        self.nv = nv
 
     # ------------------------------------------------------------------ model
+    def law_values(self) -> list[Any]:
+        """The law's parameter values, in the order of its arguments (``None`` as NaN)."""
+        return law_values(self.law_params, self.values)
+
+    def evaluate(self, q: np.ndarray, v: Any) -> tuple[np.ndarray, np.ndarray]:
+        """The law on arrays: ``(tau_slip(q, v), tau_max(q))`` [N·m], broadcast shapes."""
+        law = law_of(type(self))
+        if law is None:
+            raise NotImplementedError(f"{type(self).__name__} states no law")
+        values = self.law_values()
+        slip, bound = law(q, v, *values)
+        return broadcast(slip, q, v, *values), broadcast(bound, q, *values)
+
     def tau_slip(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Slip friction magnitude [N·m] (>= 0), shape of ``v``."""
-        raise NotImplementedError
+        return self.evaluate(q, v)[0]
 
     def tau_max(self, q: np.ndarray) -> np.ndarray:
         """Breakaway (maximum static) torque [N·m] (>= 0), shape of ``q``."""
-        raise NotImplementedError
+        return self.evaluate(q, 0.0)[1]
 
     def slip_torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Friction torque while slipping, ``-sgn(v) tau_slip(q, v)`` (Eq. 1, slip part)."""

@@ -76,20 +76,11 @@ class GazSigmoid(Friction):
                 self.values[k] = arr
         super().bind(nv, joint_names)
 
-    def _sigmoid_torque(self, v: np.ndarray) -> np.ndarray:
-        p = self.p
-        return p.phi1 * (_logistic(p.phi2 * (v + p.phi3)) - _logistic(p.phi2 * p.phi3))
-
-    def slip_torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return -self._sigmoid_torque(v)
-
-    def tau_slip(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return np.abs(self._sigmoid_torque(v))
-
-    def tau_max(self, q: np.ndarray) -> np.ndarray:
-        return np.zeros(np.shape(q))
-
-
-def _logistic(x: np.ndarray) -> np.ndarray:
-    """``1 / (1 + exp(-x))``, written with tanh so that large ``|x|`` cannot overflow."""
-    return 0.5 * (1.0 + np.tanh(0.5 * x))
+    @staticmethod
+    def law(q, v, phi1, phi2, phi3):  # type: ignore[no-untyped-def]
+        # tau_f = phi1 (s(phi2 (v + phi3)) - s(phi2 phi3)), s the logistic function written
+        # 1/(1 + exp(-x)) = (1 + tanh(x/2))/2 so that large |x| cannot overflow. tau_f has
+        # the sign of v (s increases), so -sgn(v) |tau_f| is the torque -tau_f.
+        torque = phi1 * (0.5 * (1.0 + np.tanh(0.5 * (phi2 * (v + phi3))))
+                         - 0.5 * (1.0 + np.tanh(0.5 * (phi2 * phi3))))
+        return np.abs(torque), 0.0

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from .friction import Friction
 
 
@@ -13,11 +11,6 @@ class NoFriction(Friction):
     name = "none"
     smooth = True
 
-    def tau_slip(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return np.zeros(np.shape(v))
-
-    def tau_max(self, q: np.ndarray) -> np.ndarray:
-        return np.zeros(np.shape(q))
-
-    def slip_torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return np.zeros(np.shape(v))
+    @staticmethod
+    def law(q, v):  # type: ignore[no-untyped-def]
+        return 0.0, 0.0

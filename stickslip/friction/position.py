@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import ParameterError
+from ..law import select
 from ..params import Param
-from .friction import Friction, constant
+from .friction import Friction
 
 
 class PositionDependent(Friction):
@@ -33,17 +34,10 @@ class PositionDependent(Friction):
                 f"({self.p.a.tolist()}) (Table I requires a > b, so slip friction stays >= 0)"
             )
 
-    def _ripple(self, q: np.ndarray) -> np.ndarray:
-        return self.p.a + self.p.b * np.sin(self.p.c * q + self.p.theta)
-
-    def tau_slip(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return constant(self._ripple(q), v)
-
-    def tau_max(self, q: np.ndarray) -> np.ndarray:
-        value = self.p.tau_max
-        if value is None:
-            return self._ripple(q)
-        return constant(value, q)
+    @staticmethod
+    def law(q, v, a, b, c, theta, tau_max):  # type: ignore[no-untyped-def]
+        ripple = a + b * np.sin(c * q + theta)
+        return ripple, select(np.isnan(tau_max), ripple, tau_max)
 
 
 class CaiSongCase2(Friction):
@@ -79,10 +73,11 @@ class CaiSongCase2(Friction):
                     f"exceed '{mean}' ({self.values[mean].tolist()}), or friction turns negative"
                 )
 
-    def tau_slip(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    @staticmethod
+    def law(q, v, tau_m0, a0, b0, theta0, tau_b, tau_a, qdot0, k_v, a, b,  # type: ignore[no-untyped-def]
+            theta):
         speed = np.abs(v)
-        return (self.p.tau_b + self.p.tau_a * (1.0 - np.exp(-speed / self.p.qdot0))
-                + self.p.k_v * speed + self.p.a * np.sin(self.p.b * q + self.p.theta))
-
-    def tau_max(self, q: np.ndarray) -> np.ndarray:
-        return self.p.tau_m0 + self.p.a0 * np.sin(self.p.b0 * q + self.p.theta0)
+        tau_max = tau_m0 + a0 * np.sin(b0 * q + theta0)  # (47)
+        slip = (tau_b + tau_a * (1.0 - np.exp(-speed / qdot0)) + k_v * speed
+                + a * np.sin(b * q + theta))  # (48)
+        return slip, tau_max

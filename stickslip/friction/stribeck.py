@@ -6,7 +6,7 @@ import numpy as np
 
 from ..params import Param
 from .coulomb import _check_not_below
-from .friction import Friction, constant
+from .friction import Friction
 
 
 class Stribeck(Friction):
@@ -30,10 +30,8 @@ class Stribeck(Friction):
     def validate(self) -> None:
         _check_not_below(self.name, self.p.tau_max, self.p.a)
 
-    def tau_slip(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    @staticmethod
+    def law(q, v, a, tau_max, qdot_s, delta, b):  # type: ignore[no-untyped-def]
         speed = np.abs(v)
-        dip = np.exp(-((speed / self.p.qdot_s) ** self.p.delta))
-        return self.p.a + (self.p.tau_max - self.p.a) * dip + self.p.b * speed
-
-    def tau_max(self, q: np.ndarray) -> np.ndarray:
-        return constant(self.p.tau_max, q)
+        dip = np.exp(-((speed / qdot_s) ** delta))
+        return a + (tau_max - a) * dip + b * speed, tau_max

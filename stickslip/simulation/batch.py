@@ -45,20 +45,8 @@ from .batch_terms import BatchTerms, Pools
 from .box_kernel import MESSAGES, OK, box_friction_many
 from .closed_loop import ClosedLoop
 from .jit import HAVE_NUMBA, threading_layer, use_threads
-from .model_kernels import (
-    GRAVITY_CONTROLLERS,
-    cancels_gravity,
-    pack_controller,
-    pack_friction,
-    without_gravity,
-)
+from .laws import Kernel, cancels_gravity, controller_kernel, friction_kernel, without_gravity
 from .options import SimulationOptions
-
-#: controllers whose torque law broadcasts over (B, nv) with the batch's dynamics terms
-#: (G by Pools.gravity, nle by rneaInParallel; the tracking family's matrices M, C and the computed
-#: torque's single-robot RNEA do not batch)
-BATCH_CONTROLLERS = ("pd", "pd_gravity", "cai_song_regulator", "bang_bang",
-                     "friction_feedforward")
 
 
 def unsupported_reason(loop: ClosedLoop, options: SimulationOptions) -> str | None:
@@ -70,9 +58,9 @@ def unsupported_reason(loop: ClosedLoop, options: SimulationOptions) -> str | No
     if loop.stateful or loop.nc:
         return "friction or controllers with internal state (LuGre, integrators) do not batch"
     ctrl = loop.controller
-    if ctrl.name not in BATCH_CONTROLLERS:
-        return (f"controller '{ctrl.name}' does not batch (these do: "
-                f"{', '.join(BATCH_CONTROLLERS)})")
+    if not ctrl.batches:  # its torque needs single-robot terms (M, C, RNEA)
+        return (f"controller '{ctrl.name}' does not batch (Controller.batches: its torque "
+                "needs single-robot dynamics terms)")
     if ctrl.gravity_model is not None:
         return "a controller with an Appendix-A gravity estimate does not batch"
     return None
@@ -126,13 +114,13 @@ class _BatchRun:
         self.B, self.nv = q0.shape
         self.q, self.v = q0.copy(), v0.copy()
         self.pools = Pools(threads)
-        self.cancel = cancels_gravity(loop)
+        self.cancel = cancels_gravity(loop.controller)
         self.model = without_gravity(loop.robot.model) if self.cancel else loop.robot.model
         self.data = self.model.createData()
         self.tree = self.pools.tree(self.model)  # M^-1 for the box solves, if it applies
         self.kernels = self._kernels()
 
-    def _kernels(self) -> tuple[int, np.ndarray, int, np.ndarray] | None:
+    def _kernels(self) -> tuple[Kernel, Kernel] | None:
         """The compiled step's packed controller and friction, or None for the numpy
         path: ``simulation.loop = "general"``, or the compiled step does not apply (then
         ``loop = "fast"`` is an error saying why)."""
@@ -149,15 +137,15 @@ class _BatchRun:
         if self.tree is None:
             return None, ("numba is not installed" if not HAVE_NUMBA else
                           "the model has joints other than 1-DOF revolute and prismatic")
-        ctrl = pack_controller(loop.controller, self.nv, self.B)
-        if ctrl is None:
-            return None, f"controller {type(loop.controller).__name__} has no compiled kernel"
-        fric = pack_friction(loop.friction, self.nv, self.B)
-        if fric is None:
-            return None, f"friction {type(loop.friction).__name__} has no compiled kernel"
-        if isinstance(loop.controller, GRAVITY_CONTROLLERS) and not self.cancel:
+        ctrl = controller_kernel(loop.controller, self.B, nv=self.nv)
+        if isinstance(ctrl, str):
+            return None, ctrl
+        fric = friction_kernel(loop.friction, self.B, nv=self.nv)
+        if isinstance(fric, str):
+            return None, fric
+        if ctrl.gravity == "nominal":
             return None, "the controller compensates gravity with a model other than the plant's"
-        return (*ctrl, *fric), None
+        return (ctrl, fric), None
 
     def _hold_rest(self, rows: np.ndarray, tau: np.ndarray,
                    bound: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -211,7 +199,8 @@ class _BatchRun:
         loop, opts, B, nv = self.loop, self.opts, self.B, self.nv
         dt, every, n_steps = opts.dt, opts.record_every, opts.n_steps
         n_rec = 1 + n_steps // every + (1 if n_steps % every else 0)
-        ckind, Pc, fkind, Pf = self.kernels  # type: ignore[misc]
+        ctrl, fric = self.kernels  # type: ignore[misc]
+        laws = (ctrl.eval, ctrl.P, fric.eval, fric.P)
         X = np.zeros((BK.N_X, B, nv))
         X[BK.X_Q], X[BK.X_V] = self.q, self.v
         REC = np.full((6, n_rec, B, nv), np.nan)
@@ -249,7 +238,7 @@ class _BatchRun:
             vref = np.ascontiguousarray(np.broadcast_to(ref.v, (nv,)), dtype=float)
             if k == 0:
                 t_rec[0], q_ref[0], v_ref[0] = t, qref, vref
-            pre(ckind, Pc, fkind, Pf, X, qref, vref)
+            pre(*laws, X, qref, vref)
             self.pools.aba(self.model, q, v, X[BK.X_TAU_IN], acc)
             v_before = v.copy() if k else v
             rec_row = row if ((k + 1) % every == 0 or k + 1 == n_steps) else -1

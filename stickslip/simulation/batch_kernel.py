@@ -1,7 +1,7 @@
 """The compiled body of a batch step: everything but ``abaInParallel``, over the copies.
 
 Used by :mod:`.batch` when numba is installed, the friction model and the controller
-have compiled versions (:mod:`.model_kernels`), the controller's gravity term cancels
+have compiled laws (:mod:`.laws`), the controller's gravity term cancels
 or is absent, and the model's tree packs (:mod:`.tree_kernel`). One step:
 
 - :func:`batch_pre`: controller torque (less ``G``, which cancels) and slip friction;
@@ -28,8 +28,8 @@ from __future__ import annotations
 import numpy as np
 
 from .box_kernel import NOT_SPD, OK, box_friction, box_friction_many
-from .jit import njit, njit_inline, njit_threads, prange
-from .model_kernels import control_eval, friction_eval
+from .jit import njit, njit_inline, njit_signature, njit_threads, prange
+from .laws import CONTROL_T, FRICTION_T
 from .tree_kernel import gravity_one, inverse_inertia_many, inverse_inertia_one, work_arrays
 
 # rows of X
@@ -52,10 +52,16 @@ def _get(X, r, c, out) -> None:
         out[i] = X[r, c, i]
 
 
-@njit
-def batch_pre(ckind, Pc, fkind, Pf, X, qref, vref, a, b) -> None:
+_PRE_SIG = ("CONTROL_T, float64[:, :, ::1], FRICTION_T, float64[:, :, ::1], "
+            "float64[:, :, ::1], float64[::1], float64[::1]")
+_LAW_TYPES = {"FRICTION_T": FRICTION_T, "CONTROL_T": CONTROL_T}
+
+
+@njit_signature(None if FRICTION_T is None else f"void({_PRE_SIG}, int64, int64)", _LAW_TYPES)
+def batch_pre(control_eval, Pc, friction_eval, Pf, X, qref, vref, a, b) -> None:
     """Controller torque ``u`` (without ``G``), slip friction and ``tau_in = u + f_slip``
-    of copies ``a..b-1`` (``Pc``, ``Pf``: per-copy parameter rows, (B, rows, nv))."""
+    of copies ``a..b-1`` (``control_eval``, ``friction_eval``: the compiled laws of
+    :mod:`.laws`; ``Pc``, ``Pf``: their per-copy parameter rows, (B, rows, nv))."""
     nv = X.shape[2]
     q, v, u, slip, fs, bd = (np.zeros(nv), np.zeros(nv), np.zeros(nv), np.zeros(nv),
                              np.zeros(nv), np.zeros(nv))
@@ -70,8 +76,8 @@ def batch_pre(ckind, Pc, fkind, Pf, X, qref, vref, a, b) -> None:
                 P_f[r, i] = Pf[c, r, i]
         _get(X, X_Q, c, q)
         _get(X, X_V, c, v)
-        control_eval(ckind, P_c, q, v, ref_q, ref_v, u)
-        friction_eval(fkind, P_f, q, v, slip, fs, bd)
+        control_eval(P_c, q, v, ref_q, ref_v, u)
+        friction_eval(P_f, q, v, slip, fs, bd)
         for i in range(nv):
             X[X_U, c, i] = u[i]
             X[X_SLIP, c, i] = slip[i]
@@ -212,12 +218,13 @@ def batch_post(parent, kind, axis, R_place, t_place, mass, lever, inertia, armat
                 X[X_V, c, i] = 0.0  # a copy that stopped keeps its position, at rest
 
 
-@njit_threads
-def batch_pre_threads(ckind, Pc, fkind, Pf, X, qref, vref, slices) -> None:
+@njit_signature(None if FRICTION_T is None else f"void({_PRE_SIG}, int64)", _LAW_TYPES,
+                parallel=True)
+def batch_pre_threads(control_eval, Pc, friction_eval, Pf, X, qref, vref, slices) -> None:
     """:func:`batch_pre` of every copy, one slice per ``prange`` iteration."""
     B = X.shape[1]
     for k in prange(slices):
-        batch_pre(ckind, Pc, fkind, Pf, X, qref, vref, k * B // slices,
+        batch_pre(control_eval, Pc, friction_eval, Pf, X, qref, vref, k * B // slices,
                   (k + 1) * B // slices)
 
 

@@ -30,15 +30,7 @@ from .batch_terms import Pools
 from .box_kernel import MESSAGES
 from .closed_loop import ClosedLoop
 from .jit import HAVE_NUMBA, INSTALL_HINT
-from .model_kernels import (
-    CTRL_ROWS,
-    GRAVITY_CONTROLLERS,
-    N_PARAM_ROWS,
-    cancels_gravity,
-    pack_controller,
-    pack_friction,
-    without_gravity,
-)
+from .laws import Kernel, controller_kernel, friction_kernel, without_gravity
 from .options import SimulationOptions
 from .recorder import Recorder
 
@@ -55,16 +47,10 @@ def unsupported_reason(loop: ClosedLoop, options: SimulationOptions,
         return f"friction_solver = {options.friction_solver!r} (the fast loop solves exactly)"
     if any(hasattr(o, "on_sample") for o in observers):
         return "an observer wants each sample as it is computed"
-    nv = loop.nv
-    if pack_friction(loop.friction, nv) is None:
-        return f"friction {type(loop.friction).__name__} has no compiled kernel"
-    ctrl = loop.controller
-    if pack_controller(ctrl, nv) is None:
-        return f"controller {type(ctrl).__name__} has no compiled kernel"
-    if ctrl.n_state:
-        return "the controller has internal state"
-    if isinstance(ctrl, GRAVITY_CONTROLLERS) and ctrl.gravity_model is not None:
-        return "the controller compensates gravity with a separate gravity_model"
+    for kernel in (friction_kernel(loop.friction, nv=loop.nv),
+                   controller_kernel(loop.controller, nv=loop.nv)):
+        if isinstance(kernel, str):
+            return kernel
     return None
 
 
@@ -76,12 +62,13 @@ class FastTimestepSimulator:
         self.stats: dict = {"steps": 0, "friction_solves": 0, "events": 0, "loop": "fast"}
         self._pools = Pools(1)  # caches the model's packed tree for G
 
-    def _models(self) -> tuple[int, pin.Model, Robot | None]:
-        """Gravity mode, the model the dynamics run on, and the model of the controller's G."""
+    def _models(self, gravity: str) -> tuple[int, pin.Model, Robot | None]:
+        """Gravity mode, the model the dynamics run on, and the model of the controller's G
+        (``gravity``: the controller kernel's :attr:`~.laws.Kernel.gravity`)."""
         robot, ctrl = self.loop.robot, self.loop.controller
-        if not isinstance(ctrl, GRAVITY_CONTROLLERS):
+        if gravity == "none":
             return K.G_NONE, robot.model, None
-        if cancels_gravity(self.loop):
+        if gravity == "cancel":
             return K.G_CANCEL, without_gravity(robot.model), robot
         return K.G_NOMINAL, robot.model, ctrl.model
 
@@ -100,16 +87,19 @@ class FastTimestepSimulator:
         n_steps = opts.n_steps
         every = opts.record_every
         n_rec = 1 + n_steps // every + (1 if n_steps % every else 0)
-        fkind, fparams = pack_friction(loop.friction, nv)  # type: ignore[misc]
-        ckind, cparams = pack_controller(loop.controller, nv)  # type: ignore[misc]
-        gmode, model, g_robot = self._models()
+        fric = friction_kernel(loop.friction, nv=nv)
+        ctrl = controller_kernel(loop.controller, nv=nv)
+        if not (isinstance(fric, Kernel) and isinstance(ctrl, Kernel)):
+            raise SimulationError(f"the fast loop cannot run: {unsupported_reason(loop, opts)}")
+        nf, nc = fric.P.shape[0], ctrl.P.shape[0]
+        gmode, model, g_robot = self._models(ctrl.gravity)
         data = model.createData()
 
-        W = np.zeros((K.R_PARAM + N_PARAM_ROWS + 8 + 3 * nv, max(nv, 3)))
+        W = np.zeros((K.R_PARAM + nc + nf + 8 + 3 * nv, max(nv, 3)))
         W[K.R_Q, :nv], W[K.R_V, :nv] = q0, v0
         W[K.R_SCALARS, K.S_DT], W[K.R_SCALARS, K.S_MAX_VELOCITY] = dt, opts.max_velocity
-        W[K.R_PARAM:K.R_PARAM + CTRL_ROWS, :nv] = cparams
-        W[K.R_PARAM + CTRL_ROWS:K.R_PARAM + N_PARAM_ROWS, :nv] = fparams
+        W[K.R_PARAM:K.R_PARAM + nc, :nv] = ctrl.P
+        W[K.R_PARAM + nc:K.R_PARAM + nc + nf, :nv] = fric.P
         # Fixed-size buffers however long the run: the kernel asks for them to be
         # emptied (REQ_FLUSH) and the reference block refilled (REQ_REF).
         rec_cap = min(n_rec, ROWS)
@@ -118,7 +108,8 @@ class FastTimestepSimulator:
         ev_cap = EVENT_CAPACITY + 4 * nv
         ref0 = rec_cap + ev_cap
         ints[K.I_NSTEPS], ints[K.I_EVERY] = n_steps, every
-        ints[K.I_FRICTION], ints[K.I_CONTROL], ints[K.I_GRAVITY] = fkind, ckind, gmode
+        ints[K.I_NF], ints[K.I_NC], ints[K.I_GRAVITY] = nf, nc, gmode
+        ints[K.I_SMOOTH] = fric.smooth
         ints[K.I_NV], ints[K.I_EV0], ints[K.I_EVCAP] = nv, rec_cap, ev_cap
         ints[K.I_REF0], ints[K.I_NREF], ints[K.I_SCRATCH] = ref0, ref_rows, K.N_INTS
         BUF = np.zeros((ref0 + ref_rows, 1 + 8 * nv))
@@ -131,11 +122,12 @@ class FastTimestepSimulator:
 
         aba, minv, nle, grav = (pin.aba, pin.computeMinverse, pin.nonLinearEffects,
                                 pin.computeGeneralizedGravity)
+        laws = (fric.eval, ctrl.eval)
         advance = K.advance
         DONE, ABA, MINV_NLE, MINV, GNOM = (K.REQ_DONE, K.REQ_ABA, K.REQ_MINV_NLE, K.REQ_MINV,
                                            K.REQ_GNOM)
         try:
-            request = advance(W, ints, BUF, vec, mat)
+            request = advance(W, ints, BUF, vec, mat, *laws)
             while request != DONE:
                 if request == MINV_NLE:
                     mat = minv(model, data, q)
@@ -163,7 +155,7 @@ class FastTimestepSimulator:
                     raise DivergenceError.too_fast(t_next, vmax, opts.max_velocity)
                 else:  # REQ_ERROR
                     raise SimulationError(MESSAGES[int(ints[K.I_ERROR])])
-                request = advance(W, ints, BUF, vec, mat)
+                request = advance(W, ints, BUF, vec, mat, *laws)
         finally:
             self._flush_events(ints)
             self._store(BUF[:ints[K.I_ROW]], nv, gmode, g_robot)

@@ -5,15 +5,15 @@ Each check looks at the initial state and the options and issues at most one
 
 - **Inertia**: ``M(q0)`` not positive definite is an error; a condition number above
   :data:`COND_LIMIT` is a warning (every solve with ``M`` loses that many digits).
-- **Step size**: the controller's linear part (``tau = -K e - D v``, from ``kp, kv`` or
-  ``lam, kd``) with ``M(q0)`` gives a linear closed loop; for the fixed-step methods
+- **Step size**: the controller's linear part (``tau = -K e - D v``, as the controller
+  declares it: ``Controller.linear_gains``) with ``M(q0)`` gives a linear closed loop; for the fixed-step methods
   (and ``event`` with ``control_dt``) the one-step map of that loop is built and the
   largest step whose growth over the run stays below 2 is found by bisection. A step
   beyond it warns with that estimate (``~2/sqrt(kp/m)`` for an undamped joint and the
   semi-implicit Euler of ``timestep``).
 - **tanh band**: a controller with a ``tanh(alpha e)`` term of amplitude ``tau_ms``
-  (Eq. 7) switches across ``1/alpha`` rad; sampled at a period ``h``, the arm moves
-  ``~ tau_ms/M h^2`` per period. A band below that cannot be resolved: expect a limit
+  (Eq. 7; ``Controller.tanh_band``) switches across ``1/alpha`` rad; sampled at a period
+  ``h``, the arm moves ``~ tau_ms/M h^2`` per period. A band below that cannot be resolved: expect a limit
   cycle of up to about that size rather than Eq. (8)'s ``q_max`` (DESIGN.md), unless
   stiction catches the joint inside the band. A controller that defines
   ``sampling_message(period)`` judges its own zero-order hold instead (it knows its law
@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from ..controllers.controller import Controller
 from ..exceptions import SamplingWarning, SimulationError, StickslipWarning
 from .closed_loop import ClosedLoop
 from .options import SimulationOptions
@@ -83,25 +84,16 @@ def _inertia_message(M: np.ndarray) -> str | None:
 
 
 # ------------------------------------------------------------------ step size
-def linear_gains(controller: Any, nv: int) -> tuple[np.ndarray, np.ndarray, str] | None:
+def linear_gains(controller: Controller, nv: int) -> tuple[np.ndarray, np.ndarray, str] | None:
     """Stiffness ``K`` and damping ``D`` of the controller's linear part, shape (nv,), and
-    the name of the stiffness (``"kp"``, ``"kd*lam"``, ``"K"``).
-
-    A controller may define ``linear_gains() -> (K, D)``; otherwise the paper's names
-    are read: ``kp, kv`` (PD, Eq. 6) or ``lam, kd`` (Eq. 9's ``kd (v - v_d + lam e)``:
-    ``K = kd lam``, ``D = kd``). Batched parameters give their largest values.
+    the name of the stiffness (``"kp"``, ``"kd*lam"``), as the controller declares them
+    (:meth:`~stickslip.controllers.controller.Controller.linear_gains`). Batched
+    parameters give their largest values.
     """
-    own = getattr(controller, "linear_gains", None)
-    values = getattr(controller, "values", {})
-    if callable(own):
-        K, D = own()
-        stiffness = "K"
-    elif values.get("kp") is not None and values.get("kv") is not None:
-        K, D, stiffness = values["kp"], values["kv"], "kp"
-    elif values.get("lam") is not None and values.get("kd") is not None:
-        K, D, stiffness = values["kd"] * values["lam"], values["kd"], "kd*lam"
-    else:
+    gains = controller.linear_gains()
+    if gains is None:
         return None
+    K, D, stiffness = gains
     return _per_joint(K, nv), _per_joint(D, nv), stiffness
 
 
@@ -209,22 +201,19 @@ def _tanh_message(loop: ClosedLoop, Minv: np.ndarray, options: SimulationOptions
     own = getattr(controller, "sampling_message", None)
     if callable(own) and scheme != "rk4":  # the controller knows its own zero-order hold
         return own(h)
-    values = getattr(controller, "values", {})
-    amplitude = getattr(controller, "tau_ms", None)
-    if values.get("alpha") is None or amplitude is None:
+    tanh = controller.tanh_band()
+    if tanh is None:
         return None
-    alpha = _per_joint(values["alpha"], loop.nv)
-    amplitude = _per_joint(amplitude, loop.nv)
+    alpha, amplitude, q_max = (None if x is None else _per_joint(x, loop.nv) for x in tanh)
     resolution = amplitude * np.diag(Minv) * h * h  # [rad] moved in one period
     band = 1.0 / alpha
     worst = int(np.argmax(resolution / band))
     if band[worst] >= resolution[worst]:
         return None
     how = "the fixed RK4 step" if options.method == "karnopp" else "control sampled at"
-    q_max = getattr(controller, "q_max", None)
     bound = ""
-    if callable(q_max):
-        bound = f" instead of Eq. (8)'s q_max = {_per_joint(q_max(), loop.nv)[worst]:.2g} rad"
+    if q_max is not None:
+        bound = f" instead of Eq. (8)'s q_max = {q_max[worst]:.2g} rad"
     h_ok = 1.0 / math.sqrt(alpha[worst] * amplitude[worst] * np.diag(Minv)[worst])
     return (f"alpha = {alpha[worst]:.3g} with {how} {key} = {h:.3g} s: the tanh band "
             f"1/alpha = {band[worst]:.2g} rad is below the ~(tau_max+eps)/M {key}^2 = "

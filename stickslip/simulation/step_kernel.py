@@ -7,7 +7,8 @@ every joint is held need no call at all and run back to back inside the kernel.
 
 All state lives in preallocated arrays (no Python object per step):
 
-- ``W`` (rows x width) float workspace, rows below; parameters from row ``R_PARAM``,
+- ``W`` (rows x width) float workspace, rows below; from row ``R_PARAM`` the
+  controller's parameter rows (``IS[I_NC]`` of them), the friction's (``IS[I_NF]``),
   then the box solve's float work array (``8 + 3 nv`` rows);
 - ``IS`` int64: counters and settings (indices below), then the box solve's integer
   work array (``10 nv``);
@@ -27,14 +28,8 @@ from __future__ import annotations
 import numpy as np
 
 from .box_kernel import OK, box_friction, symmetrize_upper
-from .jit import njit
-from .model_kernels import (
-    CTRL_ROWS,
-    N_PARAM_ROWS,
-    SMOOTH_KINDS,
-    control_eval,
-    friction_eval,
-)
+from .jit import njit, njit_signature
+from .laws import CONTROL_T, FRICTION_T
 
 # W rows
 R_Q, R_V, R_U, R_TAU_IN, R_F, R_SLIP, R_BOUND, R_VFREE, R_VNEXT, R_HELD, R_HELD_PREV, \
@@ -42,10 +37,10 @@ R_Q, R_V, R_U, R_TAU_IN, R_F, R_SLIP, R_BOUND, R_VFREE, R_VNEXT, R_HELD, R_HELD_
     R_HELD_LAST, R_PARAM = range(22)
 S_DT, S_MAX_VELOCITY, S_VMAX = range(3)  # columns of the scalars row
 # IS indices (the int64 array)
-I_STAGE, I_K, I_NSTEPS, I_EVERY, I_ROW, I_NEV, I_FRICTION, I_CONTROL, I_GRAVITY, \
+I_STAGE, I_K, I_NSTEPS, I_EVERY, I_ROW, I_NEV, I_NF, I_NC, I_GRAVITY, \
     I_SOLVES, I_EVENTS, I_ERROR, I_STEPS, I_NV, I_EV0, I_EVCAP, I_REF0, I_NREF, I_REFK0, \
-    I_SCRATCH = range(20)
-N_INTS = 20
+    I_SCRATCH, I_SMOOTH = range(21)
+N_INTS = 21
 YIELD_EVERY = 1 << 16  # steps between returns to the driver (Ctrl-C, buffer flushes)
 # gravity modes
 G_CANCEL, G_NOMINAL, G_NONE = range(3)
@@ -164,27 +159,32 @@ def _finish(W, IS, REF, REC, EV, nv) -> int:
     return -1
 
 
-@njit
-def advance(W, IS, BUF, vec, mat) -> int:
+ADVANCE_SIG = None if FRICTION_T is None else (
+    "int64(float64[:, ::1], int64[::1], float64[:, ::1], float64[::1], float64[:, ::1], "
+    "FRICTION_T, CONTROL_T)")
+
+
+@njit_signature(ADVANCE_SIG, {"FRICTION_T": FRICTION_T, "CONTROL_T": CONTROL_T})
+def advance(W, IS, BUF, vec, mat, friction_eval, control_eval) -> int:
     """Run steps until a Pinocchio call is needed; return the request code.
 
     ``vec``/``mat`` carry the answer to the previous request: ``aba`` (the
     acceleration), ``computeMinverse`` (``mat``, upper triangle) with
     ``nonLinearEffects`` (``vec``), or the nominal model's gravity (``vec``).
+    ``friction_eval``, ``control_eval``: the compiled laws (:mod:`.laws`).
     """
     nv = IS[I_NV]
     ev0, ref0 = IS[I_EV0], IS[I_REF0]
     REC = BUF[:ev0]
     EV = BUF[ev0:ev0 + IS[I_EVCAP], :3]
     REF = BUF[ref0:ref0 + IS[I_NREF], :2 * nv]
-    S = W[R_PARAM + N_PARAM_ROWS:R_PARAM + N_PARAM_ROWS + 8 + 3 * nv, :nv]
-    Z = IS[I_SCRATCH:I_SCRATCH + 10 * nv].reshape((10, nv))
+    nc, nf = IS[I_NC], IS[I_NF]
+    S = W[R_PARAM + nc + nf:R_PARAM + nc + nf + 8 + 3 * nv, :nv]
+    Z = IS[IS[I_SCRATCH]:IS[I_SCRATCH] + 10 * nv].reshape((10, nv))
     held = Z[9]
     zero = W[R_ZERO, :nv]
-    P = W[R_PARAM:]
-    Pc = P[:CTRL_ROWS]
-    Pf = P[CTRL_ROWS:]
-    fkind = IS[I_FRICTION]
+    Pc = W[R_PARAM:R_PARAM + nc]
+    Pf = W[R_PARAM + nc:R_PARAM + nc + nf]
     dt = W[R_SCALARS, S_DT]
     q, v = W[R_Q, :nv], W[R_V, :nv]
     stage = IS[I_STAGE]
@@ -195,10 +195,8 @@ def advance(W, IS, BUF, vec, mat) -> int:
             if REF.shape[0] > 1 and IS[I_K] + 1 - IS[I_REFK0] >= REF.shape[0]:
                 return REQ_REF  # steps k and k + 1 must be in the reference block
             _ref(W, IS, REF, IS[I_K], nv)
-            control_eval(IS[I_CONTROL], Pc, q, v, W[R_QREF, :nv], W[R_VREF, :nv],
-                         W[R_U, :nv])
-            friction_eval(fkind, Pf, q, v, W[R_SLIP, :nv], W[R_FSLIP, :nv],
-                          W[R_BOUND, :nv])
+            control_eval(Pc, q, v, W[R_QREF, :nv], W[R_VREF, :nv], W[R_U, :nv])
+            friction_eval(Pf, q, v, W[R_SLIP, :nv], W[R_FSLIP, :nv], W[R_BOUND, :nv])
             if IS[I_GRAVITY] == G_NOMINAL:
                 IS[I_STAGE] = ST_GNOM
                 return REQ_GNOM
@@ -215,7 +213,7 @@ def advance(W, IS, BUF, vec, mat) -> int:
                 W[R_TAU_IN, i] = W[R_TAU, i] + W[R_FSLIP, i]
                 if v[i] == 0.0:
                     n_rest += 1
-            if fkind in SMOOTH_KINDS:
+            if IS[I_SMOOTH]:
                 IS[I_STAGE] = ST_ABA_SMOOTH
                 return REQ_ABA
             if n_rest == 0:

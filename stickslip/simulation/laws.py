@@ -1,0 +1,291 @@
+"""Compiled laws: each friction model's and controller's ``law``, as a numba kernel.
+
+A model states its law once, per joint, in its own module (:mod:`stickslip.law`). This
+module turns that function into the kernel the compiled loops call, with one fixed
+signature per family, so the step and batch kernels take it as a first-class function
+argument and are compiled (and cached) once for every law:
+
+- friction ``eval(P, q, v, slip, f_slip, bound)`` (:data:`FRICTION_SIG`): the slip
+  magnitude, the slip friction ``f_slip = -sgn(v) tau_slip`` (Eq. 1, slip part) and the
+  breakaway bound ``tau_max`` (Eq. 3) of every joint;
+- controller ``eval(P, q, v, q_ref, v_ref, u)`` (:data:`CONTROL_SIG`): the torque without
+  its gravity term ``G(q)``, which the loops add, or cancel against the plant's gravity
+  when it is the plant's own (``Kernel.gravity == "cancel"``).
+
+``P`` holds one row per law argument after the state, in the order of the law's
+signature, one column per joint: :func:`friction_kernel` and :func:`controller_kernel`
+pack it from the parameters by name. The joint loop around the law is generated as a
+small module file named after a hash of the law's source (under the numba cache
+directory, or ``~/.cache/stickslip/laws``), so numba caches it on disk like any
+other kernel: a model defined in a user's script compiles once, then loads from cache.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import inspect
+import os
+import sys
+import tempfile
+import types
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..controllers.controller import Controller
+from ..friction.friction import Friction, StatefulFriction
+from ..law import law_of, select
+from .jit import HAVE_NUMBA, INSTALL_HINT
+
+if HAVE_NUMBA:
+    import numba
+    from numba import types as nt
+    from numba.extending import overload, register_jitable
+
+    FRICTION_SIG = nt.void(nt.float64[:, ::1],  # P: the law's parameter rows (n, nv)
+                           nt.float64[::1], nt.float64[::1],  # q, v
+                           nt.float64[::1], nt.float64[::1], nt.float64[::1])  # slip, f_slip, bound
+    CONTROL_SIG = nt.void(nt.float64[:, ::1],  # P
+                          nt.float64[::1], nt.float64[::1],  # q, v
+                          nt.float64[::1], nt.float64[::1],  # q_ref, v_ref
+                          nt.float64[::1])  # u: torque without G
+    FRICTION_T = nt.FunctionType(FRICTION_SIG)
+    CONTROL_T = nt.FunctionType(CONTROL_SIG)
+
+    @overload(select)
+    def _select_scalar(condition, if_true, if_false):  # type: ignore[no-untyped-def]
+        """:func:`~stickslip.law.select` on one joint's scalars, in a compiled law."""
+        if isinstance(condition, nt.Boolean):
+            return lambda condition, if_true, if_false: if_true if condition else if_false
+        return None
+else:  # pragma: no cover - depends on the environment
+    FRICTION_SIG = CONTROL_SIG = FRICTION_T = CONTROL_T = None
+
+GRAVITY_KINDS = ("cancel", "nominal", "none")
+
+
+@dataclass
+class Kernel:
+    """A compiled law and its packed parameters.
+
+    Attributes:
+        eval: the njit function with :data:`FRICTION_SIG` or :data:`CONTROL_SIG`.
+        P: parameter rows, (n_rows, nv), or (B, n_rows, nv) for a batch.
+        smooth: friction only: the torque is smooth (no stiction to resolve).
+        gravity: controller only: ``"cancel"`` (its ``G`` is the plant's own and cancels),
+            ``"nominal"`` (another model's ``G``, added by the loop) or ``"none"``.
+    """
+
+    eval: Any
+    P: np.ndarray
+    smooth: bool = False
+    gravity: str = "none"
+
+
+def friction_kernel(friction: Friction, batch: int | None = None,
+                    nv: int | None = None) -> Kernel | str:
+    """The compiled law of ``friction`` with its parameters packed, or why there is none.
+
+    Args:
+        friction: a model, bound to its robot (:meth:`~stickslip.friction.Friction.bind`).
+        batch: B for a batch run (per-copy parameters (B, nv) or (B, 1) allowed).
+        nv: the number of joints, if the model is not bound.
+    """
+    what = f"friction {type(friction).__name__}"
+    why = _no_law(friction, Friction, ("evaluate", "tau_slip", "tau_max", "slip_torque"))
+    if isinstance(friction, StatefulFriction):
+        why = "it has internal state"
+    if why is None and not HAVE_NUMBA:
+        return f"numba is not installed ({INSTALL_HINT})"
+    if why is not None:
+        return f"{what} has no compiled kernel ({why})"
+    nv = nv or friction.nv
+    if nv is None:
+        return f"{what} is not bound to a robot (Friction.bind)"
+    P = _pack(friction.law_values(), nv, batch)
+    if isinstance(P, str):
+        return f"{what}: {P}"
+    return Kernel(_compiled(type(friction), "friction"), P, smooth=bool(friction.smooth))
+
+
+def controller_kernel(controller: Controller, batch: int | None = None,
+                      nv: int | None = None) -> Kernel | str:
+    """The compiled law of ``controller`` with its parameters packed, or why there is none.
+
+    Args:
+        controller: a controller, bound to its plant (:meth:`Controller.bind`).
+        batch: B for a batch run (per-copy parameters (B, nv) or (B, 1) allowed).
+        nv: the number of joints, if the controller is not bound.
+    """
+    what = f"controller {type(controller).__name__}"
+    why = _no_law(controller, Controller, ("compute", "law_torque"))
+    if why is None and not HAVE_NUMBA:
+        return f"numba is not installed ({INSTALL_HINT})"
+    if why is not None:
+        return f"{what} has no compiled kernel ({why})"
+    if controller.n_state:
+        return "the controller has internal state"
+    gravity = controller.gravity_mode()
+    if gravity == "estimate":
+        return "the controller compensates gravity with a separate gravity_model"
+    nv = nv or (controller.plant.nv if controller.plant is not None else None)
+    if nv is None:
+        return f"{what} is not bound to a robot (Controller.bind)"
+    P = _pack(controller.law_values(), nv, batch)
+    if isinstance(P, str):
+        return f"{what}: {P}"
+    return Kernel(_compiled(type(controller), "control"), P, gravity=gravity)
+
+
+def cancels_gravity(controller: Controller) -> bool:
+    """The controller's torque is ``G(q) + law`` with the plant's own ``G`` (no estimate,
+    no nominal model): ``G`` then cancels, and the plant can run without gravity."""
+    return (_no_law(controller, Controller, ("compute", "law_torque")) is None
+            and controller.gravity_mode() == "cancel")
+
+
+def without_gravity(model: Any) -> Any:
+    """A copy of a Pinocchio model with zero gravity (for a loop where it cancels)."""
+    free = model.copy()
+    free.gravity.linear = np.zeros(3)
+    return free
+
+
+# ------------------------------------------------------------------ packing
+def _no_law(obj: Any, base: type, derived: tuple[str, ...]) -> str | None:
+    """Why ``obj``'s law is not what it computes (None if it is): it states none, or its
+    class overrides a method the base derives from the law."""
+    if law_of(type(obj)) is None:
+        return "it states no law"
+    changed = [m for m in derived if getattr(type(obj), m) is not getattr(base, m)]
+    if changed:
+        return f"it overrides {', '.join(changed)}, so its law is not all it computes"
+    return None
+
+
+def _pack(values: list, nv: int, batch: int | None) -> np.ndarray | str:
+    """Parameter rows, (n, nv); with ``batch`` = B, (B, n, nv), a value then being a
+    scalar, (nv,), or per copy (B, 1) or (B, nv)."""
+    if batch is None:
+        if any(np.ndim(v) > 1 for v in values):
+            return "per-copy parameters (B, nv): only a batch run takes them"
+        out = np.zeros((len(values), nv))
+        for i, value in enumerate(values):
+            out[i, :] = np.asarray(value, dtype=float)
+        return out
+    packed = np.zeros((batch, len(values), nv))
+    for i, value in enumerate(values):
+        arr = np.asarray(value, dtype=float)
+        packed[:, i, :] = arr if arr.ndim == 2 else np.broadcast_to(arr, (nv,))
+    return packed
+
+
+# ------------------------------------------------------------ compilation
+_TEMPLATES = {
+    "friction": ('''def friction_eval(P, q, v, slip, f_slip, bound):
+    for i in range(q.shape[0]):
+        s, b = law(q[i], v[i]{args})
+        slip[i] = s
+        bound[i] = b
+        if v[i] > 0.0:
+            f_slip[i] = -s
+        elif v[i] < 0.0:
+            f_slip[i] = s
+        else:
+            f_slip[i] = 0.0
+''', "friction_eval", "FRICTION_SIG"),
+    "control": ('''def control_eval(P, q, v, q_ref, v_ref, u):
+    for i in range(q.shape[0]):
+        u[i] = law(q[i], v[i], q_ref[i], v_ref[i]{args})
+''', "control_eval", "CONTROL_SIG"),
+}
+_COMPILED: dict[tuple[Any, str], Any] = {}
+
+
+def _compiled(cls: type, family: str) -> Any:
+    """The kernel of ``cls.law`` (compiled once per process, cached on disk by numba)."""
+    law = law_of(cls)
+    key = (law, family)
+    if key not in _COMPILED:
+        template, name, sig = _TEMPLATES[family]
+        n = len(cls.law_params)  # type: ignore[attr-defined]
+        source = template.format(args="".join(f", P[{r}, i]" for r in range(n)))
+        module = _module(source, _fingerprint(law, source))
+        _jitable_helpers(law)
+        module.law = numba.njit(cache=False, nogil=True)(law)
+        _COMPILED[key] = numba.njit(globals()[sig], cache=True, nogil=True)(
+            getattr(module, name))
+    return _COMPILED[key]
+
+
+_HELPERS: set[Any] = set()
+
+
+def _jitable_helpers(func: Any) -> None:
+    """Let the plain Python functions a law calls (its module's helpers, and theirs) be
+    called from compiled code too (numba's ``register_jitable``)."""
+    for name in func.__code__.co_names:
+        helper = func.__globals__.get(name)
+        if (isinstance(helper, types.FunctionType) and helper not in _HELPERS
+                and helper.__module__ != select.__module__):
+            _HELPERS.add(helper)
+            register_jitable(helper)
+            _jitable_helpers(helper)
+
+
+def _fingerprint(law: Any, source: str) -> str:
+    """A hash of everything the compiled kernel depends on: the generated loop, the law's
+    own module (its helpers), this module and numba's version."""
+    h = hashlib.sha256(source.encode())
+    try:
+        h.update(Path(inspect.getsourcefile(law) or "").read_bytes())
+    except (OSError, TypeError):  # no file (an interactive session): the law's code only
+        h.update(law.__code__.co_code + repr(law.__code__.co_consts).encode())
+    h.update(f"{law.__module__}.{law.__qualname__}".encode())
+    h.update(Path(__file__).read_bytes() + numba.__version__.encode())
+    return h.hexdigest()[:20]
+
+
+def _module(source: str, digest: str) -> Any:
+    """Import the generated loop from its own file (written once: numba's disk cache of a
+    function is keyed on its file's time stamp)."""
+    name = f"stickslip_law_{digest}"
+    if name in sys.modules:
+        return sys.modules[name]
+    text = ("# generated by stickslip.simulation.laws: the joint loop around one law\n"
+            + source)
+    path = None
+    for folder in _folders():
+        candidate = folder / f"{name}.py"
+        try:
+            if not candidate.exists() or candidate.read_text() != text:
+                folder.mkdir(parents=True, exist_ok=True)
+                tmp = folder / f".{name}.{os.getpid()}.tmp"
+                tmp.write_text(text)
+                os.replace(tmp, candidate)
+            path = candidate
+            break
+        except OSError:
+            continue
+    if path is None:
+        raise OSError("stickslip: no writable folder for the compiled laws "
+                      f"(tried {', '.join(map(str, _folders()))})")
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
+    spec.loader.exec_module(module)  # type: ignore[union-attr]
+    sys.modules[name] = module
+    return module
+
+
+def _folders() -> list[Path]:
+    """Where generated loops go: beside numba's cache, else the user's cache, else tmp."""
+    out = []
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        out.append(Path(os.environ["NUMBA_CACHE_DIR"]) / "stickslip_laws")
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    out.append(Path(base) / "stickslip" / "laws")
+    out.append(Path(tempfile.gettempdir()) / f"stickslip-laws-{getattr(os, 'getuid', lambda: 0)()}")
+    return out
