@@ -234,8 +234,8 @@ class _BatchRun:
         for k in range(n_steps):
             t = k * dt
             ref = loop.reference.sample(t)
-            qref = np.ascontiguousarray(np.broadcast_to(ref.q, (nv,)), dtype=float)
-            vref = np.ascontiguousarray(np.broadcast_to(ref.v, (nv,)), dtype=float)
+            qref = np.array(np.broadcast_to(ref.q, (nv,)), dtype=float)  # writable, as
+            vref = np.array(np.broadcast_to(ref.v, (nv,)), dtype=float)  # batch_pre's type
             if k == 0:
                 t_rec[0], q_ref[0], v_ref[0] = t, qref, vref
             pre(*laws, X, qref, vref)
