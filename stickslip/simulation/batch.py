@@ -200,7 +200,7 @@ class _BatchRun:
         dt, every, n_steps = opts.dt, opts.record_every, opts.n_steps
         n_rec = 1 + n_steps // every + (1 if n_steps % every else 0)
         ctrl, fric = self.kernels  # type: ignore[misc]
-        laws = (ctrl.eval, ctrl.P, fric.eval, fric.P)
+        laws = np.concatenate([ctrl.address, fric.address])
         X = np.zeros((BK.N_X, B, nv))
         X[BK.X_Q], X[BK.X_V] = self.q, self.v
         REC = np.full((6, n_rec, B, nv), np.nan)
@@ -219,13 +219,13 @@ class _BatchRun:
         # single-thread runs (as in the sweep engines' workers) keep off it.
         if threads > 1:
             def pre(*args):
-                BK.batch_pre_threads(*args, threads)
+                BK.batch_pre_threads(laws, *args, threads)
 
             def post(*args):
                 BK.batch_post_threads(*args, threads)
         else:
             def pre(*args):
-                BK.batch_pre(*args, 0, B)
+                BK.batch_pre(laws, *args, 0, B)
 
             def post(*args):
                 BK.batch_post(*args, 0, B)
@@ -234,11 +234,11 @@ class _BatchRun:
         for k in range(n_steps):
             t = k * dt
             ref = loop.reference.sample(t)
-            qref = np.array(np.broadcast_to(ref.q, (nv,)), dtype=float)  # writable, as
-            vref = np.array(np.broadcast_to(ref.v, (nv,)), dtype=float)  # batch_pre's type
+            qref = np.ascontiguousarray(np.broadcast_to(ref.q, (nv,)), dtype=float)
+            vref = np.ascontiguousarray(np.broadcast_to(ref.v, (nv,)), dtype=float)
             if k == 0:
                 t_rec[0], q_ref[0], v_ref[0] = t, qref, vref
-            pre(*laws, X, qref, vref)
+            pre(ctrl.P, fric.P, X, qref, vref)
             self.pools.aba(self.model, q, v, X[BK.X_TAU_IN], acc)
             v_before = v.copy() if k else v
             rec_row = row if ((k + 1) % every == 0 or k + 1 == n_steps) else -1

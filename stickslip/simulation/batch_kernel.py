@@ -28,8 +28,8 @@ from __future__ import annotations
 import numpy as np
 
 from .box_kernel import NOT_SPD, OK, box_friction, box_friction_many
-from .jit import njit, njit_inline, njit_signature, njit_threads, prange
-from .laws import CONTROL_T, FRICTION_T
+from .jit import njit, njit_inline, njit_threads, prange
+from .laws import control_at, friction_at
 from .tree_kernel import gravity_one, inverse_inertia_many, inverse_inertia_one, work_arrays
 
 # rows of X
@@ -52,16 +52,13 @@ def _get(X, r, c, out) -> None:
         out[i] = X[r, c, i]
 
 
-_PRE_SIG = ("CONTROL_T, float64[:, :, ::1], FRICTION_T, float64[:, :, ::1], "
-            "float64[:, :, ::1], float64[::1], float64[::1]")
-_LAW_TYPES = {"FRICTION_T": FRICTION_T, "CONTROL_T": CONTROL_T}
-
-
-@njit_signature(None if FRICTION_T is None else f"void({_PRE_SIG}, int64, int64)", _LAW_TYPES)
-def batch_pre(control_eval, Pc, friction_eval, Pf, X, qref, vref, a, b) -> None:
+@njit
+def batch_pre(laws, Pc, Pf, X, qref, vref, a, b) -> None:
     """Controller torque ``u`` (without ``G``), slip friction and ``tau_in = u + f_slip``
-    of copies ``a..b-1`` (``control_eval``, ``friction_eval``: the compiled laws of
-    :mod:`.laws`; ``Pc``, ``Pf``: their per-copy parameter rows, (B, rows, nv))."""
+    of copies ``a..b-1`` (``laws``: int64 ``[controller's Kernel.address, friction's]``
+    of :mod:`.laws`; ``Pc``, ``Pf``: their per-copy parameter rows, (B, rows, nv))."""
+    control_eval = control_at(laws[0], laws[1])
+    friction_eval = friction_at(laws[2], laws[3])
     nv = X.shape[2]
     q, v, u, slip, fs, bd = (np.zeros(nv), np.zeros(nv), np.zeros(nv), np.zeros(nv),
                              np.zeros(nv), np.zeros(nv))
@@ -218,14 +215,12 @@ def batch_post(parent, kind, axis, R_place, t_place, mass, lever, inertia, armat
                 X[X_V, c, i] = 0.0  # a copy that stopped keeps its position, at rest
 
 
-@njit_signature(None if FRICTION_T is None else f"void({_PRE_SIG}, int64)", _LAW_TYPES,
-                parallel=True)
-def batch_pre_threads(control_eval, Pc, friction_eval, Pf, X, qref, vref, slices) -> None:
+@njit_threads
+def batch_pre_threads(laws, Pc, Pf, X, qref, vref, slices) -> None:
     """:func:`batch_pre` of every copy, one slice per ``prange`` iteration."""
     B = X.shape[1]
     for k in prange(slices):
-        batch_pre(control_eval, Pc, friction_eval, Pf, X, qref, vref, k * B // slices,
-                  (k + 1) * B // slices)
+        batch_pre(laws, Pc, Pf, X, qref, vref, k * B // slices, (k + 1) * B // slices)
 
 
 @njit_threads

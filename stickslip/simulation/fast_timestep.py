@@ -110,6 +110,8 @@ class FastTimestepSimulator:
         ints[K.I_NSTEPS], ints[K.I_EVERY] = n_steps, every
         ints[K.I_NF], ints[K.I_NC], ints[K.I_GRAVITY] = nf, nc, gmode
         ints[K.I_SMOOTH] = fric.smooth
+        ints[K.I_FRICTION_LAW:K.I_FRICTION_LAW + 2] = fric.address
+        ints[K.I_CONTROL_LAW:K.I_CONTROL_LAW + 2] = ctrl.address
         ints[K.I_NV], ints[K.I_EV0], ints[K.I_EVCAP] = nv, rec_cap, ev_cap
         ints[K.I_REF0], ints[K.I_NREF], ints[K.I_SCRATCH] = ref0, ref_rows, K.N_INTS
         BUF = np.zeros((ref0 + ref_rows, 1 + 8 * nv))
@@ -122,12 +124,11 @@ class FastTimestepSimulator:
 
         aba, minv, nle, grav = (pin.aba, pin.computeMinverse, pin.nonLinearEffects,
                                 pin.computeGeneralizedGravity)
-        laws = (fric.eval, ctrl.eval)
         advance = K.advance
         DONE, ABA, MINV_NLE, MINV, GNOM = (K.REQ_DONE, K.REQ_ABA, K.REQ_MINV_NLE, K.REQ_MINV,
                                            K.REQ_GNOM)
         try:
-            request = advance(W, ints, BUF, vec, mat, *laws)
+            request = advance(W, ints, BUF, vec, mat)
             while request != DONE:
                 if request == MINV_NLE:
                     mat = minv(model, data, q)
@@ -155,7 +156,7 @@ class FastTimestepSimulator:
                     raise DivergenceError.too_fast(t_next, vmax, opts.max_velocity)
                 else:  # REQ_ERROR
                     raise SimulationError(MESSAGES[int(ints[K.I_ERROR])])
-                request = advance(W, ints, BUF, vec, mat, *laws)
+                request = advance(W, ints, BUF, vec, mat)
         finally:
             self._flush_events(ints)
             self._store(BUF[:ints[K.I_ROW]], nv, gmode, g_robot)

@@ -6,18 +6,20 @@ Each check looks at the initial state and the options and issues at most one
 - **Inertia**: ``M(q0)`` not positive definite is an error; a condition number above
   :data:`COND_LIMIT` is a warning (every solve with ``M`` loses that many digits).
 - **Step size**: the controller's linear part (``tau = -K e - D v``, as the controller
-  declares it: ``Controller.linear_gains``) with ``M(q0)`` gives a linear closed loop; for the fixed-step methods
-  (and ``event`` with ``control_dt``) the one-step map of that loop is built and the
+  declares it: ``Controller.linear_gains``) with ``M(q0)`` gives a linear closed loop;
+  for the fixed-step methods (and ``event`` with ``control_dt``) the one-step map of
+  that loop is built and the
   largest step whose growth over the run stays below 2 is found by bisection. A step
   beyond it warns with that estimate (``~2/sqrt(kp/m)`` for an undamped joint and the
   semi-implicit Euler of ``timestep``).
 - **tanh band**: a controller with a ``tanh(alpha e)`` term of amplitude ``tau_ms``
   (Eq. 7; ``Controller.tanh_band``) switches across ``1/alpha`` rad; sampled at a period
-  ``h``, the arm moves ``~ tau_ms/M h^2`` per period. A band below that cannot be resolved: expect a limit
-  cycle of up to about that size rather than Eq. (8)'s ``q_max`` (DESIGN.md), unless
-  stiction catches the joint inside the band. A controller that defines
-  ``sampling_message(period)`` judges its own zero-order hold instead (it knows its law
-  best; the regulator uses Jury's test, :func:`~stickslip.controllers.sampled_alpha_limit`):
+  ``h``, the arm moves ``~ tau_ms/M h^2`` per period. A band below that cannot be
+  resolved: expect a limit cycle of up to about that size rather than Eq. (8)'s
+  ``q_max`` (DESIGN.md), unless stiction catches the joint inside the band. A
+  controller that defines ``sampling_message(period)`` judges its own zero-order hold
+  instead (it knows its law best; the regulator uses Jury's test,
+  :func:`~stickslip.controllers.sampled_alpha_limit`):
   the guard issues that message as a :class:`~stickslip.exceptions.SamplingWarning`.
 - **Karnopp band**: ``karnopp`` catches a stop only if a step lands inside
   ``|v| <= DV``; with the friction deceleration ``tau_max/M`` a step changes ``v`` by

@@ -38,22 +38,6 @@ def njit(func: F) -> F:
     return _numba.njit(cache=True, nogil=True)(func)  # type: ignore[no-any-return]
 
 
-def njit_signature(signature: str | None, names: dict[str, Any] | None = None,
-                   parallel: bool = False) -> Callable[[F], F]:
-    """:func:`njit` compiled eagerly for one ``signature`` (numba's type names, plus
-    ``names``: e.g. the law function types of :mod:`.laws`). A kernel taking a compiled
-    law as an argument of a first-class function type is then compiled and cached once
-    for every law, instead of once per law and process. ``parallel``: as
-    :func:`njit_threads`."""
-    def decorate(func: F) -> F:
-        if _numba is None or signature is None:
-            return func
-        sig = eval(signature, {}, {**vars(_numba.types), **(names or {})})  # noqa: S307
-        return _numba.njit(sig, cache=True, nogil=True,  # type: ignore[no-any-return]
-                           parallel=parallel)(func)
-    return decorate
-
-
 def njit_inline(func: F) -> F:
     """:func:`njit`, inlined into the kernels that call it (a small helper called per
     configuration, where a call's cost would show)."""

@@ -18,6 +18,14 @@ pack it from the parameters by name. The joint loop around the law is generated 
 small module file named after a hash of the law's source (under the numba cache
 directory, or ``~/.cache/stickslip/laws``), so numba caches it on disk like any
 other kernel: a model defined in a user's script compiles once, then loads from cache.
+
+A loop kernel calls a law through a value of the function type :data:`FRICTION_T` or
+:data:`CONTROL_T`, so it is compiled (and cached) once for every law. It does not take
+that value as an argument from Python: numba turns a compiled function into one at a
+cost of 50-200 us per call from Python (measured, numba 0.68), against ~1 us for the
+call itself. The loop receives the law's two addresses as integers instead
+(:attr:`Kernel.address`, once per run, in its int64 work array) and rebuilds the
+function value in compiled code (:func:`friction_at`, :func:`control_at`).
 """
 
 from __future__ import annotations
@@ -43,7 +51,10 @@ from .jit import HAVE_NUMBA, INSTALL_HINT
 if HAVE_NUMBA:
     import numba
     from numba import types as nt
-    from numba.extending import overload, register_jitable
+    from numba.core import cgutils
+    from numba.experimental.function_type import _get_jit_address as _jit_address
+    from numba.experimental.function_type import _get_wrapper_address as _wrapper_address
+    from numba.extending import intrinsic, overload, register_jitable
 
     FRICTION_SIG = nt.void(nt.float64[:, ::1],  # P: the law's parameter rows (n, nv)
                            nt.float64[::1], nt.float64[::1],  # q, v
@@ -61,8 +72,27 @@ if HAVE_NUMBA:
         if isinstance(condition, nt.Boolean):
             return lambda condition, if_true, if_false: if_true if condition else if_false
         return None
+
+    def _function_at(ftype):  # type: ignore[no-untyped-def]
+        """A compiled ``(c_addr, jit_addr) -> ftype`` (the layout of numba's function
+        values: cfunc wrapper, owning object (none here), numba-convention entry)."""
+        @intrinsic
+        def function_at(typingctx, c_addr, jit_addr):  # type: ignore[no-untyped-def]
+            def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+                value = cgutils.create_struct_proxy(ftype)(context, builder)
+                ptr = context.get_value_type(nt.voidptr)
+                value.c_addr = builder.inttoptr(args[0], ptr)
+                value.py_addr = cgutils.get_null_value(ptr)
+                value.jit_addr = builder.inttoptr(args[1], ptr)
+                return value._getvalue()
+            return ftype(nt.int64, nt.int64), codegen
+        return function_at
+
+    friction_at = _function_at(FRICTION_T)
+    control_at = _function_at(CONTROL_T)
 else:  # pragma: no cover - depends on the environment
     FRICTION_SIG = CONTROL_SIG = FRICTION_T = CONTROL_T = None
+    friction_at = control_at = None
 
 GRAVITY_KINDS = ("cancel", "nominal", "none")
 
@@ -83,6 +113,14 @@ class Kernel:
     P: np.ndarray
     smooth: bool = False
     gravity: str = "none"
+
+    @property
+    def address(self) -> np.ndarray:
+        """``[c_addr, jit_addr]`` of :attr:`eval` (int64), for :func:`friction_at` or
+        :func:`control_at` inside a loop kernel (valid while this process runs)."""
+        (sig,) = self.eval.nopython_signatures
+        return np.array([_wrapper_address(self.eval, sig), _jit_address(self.eval, sig)],
+                        dtype=np.int64)
 
 
 def friction_kernel(friction: Friction, batch: int | None = None,
@@ -202,7 +240,7 @@ _TEMPLATES = {
         u[i] = law(q[i], v[i], q_ref[i], v_ref[i]{args})
 ''', "control_eval", "CONTROL_SIG"),
 }
-_COMPILED: dict[tuple[Any, str], Any] = {}
+_COMPILED: dict[tuple[Any, str], Any] = {}  # (law, family) -> kernel
 
 
 def _compiled(cls: type, family: str) -> Any:

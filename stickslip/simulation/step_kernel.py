@@ -28,8 +28,8 @@ from __future__ import annotations
 import numpy as np
 
 from .box_kernel import OK, box_friction, symmetrize_upper
-from .jit import njit, njit_signature
-from .laws import CONTROL_T, FRICTION_T
+from .jit import njit
+from .laws import control_at, friction_at
 
 # W rows
 R_Q, R_V, R_U, R_TAU_IN, R_F, R_SLIP, R_BOUND, R_VFREE, R_VNEXT, R_HELD, R_HELD_PREV, \
@@ -40,7 +40,8 @@ S_DT, S_MAX_VELOCITY, S_VMAX = range(3)  # columns of the scalars row
 I_STAGE, I_K, I_NSTEPS, I_EVERY, I_ROW, I_NEV, I_NF, I_NC, I_GRAVITY, \
     I_SOLVES, I_EVENTS, I_ERROR, I_STEPS, I_NV, I_EV0, I_EVCAP, I_REF0, I_NREF, I_REFK0, \
     I_SCRATCH, I_SMOOTH = range(21)
-N_INTS = 21
+I_FRICTION_LAW, I_CONTROL_LAW = 21, 23  # two slots each: the law's Kernel.address
+N_INTS = 25
 YIELD_EVERY = 1 << 16  # steps between returns to the driver (Ctrl-C, buffer flushes)
 # gravity modes
 G_CANCEL, G_NOMINAL, G_NONE = range(3)
@@ -159,20 +160,18 @@ def _finish(W, IS, REF, REC, EV, nv) -> int:
     return -1
 
 
-ADVANCE_SIG = None if FRICTION_T is None else (
-    "int64(float64[:, ::1], int64[::1], float64[:, ::1], float64[::1], float64[:, ::1], "
-    "FRICTION_T, CONTROL_T)")
-
-
-@njit_signature(ADVANCE_SIG, {"FRICTION_T": FRICTION_T, "CONTROL_T": CONTROL_T})
-def advance(W, IS, BUF, vec, mat, friction_eval, control_eval) -> int:
+@njit
+def advance(W, IS, BUF, vec, mat) -> int:
     """Run steps until a Pinocchio call is needed; return the request code.
 
     ``vec``/``mat`` carry the answer to the previous request: ``aba`` (the
     acceleration), ``computeMinverse`` (``mat``, upper triangle) with
     ``nonLinearEffects`` (``vec``), or the nominal model's gravity (``vec``).
-    ``friction_eval``, ``control_eval``: the compiled laws (:mod:`.laws`).
+    The friction and control laws are those whose addresses (:mod:`.laws`) are in
+    ``IS[I_FRICTION_LAW:I_FRICTION_LAW + 2]`` and ``IS[I_CONTROL_LAW:I_CONTROL_LAW + 2]``.
     """
+    friction_eval = friction_at(IS[I_FRICTION_LAW], IS[I_FRICTION_LAW + 1])
+    control_eval = control_at(IS[I_CONTROL_LAW], IS[I_CONTROL_LAW + 1])
     nv = IS[I_NV]
     ev0, ref0 = IS[I_EV0], IS[I_REF0]
     REC = BUF[:ev0]
