@@ -207,7 +207,7 @@ PROCESS = textwrap.dedent("""
     from stickslip import ClosedLoop, Robot, SetPoint, SimulationOptions, simulate
     from stickslip.controllers import make_controller
     from stickslip.friction import make_friction
-    from stickslip.simulation import laws, step_kernel
+    from stickslip.simulation import law_compile, step_kernel
     sys.path.insert(0, {tests!r})
     robot = Robot.load("slider_1dof")
     if sys.argv[1] == "user":
@@ -221,7 +221,7 @@ PROCESS = textwrap.dedent("""
     traj = simulate(loop, [0.5], [0.0], SimulationOptions(method="timestep", duration=0.01))
     hits = lambda f: sum(f.stats.cache_hits.values())
     print(json.dumps({{"loop": traj.stats["loop"], "advance": hits(step_kernel.advance),
-                      "laws": sorted(hits(f) for f in laws._COMPILED.values())}}))
+                      "laws": sorted(hits(f) for f in law_compile._COMPILED.values())}}))
 """)
 
 

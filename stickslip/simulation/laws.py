@@ -14,10 +14,9 @@ argument and are compiled (and cached) once for every law:
 
 ``P`` holds one row per law argument after the state, in the order of the law's
 signature, one column per joint: :func:`friction_kernel` and :func:`controller_kernel`
-pack it from the parameters by name. The joint loop around the law is generated as a
-small module file named after a hash of the law's source (under the numba cache
-directory, or ``~/.cache/stickslip/laws``), so numba caches it on disk like any
-other kernel: a model defined in a user's script compiles once, then loads from cache.
+pack it from the parameters by name; :mod:`.law_compile` compiles the joint loop around
+the law, cached on disk like any other kernel (a model defined in a user's script
+compiles once, then loads from the cache).
 
 A loop kernel calls a law through a value of the function type :data:`FRICTION_T` or
 :data:`CONTROL_T`, so it is compiled (and cached) once for every law. It does not take
@@ -30,15 +29,7 @@ function value in compiled code (:func:`friction_at`, :func:`control_at`).
 
 from __future__ import annotations
 
-import hashlib
-import importlib.util
-import inspect
-import os
-import sys
-import tempfile
-import types
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -47,14 +38,14 @@ from ..controllers.controller import Controller
 from ..friction.friction import Friction, StatefulFriction
 from ..law import law_of, select
 from .jit import HAVE_NUMBA, INSTALL_HINT
+from .law_compile import compiled
 
 if HAVE_NUMBA:
-    import numba
     from numba import types as nt
     from numba.core import cgutils
     from numba.experimental.function_type import _get_jit_address as _jit_address
     from numba.experimental.function_type import _get_wrapper_address as _wrapper_address
-    from numba.extending import intrinsic, overload, register_jitable
+    from numba.extending import intrinsic, overload
 
     FRICTION_SIG = nt.void(nt.float64[:, ::1],  # P: the law's parameter rows (n, nv)
                            nt.float64[::1], nt.float64[::1],  # q, v
@@ -146,7 +137,8 @@ def friction_kernel(friction: Friction, batch: int | None = None,
     P = _pack(friction.law_values(), nv, batch)
     if isinstance(P, str):
         return f"{what}: {P}"
-    return Kernel(_compiled(type(friction), "friction"), P, smooth=bool(friction.smooth))
+    return Kernel(compiled(type(friction), "friction", FRICTION_SIG), P,
+                  smooth=bool(friction.smooth))
 
 
 def controller_kernel(controller: Controller, batch: int | None = None,
@@ -175,7 +167,7 @@ def controller_kernel(controller: Controller, batch: int | None = None,
     P = _pack(controller.law_values(), nv, batch)
     if isinstance(P, str):
         return f"{what}: {P}"
-    return Kernel(_compiled(type(controller), "control"), P, gravity=gravity)
+    return Kernel(compiled(type(controller), "control", CONTROL_SIG), P, gravity=gravity)
 
 
 def cancels_gravity(controller: Controller) -> bool:
@@ -219,111 +211,3 @@ def _pack(values: list, nv: int, batch: int | None) -> np.ndarray | str:
         arr = np.asarray(value, dtype=float)
         packed[:, i, :] = arr if arr.ndim == 2 else np.broadcast_to(arr, (nv,))
     return packed
-
-
-# ------------------------------------------------------------ compilation
-_TEMPLATES = {
-    "friction": ('''def friction_eval(P, q, v, slip, f_slip, bound):
-    for i in range(q.shape[0]):
-        s, b = law(q[i], v[i]{args})
-        slip[i] = s
-        bound[i] = b
-        if v[i] > 0.0:
-            f_slip[i] = -s
-        elif v[i] < 0.0:
-            f_slip[i] = s
-        else:
-            f_slip[i] = 0.0
-''', "friction_eval", "FRICTION_SIG"),
-    "control": ('''def control_eval(P, q, v, q_ref, v_ref, u):
-    for i in range(q.shape[0]):
-        u[i] = law(q[i], v[i], q_ref[i], v_ref[i]{args})
-''', "control_eval", "CONTROL_SIG"),
-}
-_COMPILED: dict[tuple[Any, str], Any] = {}  # (law, family) -> kernel
-
-
-def _compiled(cls: type, family: str) -> Any:
-    """The kernel of ``cls.law`` (compiled once per process, cached on disk by numba)."""
-    law = law_of(cls)
-    key = (law, family)
-    if key not in _COMPILED:
-        template, name, sig = _TEMPLATES[family]
-        n = len(cls.law_params)  # type: ignore[attr-defined]
-        source = template.format(args="".join(f", P[{r}, i]" for r in range(n)))
-        module = _module(source, _fingerprint(law, source))
-        _jitable_helpers(law)
-        module.law = numba.njit(cache=False, nogil=True)(law)
-        _COMPILED[key] = numba.njit(globals()[sig], cache=True, nogil=True)(
-            getattr(module, name))
-    return _COMPILED[key]
-
-
-_HELPERS: set[Any] = set()
-
-
-def _jitable_helpers(func: Any) -> None:
-    """Let the plain Python functions a law calls (its module's helpers, and theirs) be
-    called from compiled code too (numba's ``register_jitable``)."""
-    for name in func.__code__.co_names:
-        helper = func.__globals__.get(name)
-        if (isinstance(helper, types.FunctionType) and helper not in _HELPERS
-                and helper.__module__ != select.__module__):
-            _HELPERS.add(helper)
-            register_jitable(helper)
-            _jitable_helpers(helper)
-
-
-def _fingerprint(law: Any, source: str) -> str:
-    """A hash of everything the compiled kernel depends on: the generated loop, the law's
-    own module (its helpers), this module and numba's version."""
-    h = hashlib.sha256(source.encode())
-    try:
-        h.update(Path(inspect.getsourcefile(law) or "").read_bytes())
-    except (OSError, TypeError):  # no file (an interactive session): the law's code only
-        h.update(law.__code__.co_code + repr(law.__code__.co_consts).encode())
-    h.update(f"{law.__module__}.{law.__qualname__}".encode())
-    h.update(Path(__file__).read_bytes() + numba.__version__.encode())
-    return h.hexdigest()[:20]
-
-
-def _module(source: str, digest: str) -> Any:
-    """Import the generated loop from its own file (written once: numba's disk cache of a
-    function is keyed on its file's time stamp)."""
-    name = f"stickslip_law_{digest}"
-    if name in sys.modules:
-        return sys.modules[name]
-    text = ("# generated by stickslip.simulation.laws: the joint loop around one law\n"
-            + source)
-    path = None
-    for folder in _folders():
-        candidate = folder / f"{name}.py"
-        try:
-            if not candidate.exists() or candidate.read_text() != text:
-                folder.mkdir(parents=True, exist_ok=True)
-                tmp = folder / f".{name}.{os.getpid()}.tmp"
-                tmp.write_text(text)
-                os.replace(tmp, candidate)
-            path = candidate
-            break
-        except OSError:
-            continue
-    if path is None:
-        raise OSError("stickslip: no writable folder for the compiled laws "
-                      f"(tried {', '.join(map(str, _folders()))})")
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
-    spec.loader.exec_module(module)  # type: ignore[union-attr]
-    sys.modules[name] = module
-    return module
-
-
-def _folders() -> list[Path]:
-    """Where generated loops go: beside numba's cache, else the user's cache, else tmp."""
-    out = []
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        out.append(Path(os.environ["NUMBA_CACHE_DIR"]) / "stickslip_laws")
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    out.append(Path(base) / "stickslip" / "laws")
-    out.append(Path(tempfile.gettempdir()) / f"stickslip-laws-{getattr(os, 'getuid', lambda: 0)()}")
-    return out
