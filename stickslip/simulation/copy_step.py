@@ -12,7 +12,7 @@ import numpy as np
 
 from .box_kernel import OK, box_friction, symmetrize_upper
 from .jit import njit_inline
-from .model_kernels import control_eval, friction_eval
+from .laws import control_at, friction_at
 from .step_rules import (
     EV_NONE,
     EV_REVERSE,
@@ -37,11 +37,12 @@ C_ALIVE, C_STATUS, C_STAGE, C_SOLVES, C_SAMPLES, C_EVENTS, C_FAILK = range(7)
 N_C = 7
 DIVERGED = 99  # C_STATUS of a copy whose step failed the divergence check
 # IB: settings, counters, then offsets
-I_B, I_NV, I_NSTEPS, I_EVERY, I_K, I_STAGE, I_ROW, I_NEV, I_FKIND, I_CKIND, I_GMODE, \
+I_B, I_NV, I_NSTEPS, I_EVERY, I_K, I_STAGE, I_ROW, I_NEV, I_FLAW, I_CLAW, I_GMODE, \
     I_LAWS, I_SET_VALUED, I_TORQUES, I_REFK0, I_NREF, I_RECCAP, I_EVCAP, I_ALIVE, I_NPC, \
     I_NPF, I_FLUSH_EVERY, I_DIRECT, O_X, O_PC, O_PF, O_REC, O_TREC, O_EV, O_REF, O_S, \
-    O_SCAL, O_C, O_Z, O_ABA = range(35)
-N_I = 35
+    O_SCAL, O_C, O_Z, O_ABA, \
+    I_FLAW_JIT, I_CLAW_JIT = range(37)
+N_I = 37
 G_CANCEL, G_NOMINAL, G_NONE = range(3)  # the controller's gravity term
 LAWS_COMPILED, LAWS_GIVEN = range(2)
 # per-copy stage of the current step: PS_ABA: needs aba (moving, or a batch copy partly
@@ -57,11 +58,14 @@ NEEDS = (0, NEED_ABA, NEED_NLE, NEED_MINV | NEED_NLE, NEED_MINV, NEED_MINV, 0)  
 def copy_laws(X, P, IB, c, nv) -> None:
     """The compiled laws of copy ``c``: the one place the loop calls them."""
     o, npc, npf = c * N_X, IB[I_NPC], IB[I_NPF]
-    Pc = P[IB[O_PC] + c * npc:IB[O_PC] + (c + 1) * npc, :nv]
-    Pf = P[IB[O_PF] + c * npf:IB[O_PF] + (c + 1) * npf, :nv]
-    control_eval(IB[I_CKIND], Pc, X[o + R_Q, :nv], X[o + R_V, :nv], X[R_QREF, :nv],
-                 X[R_VREF, :nv], X[o + R_U, :nv])
-    friction_eval(IB[I_FKIND], Pf, X[o + R_Q, :nv], X[o + R_V, :nv], X[o + R_SLIP, :nv],
+    # whole rows (C-contiguous, as the laws' signature asks); a law reads nv columns
+    Pc = P[IB[O_PC] + c * npc:IB[O_PC] + (c + 1) * npc]
+    Pf = P[IB[O_PF] + c * npf:IB[O_PF] + (c + 1) * npf]
+    control_eval = control_at(IB[I_CLAW], IB[I_CLAW_JIT])  # the laws' addresses (.laws)
+    friction_eval = friction_at(IB[I_FLAW], IB[I_FLAW_JIT])
+    control_eval(Pc, X[o + R_Q, :nv], X[o + R_V, :nv], X[R_QREF, :nv], X[R_VREF, :nv],
+                 X[o + R_U, :nv])
+    friction_eval(Pf, X[o + R_Q, :nv], X[o + R_V, :nv], X[o + R_SLIP, :nv],
                   X[o + R_FSLIP, :nv], X[o + R_BOUND, :nv])
 
 

@@ -22,18 +22,10 @@ from .closed_loop import ClosedLoop
 from .compiled_run import CompiledRun
 from .jit import HAVE_NUMBA, INSTALL_HINT
 from .method import register
-from .model_kernels import GRAVITY_CONTROLLERS
 from .options import SimulationOptions
 from .recorder import Recorder
 from .timestep import TimestepSimulator
 from .timestep_loop import compiled_laws
-
-#: controllers whose torque law broadcasts over (B, nv) with the batch's dynamics terms
-#: (G by Pools.gravity, nle by rneaInParallel; the tracking family's matrices M, C and the
-#: computed torque's single-robot RNEA do not batch)
-BATCH_CONTROLLERS = ("pd", "pd_gravity", "cai_song_regulator", "bang_bang",
-                     "friction_feedforward")
-
 
 @dataclass(frozen=True)
 class Plan:
@@ -85,11 +77,6 @@ def _compiled(loop: ClosedLoop, options: SimulationOptions, batch: int | None) -
         return f"numba is not installed ({INSTALL_HINT})"
     if options.friction_solver != "exact":
         return f"friction_solver = {options.friction_solver!r} (the fast loop solves exactly)"
-    ctrl = loop.controller
-    if ctrl.n_state:
-        return "the controller has internal state"
-    if isinstance(ctrl, GRAVITY_CONTROLLERS) and ctrl.gravity_model is not None:
-        return "the controller compensates gravity with a separate gravity_model"
     return compiled_laws(loop, batch)
 
 
@@ -102,9 +89,9 @@ def _batch_refusal(loop: ClosedLoop, options: SimulationOptions) -> str | None:
     if loop.stateful or loop.nc:
         return "friction or controllers with internal state (LuGre, integrators) do not batch"
     ctrl = loop.controller
-    if ctrl.name not in BATCH_CONTROLLERS:
-        return (f"controller '{ctrl.name}' does not batch (these do: "
-                f"{', '.join(BATCH_CONTROLLERS)})")
+    if not ctrl.batches:  # its torque needs single-robot terms (M, C, RNEA)
+        return (f"controller '{ctrl.name}' does not batch (Controller.batches: its torque "
+                "needs single-robot dynamics terms)")
     if ctrl.gravity_model is not None:
         return "a controller with an Appendix-A gravity estimate does not batch"
     return None

@@ -6,7 +6,7 @@ calls Pinocchio directly, one call per request: ``aba`` when a joint moves,
 ``G``), ``computeMinverse`` for a box solve. A batch answers the same requests for all
 copies at once: ``abaInParallel`` over a ``pin.ModelPool``, and ``G`` and ``M^-1`` of
 the copies that need them by :mod:`.tree_kernel` where the tree packs, else Pinocchio
-per copy. The laws are compiled (:mod:`.model_kernels`) or, for a batch whose laws have
+per copy. The laws are compiled (:mod:`.laws`) or, for a batch whose laws have
 no compiled version, evaluated by the Python classes on ``(B, nv)`` arrays
 (``REQ_LAWS``).
 
@@ -25,15 +25,7 @@ import pinocchio as pin
 from . import timestep_kernel as K
 from .batch_terms import BatchTerms, Pools
 from .closed_loop import ClosedLoop
-from .model_kernels import (
-    CTRL_ROWS,
-    FRICTION_ROWS,
-    GRAVITY_CONTROLLERS,
-    cancels_gravity,
-    pack_controller,
-    pack_friction,
-    without_gravity,
-)
+from .laws import Kernel, cancels_gravity, controller_kernel, friction_kernel, without_gravity
 from .options import SimulationOptions
 from .tree_kernel import inverse_inertia_many
 
@@ -41,18 +33,17 @@ EVENT_CAPACITY = 4096
 ROWS = 1 << 14  # recorded samples (and reference steps) held between flushes
 
 
-def compiled_laws(loop: ClosedLoop, batch: int | None = None):
-    """The compiled laws of ``loop``: ``(fkind, P_f, ckind, P_c)``, or a string saying why
-    there are none. The one place the timestep loop packs them (``batch``: B copies
-    with per-copy parameters)."""
-    nv = loop.nv
-    fric = pack_friction(loop.friction, nv, batch)
-    if fric is None:
-        return f"friction {type(loop.friction).__name__} has no compiled kernel"
-    ctrl = pack_controller(loop.controller, nv, batch)
-    if ctrl is None:
-        return f"controller {type(loop.controller).__name__} has no compiled kernel"
-    return (*fric, *ctrl)
+def compiled_laws(loop: ClosedLoop, batch: int | None = None) -> tuple[Kernel, Kernel] | str:
+    """The compiled laws of ``loop``: ``(friction, controller)`` kernels (:mod:`.laws`), or
+    a string saying why there are none. The one place the timestep loop packs them
+    (``batch``: B copies with per-copy parameters)."""
+    fric = friction_kernel(loop.friction, batch, nv=loop.nv)
+    if isinstance(fric, str):
+        return fric
+    ctrl = controller_kernel(loop.controller, batch, nv=loop.nv)
+    if isinstance(ctrl, str):
+        return ctrl
+    return fric, ctrl
 
 
 class CompiledTimestep:
@@ -81,10 +72,10 @@ class CompiledTimestep:
         self.B, self.nv = B, nv
         self.pools = Pools(threads)
         ctrl = loop.controller
-        self.cancel = cancels_gravity(loop)
+        self.cancel = cancels_gravity(ctrl)
         if self.cancel:
             gmode = K.G_CANCEL
-        elif laws is not None and isinstance(ctrl, GRAVITY_CONTROLLERS):
+        elif laws is not None and laws[1].gravity == "nominal":
             gmode = K.G_NOMINAL  # the compiled law leaves out G: the nominal model's, here
         else:
             gmode = K.G_NONE
@@ -99,7 +90,8 @@ class CompiledTimestep:
         # a batch keeps every sample in place (its result views them: no copy); a single
         # run empties a buffer of at most ROWS samples into the recorder
         rec_cap = n_rec + 1 if batch else min(n_rec + 1, ROWS)
-        self.F, self.IB = K.layout(B, nv, CTRL_ROWS, FRICTION_ROWS, rec_cap,
+        n_fric, n_ctrl = (0, 0) if laws is None else (laws[0].P.shape[-2], laws[1].P.shape[-2])
+        self.F, self.IB = K.layout(B, nv, n_ctrl, n_fric, rec_cap,
                                    EVENT_CAPACITY + 2 * B * nv, self.n_ref)
         F, IB = self.F, self.IB
         w = F.shape[1]
@@ -117,9 +109,10 @@ class CompiledTimestep:
         if laws is None:
             IB[K.I_LAWS] = K.LAWS_GIVEN
         else:
-            fkind, Pf, ckind, Pc = laws
-            IB[K.I_FKIND], IB[K.I_CKIND] = fkind, ckind
-            for offset, P, rows in ((K.O_PC, Pc, CTRL_ROWS), (K.O_PF, Pf, FRICTION_ROWS)):
+            fric, ctrl_law = laws
+            IB[K.I_FLAW], IB[K.I_FLAW_JIT] = fric.address
+            IB[K.I_CLAW], IB[K.I_CLAW_JIT] = ctrl_law.address
+            for offset, P, rows in ((K.O_PC, ctrl_law.P, n_ctrl), (K.O_PF, fric.P, n_fric)):
                 _block(F, IB[offset], B, rows)[:, :, :nv] = np.broadcast_to(P, (B, rows, nv))
         cap = int(IB[K.I_RECCAP])
         self.REC = _block(F, IB[K.O_REC], cap * B, K.N_REC).reshape(
