@@ -1,0 +1,288 @@
+"""The driver of the compiled ``timestep`` loop (:mod:`.timestep_kernel`), for B >= 1 copies.
+
+:class:`CompiledTimestep` answers the kernel's requests. A single run (``batch=False``)
+calls Pinocchio directly, one call per request: ``aba`` when a joint moves,
+``computeGeneralizedGravity`` to hold a robot at rest (none when the controller cancels
+``G``), ``computeMinverse`` for a box solve. A batch answers the same requests for all
+copies at once: ``abaInParallel`` over a ``pin.ModelPool``, and ``G`` and ``M^-1`` of
+the copies that need them by :mod:`.tree_kernel` where the tree packs, else Pinocchio
+per copy. The laws are compiled (:mod:`.laws`) or, for a batch whose laws have
+no compiled version, evaluated by the Python classes on ``(B, nv)`` arrays
+(``REQ_LAWS``).
+
+When the controller compensates gravity with the plant's own model, ``G`` cancels: the
+copies run on a gravity-free copy of the model, and ``G`` is added to the recorded
+torques at each flush, in one call (:meth:`~.batch_terms.Pools.gravity`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from . import timestep_kernel as K
+from .batch_terms import BatchTerms, Pools
+from .closed_loop import ClosedLoop
+from .laws import Kernel, cancels_gravity, controller_kernel, friction_kernel, without_gravity
+from .options import SimulationOptions
+from .tree_kernel import inverse_inertia_many
+
+EVENT_CAPACITY = 4096
+ROWS = 1 << 14  # recorded samples (and reference steps) held between flushes
+
+
+def compiled_laws(loop: ClosedLoop, batch: int | None = None) -> tuple[Kernel, Kernel] | str:
+    """The compiled laws of ``loop``: ``(friction, controller)`` kernels (:mod:`.laws`), or
+    a string saying why there are none. The one place the timestep loop packs them
+    (``batch``: B copies with per-copy parameters)."""
+    fric = friction_kernel(loop.friction, batch, nv=loop.nv)
+    if isinstance(fric, str):
+        return fric
+    ctrl = controller_kernel(loop.controller, batch, nv=loop.nv)
+    if isinstance(ctrl, str):
+        return ctrl
+    return fric, ctrl
+
+
+class CompiledTimestep:
+    """B copies of ``loop`` stepped by the compiled kernel.
+
+    Args:
+        loop: the closed loop (parameters may be (B, nv) in a batch).
+        options: the ``timestep`` options.
+        q0, v0: initial states, (B, nv).
+        laws: :func:`compiled_laws`'s tuple, or None for laws evaluated in Python.
+        batch: answer requests for all copies through pools (else one robot, direct calls).
+        threads: Pinocchio's threads (batch).
+        record_torques: record ``tau``, ``tau_friction`` (else NaN).
+        live: flush often (an observer wants the samples as they come).
+        on_flush: called with each block ``(t, Q, V, TAU, F, STUCK, q_ref, v_ref, events)``
+            (``Q``...: (n, B, nv); events: (m, 4) rows ``copy, t, joint, kind``); in a
+            batch with the events only (the rows stay: :meth:`recorded`).
+    """
+
+    def __init__(self, loop: ClosedLoop, options: SimulationOptions, q0: np.ndarray,
+                 v0: np.ndarray, laws, batch: bool, threads: int, record_torques: bool,
+                 on_flush: Callable, live: bool = False) -> None:
+        self.loop, self.opts, self.batch = loop, options, batch
+        self.on_flush, self.record_torques = on_flush, record_torques
+        B, nv = q0.shape
+        self.B, self.nv = B, nv
+        self.pools = Pools(threads)
+        ctrl = loop.controller
+        self.cancel = cancels_gravity(ctrl)
+        if self.cancel:
+            gmode = K.G_CANCEL
+        elif laws is not None and laws[1].gravity == "nominal":
+            gmode = K.G_NOMINAL  # the compiled law leaves out G: the nominal model's, here
+        else:
+            gmode = K.G_NONE
+        self.model = without_gravity(loop.robot.model) if self.cancel else loop.robot.model
+        self.data = self.model.createData()
+        self.g_model = ctrl.model.model if gmode == K.G_NOMINAL else None
+        self.g_data = self.g_model.createData() if self.g_model is not None else None
+        self.tree = self.pools.tree(self.model) if batch else None
+        n_steps, every = options.n_steps, options.record_every
+        n_rec = 1 + n_steps // every + (1 if n_steps % every else 0)
+        self.n_ref = 1 if loop.reference.constant else min(n_steps + 1, ROWS)
+        # a batch keeps every sample in place (its result views them: no copy); a single
+        # run empties a buffer of at most ROWS samples into the recorder
+        rec_cap = n_rec + 1 if batch else min(n_rec + 1, ROWS)
+        n_fric, n_ctrl = (0, 0) if laws is None else (laws[0].P.shape[-2], laws[1].P.shape[-2])
+        self.F, self.IB = K.layout(B, nv, n_ctrl, n_fric, rec_cap,
+                                   EVENT_CAPACITY + 2 * B * nv, self.n_ref)
+        F, IB = self.F, self.IB
+        w = F.shape[1]
+        IB[K.I_NSTEPS], IB[K.I_EVERY], IB[K.I_GMODE] = n_steps, every, gmode
+        IB[K.I_SET_VALUED], IB[K.I_TORQUES] = int(loop.set_valued), int(record_torques)
+        IB[K.I_ALIVE] = B
+        # a live observer (a viewer) gets the samples at each flush: every ~20 ms simulated
+        IB[K.I_FLUSH_EVERY] = max(1, int(0.02 / options.dt)) if live else K.YIELD_EVERY
+        # numpy views of the kernel's blocks: C[C_*] (B,), X[R_*] (B, nv), X[R_*, c] (nv,)
+        self.C = IB[IB[K.O_C]:IB[K.O_C] + K.N_C * B].reshape(B, K.N_C).T
+        self.C[K.C_ALIVE] = 1
+        self.X = _block(F, IB[K.O_X], B, K.N_X)[:, :, :nv].transpose(1, 0, 2)
+        self.X[K.R_Q], self.X[K.R_V] = q0, v0
+        F[IB[K.O_SCAL], :2] = options.dt, options.max_velocity
+        if laws is None:
+            IB[K.I_LAWS] = K.LAWS_GIVEN
+        else:
+            fric, ctrl_law = laws
+            IB[K.I_FLAW], IB[K.I_FLAW_JIT] = fric.address
+            IB[K.I_CLAW], IB[K.I_CLAW_JIT] = ctrl_law.address
+            for offset, P, rows in ((K.O_PC, ctrl_law.P, n_ctrl), (K.O_PF, fric.P, n_fric)):
+                _block(F, IB[offset], B, rows)[:, :, :nv] = np.broadcast_to(P, (B, rows, nv))
+        cap = int(IB[K.I_RECCAP])
+        self.REC = _block(F, IB[K.O_REC], cap * B, K.N_REC).reshape(
+            cap, B, K.N_REC, w)[..., :nv].transpose(2, 0, 1, 3)
+        self.REC[:] = np.nan  # copies that stop early keep NaN rows
+        self.TREC = _block(F, IB[K.O_TREC], cap, 3)
+        self.EV = F[IB[K.O_EV]:IB[K.O_EV] + IB[K.I_EVCAP], :4]
+        self.REF = _block(F, IB[K.O_REF], self.n_ref, 2)
+        self._fill_reference(0)
+        IB[K.I_DIRECT] = int(not batch)
+        self.acc, self.nle, self.mat = np.zeros(B * nv), np.zeros(B * nv), np.zeros((B * nv, nv))
+        self._needs = np.array(K.NEEDS, np.int64)
+
+    def _fill_reference(self, k0: int) -> None:
+        """``q_ref, v_ref`` for steps ``k0 .. k0 + n_ref - 1`` (one pair for a set-point)."""
+        ref, dt, nv = self.loop.reference, self.opts.dt, self.nv
+        for k in range(self.n_ref):
+            r = ref.sample((k0 + k) * dt)
+            self.REF[k, 0, :nv], self.REF[k, 1, :nv] = r.q, r.v
+
+    def run(self) -> None:
+        """Step to the end (or until every copy stopped), flushing as the kernel asks."""
+        F, IB, X = self.F, self.IB, self.X
+        advance = K.advance
+        acc, nle, mat = self.acc, self.nle, self.mat
+        model, data = self.model, self.data
+        q, v, tau_in = X[K.R_Q, 0], X[K.R_V, 0], X[K.R_TAU_IN, 0]
+        single = not self.batch
+        ABA, NLE, MINV = K.NEED_ABA, K.NEED_NLE, K.NEED_MINV
+        CALLS, DONE = K.REQ_CALLS, K.REQ_DONE
+        # the usual requests of a single run, tested first (this loop's cost shows)
+        ASK_ABA, ASK_MINV, ASK_MINV_NLE = (CALLS + ABA, CALLS + MINV, CALLS + MINV + NLE) \
+            if single else (-1, -1, -1)
+        aba, minv, grav, bias = (pin.aba, pin.computeMinverse, pin.computeGeneralizedGravity,
+                                 pin.nonLinearEffects)
+        try:
+            request = advance(F, IB, acc, nle, mat)
+            while request != DONE:
+                if request == ASK_MINV_NLE:
+                    mat = minv(model, data, q)
+                    nle = bias(model, data, q, v)
+                elif request == ASK_ABA:
+                    acc = aba(model, data, q, v, tau_in)
+                elif request == ASK_MINV:
+                    mat = minv(model, data, q)
+                elif request >= CALLS:
+                    need = request - CALLS
+                    if single:  # one robot: one Pinocchio call per quantity
+                        if need & ABA:
+                            acc = aba(model, data, q, v, tau_in)
+                        if need & NLE:
+                            nle = bias(model, data, q, v)
+                        if need & MINV:
+                            mat = minv(model, data, q)
+                    else:
+                        self._answer(need)
+                elif request == K.REQ_GNOM:
+                    nle = (grav(self.g_model, self.g_data, q) if single else
+                           self._gravity(self.g_model, np.flatnonzero(self.C[K.C_ALIVE])))
+                elif request == K.REQ_LAWS:
+                    self._laws()
+                elif request == K.REQ_REF:
+                    k = int(IB[K.I_K])
+                    self._fill_reference(k)
+                    IB[K.I_REFK0] = k
+                else:  # REQ_FLUSH
+                    self.flush()
+                request = advance(F, IB, acc, nle, mat)
+        finally:
+            self.flush()
+
+    # ---------------------------------------------------------------- answers
+    def _answer(self, need: int) -> None:
+        """A batch's answers, for the copies that wait for each quantity."""
+        C, B, nv = self.C, self.B, self.nv
+        waiting = self._needs[C[K.C_STAGE]] * (C[K.C_ALIVE] != 0)
+        if need & K.NEED_ABA:  # every copy at once: abaInParallel
+            q, v, tau = _block(self.F, self.IB[K.O_ABA], 3, B)[:, :, :nv]  # (kernel-staged)
+            self.pools.aba(self.model, q, v, tau, self.acc.reshape(B, nv))
+        if need & K.NEED_NLE:  # (in a batch only copies at rest ask: nle = G)
+            self._gravity(self.model, np.flatnonzero(waiting & K.NEED_NLE))
+        if need & K.NEED_MINV:
+            self._minv(np.flatnonzero(waiting & K.NEED_MINV))
+
+    def _gravity(self, model: pin.Model, rows: np.ndarray) -> np.ndarray:
+        """``G`` of copies ``rows`` into ``nle``."""
+        if rows.size:
+            self.nle.reshape(self.B, -1)[rows] = self.pools.gravity(model, self.X[K.R_Q][rows])
+        return self.nle
+
+    def _minv(self, rows: np.ndarray) -> None:
+        """``M^-1`` of copies ``rows``: the compiled tree kernel where the model packs,
+        else ``computeMinverse`` per copy."""
+        nv = self.nv
+        out = self.mat.reshape(self.B, nv, nv)
+        Q = self.X[K.R_Q][rows]
+        if self.tree is not None:
+            block, ok = np.empty((rows.size, nv, nv)), np.empty(rows.size, bool)
+            inverse_inertia_many(*self.tree, Q, np.arange(rows.size), block, ok)
+            block[~ok] = np.nan  # the box solve reports the matrix is not positive definite
+            out[rows] = block
+        else:
+            for i, b in enumerate(rows):
+                out[b] = pin.computeMinverse(self.model, self.data, Q[i])
+
+    def _laws(self) -> None:
+        """The Python laws of every copy at once, on ``(B, nv)`` arrays."""
+        loop, X, B, nv = self.loop, self.X, self.B, self.nv
+        q, v = X[K.R_Q].copy(), X[K.R_V].copy()
+        t = int(self.IB[K.I_K]) * self.opts.dt
+        terms = BatchTerms(loop.robot, q, v, self.pools, gravity_free=self.cancel)
+        tau, _ = loop.control(t, q, v, terms, np.zeros(0))
+        X[K.R_U] = np.broadcast_to(tau, (B, nv))
+        slip = np.broadcast_to(loop.friction.tau_slip(q, v), (B, nv))
+        X[K.R_SLIP] = slip
+        if loop.set_valued:
+            X[K.R_FSLIP] = np.where(v != 0.0, -np.sign(v) * slip, 0.0)
+            X[K.R_BOUND] = np.broadcast_to(loop.friction.tau_max(q), (B, nv))
+        else:
+            X[K.R_FSLIP] = np.broadcast_to(loop.friction.slip_torque(q, v), (B, nv))
+
+    # ---------------------------------------------------------------- output
+    def flush(self) -> None:
+        """Hand the recorded rows and events to ``on_flush``, adding ``G`` where it
+        cancelled (a batch: the events only; its rows stay, see :meth:`recorded`)."""
+        IB = self.IB
+        n, m = int(IB[K.I_ROW]), int(IB[K.I_NEV])
+        if self.batch:
+            self.on_flush(self.EV[:m].copy())
+            IB[K.I_NEV] = 0
+            return
+        if n == 0 and m == 0:
+            return
+        rows = self.recorded(copy=True)
+        self.on_flush(*rows, self.EV[:m].copy())
+        IB[K.I_ROW], IB[K.I_NEV] = 0, 0
+
+    def recorded(self, copy: bool = False) -> tuple[np.ndarray, ...]:
+        """The rows recorded since the last flush: ``t`` (n,), ``Q, V, TAU, F, STUCK``
+        (n, B, nv; views of the kernel's buffer unless ``copy``) and ``q_ref, v_ref``
+        (n, nv), with ``G`` added to ``TAU`` where it cancelled (call once per rows)."""
+        n, nv = int(self.IB[K.I_ROW]), self.nv
+        Q, V, TAU, F, STUCK, QSTEP = (self.REC[r, :n].copy() if copy else self.REC[r, :n]
+                                      for r in range(K.N_REC))
+        if self.cancel and self.record_torques and n:
+            valid = ~np.isnan(QSTEP[..., 0])
+            model = self.loop.robot.model
+            if valid.all():
+                TAU += self.pools.gravity(model, QSTEP.reshape(-1, nv)).reshape(TAU.shape)
+            elif valid.any():
+                TAU[valid] += self.pools.gravity(model, QSTEP[valid])
+        T = self.TREC[:n]
+        return (T[:, 0, 0].copy(), Q, V, TAU, F, STUCK == 1.0, T[:, 1, :nv].copy(),
+                T[:, 2, :nv].copy())
+
+    def last_state(self) -> tuple[np.ndarray, ...]:
+        """Copy 0 before the step that failed: ``q, v`` and the torques of the step that
+        led there (``G`` added where it cancelled)."""
+        X = self.X
+        tau = X[K.R_TAU_LAST, 0].copy()
+        if self.cancel:
+            tau += self.pools.gravity(self.loop.robot.model, X[K.R_QSTEP, :1])[0]
+        return (X[K.R_Q, 0].copy(), X[K.R_V, 0].copy(), tau, X[K.R_F_LAST, 0].copy(),
+                X[K.R_HELD_LAST, 0] != 0.0)
+
+    def check(self, b: int) -> float:
+        """What the divergence check said of copy ``b`` (:func:`~.step_rules.diverged`)."""
+        return float(self.X[K.R_CHECK, b, 0])
+
+
+def _block(F: np.ndarray, first: int, n: int, rows: int) -> np.ndarray:
+    """Rows ``first ..`` of ``F`` as ``(n, rows, width)``: block ``j``, row ``r``."""
+    return F[first:first + n * rows].reshape(n, rows, F.shape[1])
