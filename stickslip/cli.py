@@ -242,7 +242,7 @@ def _cmd_view(args) -> int:
 def parse_assignments(items: Sequence[str]) -> dict:
     """``["controller.kp=40", "simulation.method=\\"timestep\\""]`` -> dotted dict."""
     from .exceptions import ScenarioError
-    from .scenario import tomllib
+    from .scenario import loads_toml, tomllib
 
     out = {}
     for item in items:
@@ -250,7 +250,7 @@ def parse_assignments(items: Sequence[str]) -> dict:
         if not sep or not key.strip():
             raise ScenarioError(f"--set {item!r}: expected TABLE.KEY=VALUE")
         try:
-            value = tomllib.loads(f"v = {text}")["v"]
+            value = loads_toml(f"v = {text}", f"--set {key.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             value = text  # a bare word: take it as a string
         out[key.strip()] = value
@@ -269,9 +269,12 @@ def _add_paper(sub) -> None:
 
 
 def _cmd_paper(args) -> int:
+    from .out_dir import OutLock, check_out
     from .paper import CASES
 
-    summary = CASES[args.case](args.out, figures=not args.no_figures, workers=args.workers)
+    out = check_out(args.out)
+    with OutLock(out):
+        summary = CASES[args.case](out, figures=not args.no_figures, workers=args.workers)
     failed = [name for name, run in summary["runs"].items() if not run["success"]]
     for line in summary_lines(summary):
         print(line)
@@ -370,6 +373,8 @@ def _add_sweep(sub) -> None:
     p.add_argument("--dask-threads", action="store_true",
                    help="dask LocalCluster: thread workers instead of processes (implies "
                         "--engine dask)")
+    p.add_argument("--max-points", type=int, metavar="N",
+                   help="the most points the grid may have (default 10,000,000)")
     p.add_argument("--retry-failed", action="store_true",
                    help="when resuming, run again the points recorded as failed")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary line")
@@ -380,8 +385,10 @@ def _cmd_sweep(args) -> int:
     from pathlib import Path
 
     from .exceptions import SweepError
+    from .out_dir import check_out
     from .scenario import Scenario
     from .sweeps import parse_axes, sweep
+    from .sweeps.grid import MAX_POINTS
 
     if args.workers is not None and args.workers < 1:
         raise SweepError(f"--workers must be >= 1, got {args.workers}")
@@ -394,7 +401,11 @@ def _cmd_sweep(args) -> int:
         raise SweepError(f"--scheduler applies to --engine dask, not {engine}")
     if args.scheduler or args.dask_threads:
         engine = "dask"
-    grid = parse_axes(args.axes)
+    if args.max_points is not None and args.max_points < 1:
+        raise SweepError(f"--max-points must be >= 1, got {args.max_points}")
+    max_points = args.max_points or MAX_POINTS
+    check_out(args.out, ("sweep.json", "points.csv", "points.json"), [args.scenario])
+    grid = parse_axes(args.axes, max_points)
     scenario = Scenario.from_toml(args.scenario)
     if args.set:
         scenario = scenario.with_values(parse_assignments(args.set))
@@ -402,7 +413,8 @@ def _cmd_sweep(args) -> int:
         result = sweep(scenario, grid, out=args.out, engine=engine, workers=args.workers,
                        chunk=args.chunk, threads=args.batch_threads, scheduler=args.scheduler,
                        processes=not args.dask_threads,
-                       progress=not args.quiet, retry_failed=args.retry_failed)
+                       progress=not args.quiet, retry_failed=args.retry_failed,
+                       max_points=max_points)
     except KeyboardInterrupt:
         saved = len(list((Path(args.out) / "points").glob("[0-9]*.json")))
         print(f"stickslip: sweep interrupted: {saved} points saved in {args.out}; run the same "

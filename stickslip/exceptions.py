@@ -48,6 +48,11 @@ class RunNotFoundError(StickslipError, FileNotFoundError):
     """A run folder (``stickslip run --out DIR``) is missing or incomplete."""
 
 
+class BudgetError(StickslipError, ValueError):
+    """A run or sweep asks for more steps, samples, control periods, frames or grid points
+    than its limit allows (the message names the key that raises the limit)."""
+
+
 class SweepError(StickslipError, ValueError):
     """A sweep's grid or one of its points is invalid, or its output folder belongs to
     another sweep."""

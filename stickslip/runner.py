@@ -12,32 +12,44 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .exceptions import OutputError
+from .out_dir import Claim, check_out
 from .results.io import write_json, write_text
 from .scenario import Scenario
 from .results.summary import summarize
 from .results import Trajectory
+
+OUTPUTS = ("trajectory.npz", "scenario.toml", "summary.json")
 
 
 def run_to_dir(scenario: Scenario, out_dir: str | os.PathLike,
                observers: Sequence = ()) -> tuple[Trajectory, dict]:
     """Simulate ``scenario`` and write its outputs to ``out_dir``; return both.
 
-    A ``summary.json`` left by an earlier run in the folder is removed first, so that
-    an interrupted run (Ctrl-C, a crash) never leaves a folder whose summary belongs to
-    other files.
+    The folder is owned as :mod:`stickslip.out_dir` says: checked first (never a file,
+    never one of the run's inputs), untouched until the run has validated and starts,
+    then locked. A ``summary.json`` left by an earlier run is removed before the first
+    new file is written, so that an interrupted run (Ctrl-C, a crash) never leaves a
+    folder whose summary belongs to other files.
 
     Raises:
-        OutputError: the folder or a file in it cannot be written.
+        OutputError: the folder or a file in it cannot be written, would overwrite an
+            input, or another run is writing to it.
     """
-    out = Path(out_dir)
+    source = scenario.robot.source
+    inputs = [scenario.source, source.urdf if source else None]
+    out = check_out(out_dir, OUTPUTS, inputs)
+    claim = Claim(out)
     try:
-        out.mkdir(parents=True, exist_ok=True)
+        traj = scenario.run(observers=[claim, *observers])
+        return traj, _write(scenario, traj, out)
+    finally:
+        claim.release()
+
+
+def _write(scenario: Scenario, traj: Trajectory, out: Path) -> dict:
+    """Write the three files, ``summary.json`` last; return the summary."""
+    try:
         (out / "summary.json").unlink(missing_ok=True)
-    except OSError as exc:
-        raise OutputError(f"cannot write the output folder {out}: {exc.strerror or exc}") \
-            from None
-    traj = scenario.run(observers=observers)
-    try:
         traj.save(out / "trajectory.npz")
         write_text(out / "scenario.toml", scenario.to_toml())
         summary = summarize(traj, scenario.controller, scenario.robot)
@@ -52,7 +64,7 @@ def run_to_dir(scenario: Scenario, out_dir: str | os.PathLike,
         if hasattr(estimate, "summary"):  # Appendix A's estimate (gravity = "estimated")
             summary["gravity_estimate"] = estimate.summary(scenario.robot)
         write_json(out / "summary.json", summary)
+        return summary
     except OSError as exc:
         raise OutputError(f"cannot write to {out}: {exc.strerror or exc} "
                           f"({getattr(exc, 'filename', None) or out})") from None
-    return traj, summary

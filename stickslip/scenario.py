@@ -51,6 +51,7 @@ FIXED_TABLES = {
 TABLES = ("robot", "friction", "controller", "reference", "initial", "simulation")
 CONTROLLER_MODEL_KEYS = ("nominal_robot", "nominal_masses")
 GRAVITY_SOURCES = ("model", "estimated")
+MAX_POSITION = 1e6  # [rad or m] largest |initial.q| (a float64 angle keeps ~1e-10 rad there)
 
 
 @dataclass
@@ -89,7 +90,7 @@ class Scenario:
         except (OSError, UnicodeDecodeError) as exc:
             raise ScenarioError(f"{path}: cannot read: {exc}") from None
         try:
-            data = tomllib.loads(text)
+            data = loads_toml(text, str(path))
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError(f"{path}: malformed TOML: {exc}") from None
         scenario = cls.from_dict(data, base_dir=path.resolve().parent, source=path)
@@ -127,6 +128,8 @@ class Scenario:
             v0 = joint_vector("initial", "v", init.get("v", 0.0), robot.nv, robot.joint_names)
             section = "simulation"
             options = SimulationOptions(**data.get("simulation", {}))
+            section = "initial"
+            _check_state(q0, v0, options, robot)
         except StickslipError as exc:
             raise _with_context(exc, f"{where}: [{section}]") from None
         except TypeError as exc:  # e.g. a table where a number was expected
@@ -376,6 +379,20 @@ def nominal_model(robot: Robot, keys: Mapping[str, Any], base: Path | None = Non
     return model
 
 
+def _check_state(q0: np.ndarray, v0: np.ndarray, options: SimulationOptions,
+                 robot: Robot) -> None:
+    """An initial state the dynamics can compute with: ``|q| <= MAX_POSITION`` (beyond, a
+    float64 angle has lost its digits and gains times errors overflow) and ``|v| <=
+    max_velocity`` (else the run would count as diverged before its first step)."""
+    for key, values, limit, why in (
+            ("q", q0, MAX_POSITION, "the largest joint position stickslip computes with"),
+            ("v", v0, options.max_velocity, "[simulation] max_velocity")):
+        worst = int(np.argmax(np.abs(values)))
+        if abs(values[worst]) > limit:
+            raise ScenarioError(f"'{key}' of joint '{robot.joint_names[worst]}' is "
+                                f"{values[worst]:g}, beyond {limit:g} ({why})")
+
+
 def _build_reference(table: dict, robot: Robot) -> Reference:
     params = dict(table)
     kind = params.pop("type", "setpoint")
@@ -389,6 +406,22 @@ def _build_reference(table: dict, robot: Robot) -> Reference:
 def _with_context(exc: StickslipError, where: str) -> StickslipError:
     exc.args = (f"{where}: {exc}",) + exc.args[1:]
     return exc
+
+
+# --------------------------------------------------------------- TOML input
+def loads_toml(text: str, where: str) -> dict:
+    """``tomllib.loads``, with values nested too deeply to parse a :class:`ScenarioError`.
+
+    Raises:
+        tomllib.TOMLDecodeError: malformed TOML.
+        ScenarioError: arrays or tables nested too deeply (``RecursionError`` inside
+            the parser), naming ``where`` the text came from.
+    """
+    try:
+        return tomllib.loads(text)
+    except RecursionError:
+        raise ScenarioError(f"{where}: values nested too deeply to parse (arrays or tables "
+                            "inside each other hundreds of levels deep)") from None
 
 
 # -------------------------------------------------------------- TOML output

@@ -25,6 +25,7 @@ from stickslip.exceptions import ParameterError, SimulationError, URDFError, URD
 from stickslip.cli import main
 from stickslip.controllers import PD
 from stickslip.exceptions import OutputError
+from stickslip.out_dir import LOCK_NAME
 from stickslip.params import REQUIRED
 
 ROOT = Path(stickslip.__file__).resolve().parent.parent
@@ -340,20 +341,22 @@ def test_out_is_a_file_gives_an_output_error(tmp_path, capsys):
     assert issubclass(OutputError, OSError)
 
 
-def test_stale_summary_is_removed_before_the_run(tmp_path, monkeypatch):
-    """An interrupted re-run must not leave the old summary beside new files."""
+def test_interrupted_rerun_leaves_the_previous_run_whole(tmp_path, monkeypatch):
+    """An interrupted re-run never leaves the old summary beside new files: it writes
+    nothing until its simulation is done, so the previous run stays as it was."""
     scenario = tmp_path / "s.toml"
     scenario.write_text(SPRING)
     out = tmp_path / "out"
     assert main(["run", str(scenario), "--out", str(out), "--quiet"]) == 0
-    assert (out / "summary.json").is_file()
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert "summary.json" in before
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(Scenario, "run", interrupted)
     assert main(["run", str(scenario), "--out", str(out)]) == 130
-    assert not (out / "summary.json").exists()
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
 
 def test_interrupt_while_writing_leaves_no_partial_files(tmp_path, monkeypatch, capsys):
@@ -403,28 +406,29 @@ def test_trajectory_save_is_atomic(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
-LONG = SPRING.replace("duration = 2.0", 'duration = 1e6\nmethod = "timestep"\ndt = 1e-3')
+LONG = SPRING.replace("duration = 2.0", 'duration = 1e4\nmethod = "timestep"\ndt = 1e-3\n'
+                     "output_dt = 1.0")
 
 
-def test_ctrl_c_during_run_exits_130_with_one_line_and_no_summary(tmp_path):
+def test_ctrl_c_during_run_exits_130_with_one_line_and_the_folder_as_it_was(tmp_path):
     scenario = tmp_path / "long.toml"
     scenario.write_text(LONG)
     out = tmp_path / "out"
     out.mkdir()
-    (out / "summary.json").write_text("{}")  # from an earlier run; removed when it starts
+    (out / "summary.json").write_text("{}")  # from an earlier run: left as it was
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.Popen([sys.executable, "-m", "stickslip", "run", str(scenario), "--out",
                              str(out)], env=env, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
-    while (out / "summary.json").exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
+    while not (out / LOCK_NAME).exists() and time.monotonic() < deadline:
+        time.sleep(0.05)  # the lock is taken once the run has validated and starts
     time.sleep(0.3)  # inside the simulation loop
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130
     assert err.count("\n") == 1 and "interrupted" in err and "Traceback" not in err
-    assert not (out / "summary.json").exists()
-    assert not list(out.glob(".*.tmp"))
+    assert sorted(p.name for p in out.iterdir()) == ["summary.json"]
+    assert (out / "summary.json").read_text() == "{}"
 
 
 def test_debug_flag_shows_the_traceback(tmp_path):

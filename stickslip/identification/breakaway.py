@@ -33,6 +33,7 @@ PROBE_METHODS = ("event", "timestep")
 # tolerance, 1e-12 of the largest bound (the brake's), and event's 1e-10 relative one.
 PROBE_FLOOR = 1e-12 * (1.0 + BRAKE)
 _MAX_DOUBLINGS = 60
+_MAX_BISECTIONS = 200  # halvings of a bracket: far past float64's 53 bits of any bracket
 
 
 @dataclass(frozen=True)
@@ -150,6 +151,10 @@ def measure_breakaway(robot: Robot, friction: Friction, q: np.ndarray, joint: in
                              "stiction to break away from; measure on a static friction model")
     if not (resolution > 0 and probe_time > 0 and step > 0):
         raise ParameterError("breakaway: 'resolution', 'probe_time' and 'step' must be > 0")
+    if resolution < PROBE_FLOOR:
+        raise ParameterError(f"breakaway: 'resolution' = {resolution:g} N·m is below the "
+                             f"probes' own floor {PROBE_FLOOR:.3g} N·m (a finer bisection "
+                             "cannot sharpen the answer); use a resolution >= that")
     bench = _Bench(robot, friction, q, joint, method, probe_time)
     seen: dict[float, int] = {}
 
@@ -180,8 +185,10 @@ def _bisect(s, seen: dict[float, int], side: int, resolution: float) -> float:
         lo, hi = max(u for u in inside if u < min(outside)), min(outside)
     else:
         lo, hi = max(outside), min(u for u in inside if u > max(outside))
-    while hi - lo > resolution:
+    for _ in range(_MAX_BISECTIONS):
         mid = 0.5 * (lo + hi)
+        if hi - lo <= resolution or not lo < mid < hi:  # done, or adjacent floats
+            break
         if (s(mid) == side) == (side > 0):
             hi = mid
         else:

@@ -44,6 +44,10 @@ from ..params import Param, check_joint_shape, resolve_params
 from ..robot import Robot
 
 DIRECTIONS = ("both", "positive", "negative")
+# Largest counts accepted: each candidate is a regressor evaluation kept in memory
+# (nv x r floats) and scanned once per chosen configuration; each configuration costs
+# 2 nv bisections of simulated probes.
+LIMITS = {"n_candidates": 100_000, "n_configs": 1_000}
 _STATIC = ("mx", "my", "mz", "m")  # preferred order of a body's static parameters
 _PIN_COLUMN = {"m": 0, "mx": 1, "my": 2, "mz": 3}  # Pinocchio's dynamic-parameter order
 
@@ -300,6 +304,12 @@ def _settings(robot: Robot, values: dict) -> dict:
             if float(s[key]) != int(s[key]):
                 raise ParameterError(f"{owner}: '{key}' must be a whole number, got {s[key]}")
             s[key] = int(s[key])
+    for key, limit in LIMITS.items():
+        if s[key] is not None and s[key] > limit:
+            raise ParameterError(f"{owner}: '{key}' = {s[key]} exceeds the limit {limit} "
+                                 "(raise it in stickslip.identification.gravity.LIMITS "
+                                 "from Python, or give "
+                                 "the 'configurations' themselves)")
     for key in ("resolution", "probe_time"):
         s[key] = float(s[key])
     if s["configurations"] is not None:

@@ -61,7 +61,18 @@ def erd_robots() -> list[str]:
 
 def locate(spec: str | os.PathLike, base_dir: Path | None = None) -> RobotSource:
     """Resolve a robot spec (path, ``robots/`` stem, or example-robot-data name)."""
-    text = os.fspath(spec)
+    try:
+        return _locate(os.fspath(spec), base_dir)
+    except OSError as exc:  # e.g. a name longer than the file system allows
+        if isinstance(exc, URDFNotFoundError):
+            raise
+        text = os.fspath(spec)
+        shown = text if len(text) <= 60 else f"{text[:40]}...({len(text)} characters)"
+        raise URDFNotFoundError(f"robot {shown!r}: cannot be looked up as a file: "
+                                f"{exc.strerror or exc}") from None
+
+
+def _locate(text: str, base_dir: Path | None) -> RobotSource:
     path = Path(text).expanduser()
     if not path.is_absolute() and base_dir is not None:
         path = base_dir / path

@@ -33,6 +33,7 @@ from ..exceptions import URDFError, URDFNotFoundError
 
 ONE_DOF = ("revolute", "continuous", "prismatic")
 JOINT_TYPES = ONE_DOF + ("fixed", "floating", "planar")
+MAX_LENGTH = 1e6  # [m] largest |x|, |y|, |z| of an origin or axis
 
 
 def prepared_urdf(path: Path) -> str:
@@ -114,6 +115,28 @@ def _check(root: ET.Element, path: Path) -> None:
         for name, value in dynamics.items():
             if value < 0:
                 raise URDFError(f"{where}: <dynamics {name}=\"{value:g}\"> must be >= 0")
+    _check_tree(root, path)
+
+
+def _check_tree(root: ET.Element, path: Path) -> None:
+    """Each link is the child of one joint at most, and no chain of joints loops back."""
+    parent_of: dict[str, tuple[str, str]] = {}  # child link -> (joint, parent link)
+    for joint in root.findall("joint"):
+        child, parent = joint.find("child").get("link"), joint.find("parent").get("link")
+        if child in parent_of:
+            raise URDFError(f"{path}: link '{child}' is the child of two joints, "
+                            f"'{parent_of[child][0]}' and '{joint.get('name')}' (a closed "
+                            "kinematic loop; a URDF describes a tree)")
+        parent_of[child] = (joint.get("name"), parent)
+    for start in parent_of:
+        seen, link = [start], start
+        while link in parent_of:
+            link = parent_of[link][1]
+            if link in seen:
+                loop = " -> ".join(seen[seen.index(link):] + [link])
+                raise URDFError(f"{path}: the joints form a loop through the links {loop} "
+                                "(a URDF describes a tree)")
+            seen.append(link)
 
 
 def _names(root: ET.Element, tag: str, path: Path) -> set[str]:
@@ -193,6 +216,9 @@ def _vector(element: ET.Element | None, attributes: tuple[str, ...],
         if len(values) != 3 or not all(math.isfinite(x) for x in values):
             raise URDFError(f"{where}: <{element.tag} {name}=\"{text}\"> must be three finite "
                             "numbers")
+        if name == "xyz" and max(abs(x) for x in values) > MAX_LENGTH:
+            raise URDFError(f"{where}: <{element.tag} xyz=\"{text}\"> is beyond "
+                            f"{MAX_LENGTH:g} m (lengths this large overflow the dynamics)")
         out[name] = np.array(values)
     return out
 

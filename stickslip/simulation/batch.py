@@ -41,6 +41,7 @@ import pinocchio as pin
 from ..results import BatchTrajectory
 from ..exceptions import DivergenceError, ParameterError
 from . import batch_kernel as BK
+from .budget import check_budget
 from .batch_terms import BatchTerms, Pools
 from .box_kernel import MESSAGES, OK, box_friction_many
 from .closed_loop import ClosedLoop
@@ -101,6 +102,7 @@ def simulate_batch(loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
         raise ParameterError(f"batch runs: {reason}; run these one by one")
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
         raise ParameterError(f"batch: 'threads' must be a positive integer, got {threads!r}")
+    check_budget(options, loop.nv, copies=len(q0))  # counts against limits, before allocating
     start = time.perf_counter()
     batch = _BatchRun(loop, np.asarray(q0, float), np.asarray(v0, float), options,
                       int(threads), bool(record_torques))

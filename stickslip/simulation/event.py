@@ -152,15 +152,10 @@ class EventSimulator:
         z0, xc0 = loop.initial_extra()
         x = np.concatenate([q0, v0, z0, xc0]).astype(float)
         T = opts.duration
-        n_samples = max(1, round(T / opts.sample_dt))
-        self.sample_times = np.linspace(0.0, n_samples * opts.sample_dt, n_samples + 1)
-        self.sample_times = self.sample_times[self.sample_times <= T * (1 + 1e-12)]
-        if self.sample_times[-1] < T * (1 - 1e-12):  # duration not a multiple of output_dt
-            self.sample_times = np.append(self.sample_times, T)
+        self.sample_times = SampleTimes(T, opts.sample_dt)
         self.k_sample = 1
         sampled = opts.control_dt is not None
-        control_times = list(np.arange(1, math.ceil(T / opts.control_dt - 1e-9) + 1)
-                             * opts.control_dt) if sampled else []
+        control = ControlTimes(T, opts.control_dt) if sampled else None
         t = 0.0
         mode = Mode(np.zeros(nv, bool), np.sign(v0).astype(float))
         if sampled:
@@ -170,7 +165,7 @@ class EventSimulator:
         self.record(t, x, mode)
         zeno = 0
         while t < T:
-            t_bound = min([T] + [c for c in control_times if c > t + 1e-15])
+            t_bound = min(T, control.next_after(t)) if sampled else T
             t_new, x, fired = self.integrate(t, x, mode, t_bound)
             zeno = zeno + 1 if fired and t_new <= t + 1e-12 else 0
             if zeno > _ZENO_LIMIT:
@@ -179,9 +174,7 @@ class EventSimulator:
             t = t_new
             if fired:
                 mode = self.handle_events(t, x, mode, fired)
-            if sampled and control_times and t >= control_times[0] - 1e-15:
-                while control_times and t >= control_times[0] - 1e-15:
-                    control_times.pop(0)
+            if sampled and control.reached(t):
                 self.hold_control(t, x)
                 if loop.set_valued and mode.stuck.any():
                     # The held torque jumped: a stuck joint whose holding torque now
@@ -276,6 +269,50 @@ class EventSimulator:
                 self.rec.event(t, i, "slip")
         self.stats["event_stops"] += 1
         return new
+
+
+class SampleTimes:
+    """The recording times ``0, h, 2h, ... <= T`` (and ``T`` if not a multiple), made on
+    demand: a long run at a small ``output_dt`` allocates none of them up front."""
+
+    def __init__(self, T: float, h: float) -> None:
+        n = max(1, round(T / h))
+        self.last = n
+        self.stop = n * h  # as numpy.linspace(0, n h, n + 1) spaces them, end included
+        self.step = self.stop / n
+        self.n = n if self.stop <= T * (1 + 1e-12) else n - 1
+        self.tail = self[self.n] < T * (1 - 1e-12)  # duration not a multiple of h
+        self.T = T
+
+    def __len__(self) -> int:
+        return self.n + 1 + int(self.tail)
+
+    def __getitem__(self, k: int) -> float:
+        if k > self.n:
+            return self.T
+        return self.stop if k == self.last else k * self.step
+
+
+class ControlTimes:
+    """The zero-order hold's sampling instants ``h, 2h, ...`` up to ``T``, one at a time."""
+
+    def __init__(self, T: float, h: float) -> None:
+        self.h, self.n, self.k = h, math.ceil(T / h - 1e-9), 1
+
+    def next_after(self, t: float) -> float:
+        """The first instant after ``t`` (``inf`` past the last)."""
+        k = self.k
+        while k <= self.n and k * self.h <= t + 1e-15:
+            k += 1
+        return k * self.h if k <= self.n else math.inf
+
+    def reached(self, t: float) -> bool:
+        """Whether ``t`` reached the next instant; consume every instant reached."""
+        hit = False
+        while self.k <= self.n and t >= self.k * self.h - 1e-15:
+            self.k += 1
+            hit = True
+        return hit
 
 
 def _terminal(fn, kind=("diverged", -1)):

@@ -141,10 +141,32 @@ def step_map(scheme: str, Minv: np.ndarray, K: np.ndarray, D: np.ndarray,
     raise ValueError(f"unknown scheme {scheme!r}")
 
 
+_DENSE_MAX = 128  # size 2 nv of the one-step map above which growth() avoids eigvals
+
+
 def growth(scheme: str, Minv: np.ndarray, K: np.ndarray, D: np.ndarray, h: float,
            duration: float) -> float:
-    """Log of the linear loop's amplification over ``duration`` with step ``h``."""
-    rho = float(np.max(np.abs(np.linalg.eigvals(step_map(scheme, Minv, K, D, h)))))
+    """Log of the linear loop's amplification over ``duration`` with step ``h``.
+
+    The spectral radius of the one-step map: by a dense eigen-decomposition up to
+    ``2 nv = _DENSE_MAX``; above, mode by mode when ``K`` and ``D`` are proportional
+    (scalar gains: ``M^-1 K`` and ``M^-1 D`` then share eigenvectors, each mode is a
+    2 x 2 map: exact, one symmetric ``nv x nv`` eigvalsh), else densely after all.
+    """
+    n = len(K)
+    if 2 * n <= _DENSE_MAX:
+        rho = float(np.max(np.abs(np.linalg.eigvals(step_map(scheme, Minv, K, D, h)))))
+    else:
+        base = D if np.all(D > 0) else K
+        ck, cd = K / base, D / base
+        if np.all(base > 0) and np.ptp(ck) <= 1e-12 * abs(ck[0]) and np.ptp(cd) <= 1e-12 \
+                and np.all(np.isfinite(Minv)):
+            root = np.sqrt(base)
+            lam = np.linalg.eigvalsh(root[:, None] * Minv * root[None, :])  # of M^-1 diag(base)
+            rho = max(float(np.max(np.abs(np.linalg.eigvals(step_map(
+                scheme, np.array([[m]]), ck[:1], cd[:1], h))))) for m in lam)
+        else:  # per-joint gains that are not proportional: the dense spectrum after all
+            rho = float(np.max(np.abs(np.linalg.eigvals(step_map(scheme, Minv, K, D, h)))))
     return math.ceil(duration / h) * math.log(max(rho, 1e-300))
 
 

@@ -47,6 +47,10 @@ class SimulationOptions:
             (``JointFrictionConstraintModel``; general loop only).
         solver_tol: feasibility/complementarity tolerance of ``pgs``/``admm`` [rad/s].
         solver_max_iter: their iteration limit.
+        max_steps: the most steps a run may take (fixed-step: ``duration / dt``;
+            ``event``: ``duration / max_step``); see :mod:`stickslip.simulation.budget`.
+        max_samples: the most samples a run may record (``duration / output_dt``).
+        max_control_samples: ``event`` with ``control_dt``: the most control periods.
     """
 
     duration: float = 1.0
@@ -64,6 +68,9 @@ class SimulationOptions:
     friction_solver: str = "exact"
     solver_tol: float = 1e-12
     solver_max_iter: int = 1000
+    max_steps: float = 1e8
+    max_samples: float = 5e6
+    max_control_samples: float = 1e7
 
     def __post_init__(self) -> None:
         for name in ("method", "integrator"):

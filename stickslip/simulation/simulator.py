@@ -13,6 +13,7 @@ from ..results import Trajectory
 from .closed_loop import ClosedLoop
 from .event import EventSimulator
 from .fast_timestep import FastTimestepSimulator, unsupported_reason
+from .budget import check_budget
 from .guards import check_run
 from .karnopp import KarnoppSimulator
 from .options import SimulationOptions
@@ -56,6 +57,7 @@ def simulate(loop: ClosedLoop, q0: Sequence[float] | np.ndarray, v0: Sequence[fl
             "with control_dt")
     q0 = joint_vector("initial", "q", q0, robot.nv, robot.joint_names)
     v0 = joint_vector("initial", "v", v0, robot.nv, robot.joint_names)
+    check_budget(opts, robot.nv)  # counts against limits, before anything is allocated
     check_run(loop, q0, v0, opts)
     recorder = Recorder(robot.joint_names, tuple(observers))
     sim = _simulator(loop, opts, recorder, tuple(observers))

@@ -1,12 +1,8 @@
-"""Engines run a sweep's points and hand each record back as soon as it is done.
+"""The base of a sweep's engines: :class:`Engine` runs points and emits their records.
 
-- ``batch``: :meth:`~stickslip.scenario.Scenario.run_batch`, many points per call
-  (:mod:`.batched`); only where every varying key is a per-copy parameter it supports;
-- ``process``: one point per task on a :class:`concurrent.futures.ProcessPoolExecutor`
-  (:mod:`.pool`); any scenario key, any method;
-- ``dask``: one point per task on a Dask cluster (:mod:`.cluster`, optional extra).
-
-``auto`` picks ``batch`` when it applies and ``process`` otherwise (:func:`choose`).
+The engines themselves (:mod:`.batched`, :mod:`.pool`, :mod:`.cluster`) derive from it
+and :mod:`.engines` chooses between them; this module imports none of them, so the
+imports go one way.
 """
 
 from __future__ import annotations
@@ -15,10 +11,8 @@ import os
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from ..exceptions import UnknownNameError
 from .point import PointTask
 
-ENGINES = ("auto", "batch", "process", "dask")
 BATCH_TABLES = ("friction", "controller")
 BATCH_STATES = ("initial.q", "initial.v")
 
@@ -49,77 +43,3 @@ def default_workers() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
         return os.cpu_count() or 1
-
-
-def batch_reason(scenario: Any, keys: Sequence[str], points: Sequence[dict]) -> str | None:
-    """Why the batch path cannot run these points (None if it can).
-
-    It can when :func:`stickslip.simulation.batch.unsupported_reason` has no objection
-    (method ``timestep``, exact solve, no internal state, a controller that batches)
-    and every grid key
-    is a per-joint numeric parameter of ``[friction]`` / ``[controller]`` or
-    ``initial.q`` / ``initial.v``.
-    """
-    from ..scenario import CONTROLLER_MODEL_KEYS
-    from ..simulation.batch import unsupported_reason
-
-    reason = unsupported_reason(scenario.loop, scenario.options)
-    if reason is not None:
-        return f"run_batch cannot: {reason}"
-    specs = {"friction": type(scenario.friction).params,
-             "controller": type(scenario.controller).params}
-    for key in keys:
-        table, _, name = key.partition(".")
-        if key in BATCH_STATES:
-            continue
-        kinds = {p.name: p.kind for p in specs.get(table, ())}
-        if (table not in BATCH_TABLES or name in CONTROLLER_MODEL_KEYS
-                or kinds.get(name) != "joint"):
-            return (f"'{key}' is not a per-copy parameter of run_batch (numeric per-joint "
-                    "[friction]/[controller] parameters and initial.q/initial.v are)")
-    for point in points:
-        for key, value in point.items():
-            if not _numeric(value):
-                return f"'{key}' = {value!r} is not numeric"
-    return None
-
-
-def _numeric(value: Any) -> bool:
-    if isinstance(value, bool):
-        return False
-    if isinstance(value, (int, float)):
-        return True
-    return isinstance(value, list) and bool(value) and all(_numeric(v) for v in value)
-
-
-def make_engine(name: str, scenario: Any, keys: Sequence[str], points: Sequence[dict], *,
-                workers: int | None = None, chunk: int | None = None, threads: int = 1,
-                scheduler: str | None = None, processes: bool = True) -> Engine:
-    """The engine ``name`` (``auto`` resolved), configured; see :data:`ENGINES`.
-
-    ``batch`` (or ``auto``) where the batch path does not apply gives the ``process``
-    engine, its ``note`` saying why.
-    """
-    if name not in ENGINES:
-        raise UnknownNameError("sweep engine", name, ENGINES)
-    workers = workers or default_workers()
-    if name in ("auto", "batch"):
-        reason = batch_reason(scenario, keys, points)
-        if reason is None:
-            from .batched import BatchEngine
-
-            return BatchEngine(scenario, workers=workers, chunk=chunk, threads=threads)
-        engine: Engine = _process(workers)
-        engine.note = f"batch path not used: {reason}"
-        return engine
-    if name == "dask":
-        from .cluster import DaskEngine
-
-        return DaskEngine(scheduler, workers=workers, processes=processes)
-    return _process(workers)
-
-
-def _process(workers: int) -> Engine:
-    from .pool import ProcessEngine
-
-    return ProcessEngine(workers)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import re
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -28,8 +29,10 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import SweepError
+from ..exceptions import BudgetError, SweepError
 from ..results.io import to_jsonable
+
+MAX_POINTS = 10_000_000  # points of a grid at most (sweep(max_points=...), --max-points)
 
 SPACINGS: dict[str, Callable[..., np.ndarray]] = {"linspace": np.linspace,
                                                   "geomspace": np.geomspace}
@@ -129,7 +132,18 @@ class Grid:
         return tuple(key for axis in self.axes for key in axis.keys)
 
     def __len__(self) -> int:
-        return int(np.prod([len(axis) for axis in self.axes]))
+        return math.prod(len(axis) for axis in self.axes)
+
+    def check_size(self, max_points: int = MAX_POINTS) -> int:
+        """The number of points; :class:`~stickslip.exceptions.BudgetError` above
+        ``max_points``, naming the axes' lengths."""
+        n = len(self)
+        if n > max_points:
+            sizes = " x ".join(f"{len(a)} ({', '.join(a.keys)})" for a in self.axes)
+            raise BudgetError(f"the grid has {n:.3g} points ({sizes}), more than max_points "
+                              f"= {max_points:g}; raise it with --max-points (sweep(..., "
+                              "max_points=...)) or use fewer values")
+        return n
 
     def points(self) -> Iterator[dict[str, Any]]:
         """Each point as ``{key: value}``, in grid order."""
@@ -153,7 +167,7 @@ def check_key(key: Any) -> None:
                          f"{', '.join(TABLES)} (e.g. controller.alpha)")
 
 
-def parse_axis(spec: str) -> tuple[str, list[Any]]:
+def parse_axis(spec: str, max_points: int = MAX_POINTS) -> tuple[str, list[Any]]:
     """``"KEY=VALUES"`` (see the module docstring) -> ``(key, values)``."""
     key, sep, text = spec.partition("=")
     key = key.strip()
@@ -162,13 +176,13 @@ def parse_axis(spec: str) -> tuple[str, list[Any]]:
                          "controller.alpha=1e2,1e4,1e6)")
     check_key(key)
     match = _SPACING.match(text)
-    values = _spacing(key, *match.groups()) if match else _literals(key, text)
+    values = _spacing(key, *match.groups(), max_points) if match else _literals(key, text)
     if not values:
         raise SweepError(f"--grid {spec!r}: no values")
     return key, values
 
 
-def parse_axes(items: Sequence[tuple[str, str]]) -> Grid:
+def parse_axes(items: Sequence[tuple[str, str]], max_points: int = MAX_POINTS) -> Grid:
     """CLI ``[("grid", "KEY=VALUES"), ("zip", "KEY=VALUES"), ...]`` -> a :class:`Grid`.
 
     Every ``--grid`` is one axis; all ``--zip`` items together form one zipped axis,
@@ -178,7 +192,7 @@ def parse_axes(items: Sequence[tuple[str, str]]) -> Grid:
     zipped: dict[str, list[Any]] = {}
     zip_at = None
     for kind, spec in items:
-        key, values = parse_axis(spec)
+        key, values = parse_axis(spec, max_points)
         if kind == "zip":
             if key in zipped:
                 raise SweepError(f"--zip {key} is given twice")
@@ -192,10 +206,12 @@ def parse_axes(items: Sequence[tuple[str, str]]) -> Grid:
         axes[zip_at] = Axis.zipped(zipped)  # type: ignore[index]
     if not axes:
         raise SweepError("the grid is empty: give at least one --grid KEY=V1,V2,...")
-    return Grid(tuple(a for a in axes if a is not None))
+    grid = Grid(tuple(a for a in axes if a is not None))
+    grid.check_size(max_points)
+    return grid
 
 
-def _spacing(key: str, name: str, args: str) -> list[float]:
+def _spacing(key: str, name: str, args: str, max_points: int) -> list[float]:
     parts = [p.strip() for p in args.split(",")]
     try:
         start, stop, n = float(parts[0]), float(parts[1]), int(parts[2])
@@ -206,6 +222,10 @@ def _spacing(key: str, name: str, args: str) -> list[float]:
                          "with numbers START, STOP and an integer N") from None
     if n < 1:
         raise SweepError(f"--grid {key}={name}(...): N must be >= 1, got {n}")
+    if n > max_points:
+        raise BudgetError(f"--grid {key}={name}({args}): N = {n} values is more than "
+                          f"max_points = {max_points:g} for the whole grid; raise it with "
+                          "--max-points or use a smaller N")
     if name == "geomspace" and (start == 0 or stop == 0 or (start < 0) != (stop < 0)):
         raise SweepError(f"--grid {key}=geomspace({args}): START and STOP must be non-zero "
                          "and of one sign")
@@ -213,16 +233,16 @@ def _spacing(key: str, name: str, args: str) -> list[float]:
 
 
 def _literals(key: str, text: str) -> list[Any]:
-    from ..scenario import tomllib
+    from ..scenario import loads_toml, tomllib
 
     try:
-        return list(tomllib.loads(f"v = [{text}]")["v"])
+        return list(loads_toml(f"v = [{text}]", f"--grid {key}")["v"])
     except tomllib.TOMLDecodeError:
         pass
     values = []
     for item in _split_top_level(text):
         try:
-            values.append(tomllib.loads(f"v = {item}")["v"])
+            values.append(loads_toml(f"v = {item}", f"--grid {key}")["v"])
         except tomllib.TOMLDecodeError:
             if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.\-]*", item.strip()):
                 raise SweepError(f"--grid {key}: cannot read {item.strip()!r} as a TOML value "
@@ -254,7 +274,21 @@ def _as_list(key: str, values: Any) -> list[Any]:
     check_key(key)
     if isinstance(values, (str, bytes)) or not hasattr(values, "__iter__"):
         raise SweepError(f"grid key '{key}': expected a list of values, got {values!r}")
-    out = [to_jsonable(v) for v in values]
+    out = []
+    for value in values:
+        if not _finite(value):
+            raise SweepError(f"grid key '{key}': {value!r} is not a finite number (a grid "
+                             "value must be a number, a string, a boolean or a list of them)")
+        out.append(to_jsonable(value))
     if not out:
         raise SweepError(f"grid key '{key}': no values")
     return out
+
+
+def _finite(value: Any) -> bool:
+    """False for NaN and infinities, also inside lists (JSON, and so a record, has none)."""
+    if isinstance(value, (list, tuple)) or (hasattr(value, "tolist") and not np.isscalar(value)):
+        return all(_finite(v) for v in (value.tolist() if hasattr(value, "tolist") else value))
+    if isinstance(value, (float, np.floating)):
+        return bool(np.isfinite(value))
+    return True

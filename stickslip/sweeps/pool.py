@@ -4,6 +4,10 @@ Any scenario key and any method: each worker rebuilds the scenario from plain da
 (:class:`~.point.ScenarioSpec`) and runs :func:`~.point.run_point`. With one worker
 (``workers = 1``) the points run in the calling process, one after another.
 
+Workers die with the sweep: on Linux the kernel kills each one when its parent dies
+(``prctl(PR_SET_PDEATHSIG)``), elsewhere a watchdog thread ends it once its parent is
+gone (:func:`die_with_parent`), so a SIGKILLed sweep leaves no worker behind.
+
 Workers ignore SIGINT, so that Ctrl-C reaches only the sweep: it stops the pool at
 once (the points in flight are lost, every completed one is already saved). A worker
 that dies (a crash inside a library) fails the points it leaves unfinished; they are
@@ -12,9 +16,15 @@ recorded as failed with that message and run again by ``--retry-failed``.
 
 from __future__ import annotations
 
+import itertools
+import os
 import signal
+import sys
+import threading
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from .engine import Emit, Engine
@@ -42,25 +52,41 @@ class ProcessEngine(Engine):
         run_pool(run_point, [(task, self.name) for task in tasks], self.workers, handle)
 
 
+WINDOW = 4  # calls in flight per worker
+
+
 def run_pool(fn: Callable, calls: Sequence[tuple], workers: int,
              handle: Callable[[tuple, Any, BaseException | None], None]) -> None:
     """``fn(*args)`` for every ``args`` in ``calls`` on ``workers`` processes; as each one
     finishes, ``handle(args, result, None)`` or ``handle(args, None, exception)`` in the
     calling thread. Any exception out of ``handle`` (or Ctrl-C) stops the pool at once."""
     pool = ProcessPoolExecutor(max_workers=max(1, min(workers, len(calls))),
-                               initializer=_ignore_sigint)
+                               initializer=_init_worker, initargs=(os.getpid(),))
+    window = WINDOW * workers  # calls submitted ahead: memory bounded however many calls
     try:
-        futures: dict[Future, tuple] = {pool.submit(fn, *args): args for args in calls}
-        order = {future: i for i, future in enumerate(futures)}
-        pending = set(futures)
-        while pending:
+        futures: dict[Future, tuple] = {}
+        order: dict[Future, int] = {}
+        queued = iter(enumerate(calls))
+        pending: set[Future] = set()
+        while True:
+            for i, args in itertools.islice(queued, max(0, window - len(pending))):
+                try:
+                    future = pool.submit(fn, *args)
+                except BrokenProcessPool as exc:  # a worker died: the rest cannot run
+                    handle(args, None, exc)
+                    continue
+                futures[future], order[future] = args, i
+                pending.add(future)
+            if not pending:
+                break
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in sorted(done, key=order.__getitem__):
                 try:
                     result, error = future.result(), None
                 except Exception as exc:  # the worker died, or the result could not be sent
                     result, error = None, exc
-                handle(futures[future], result, error)
+                handle(futures.pop(future), result, error)
+                del order[future]
     except BaseException:
         stop(pool)
         raise
@@ -76,5 +102,39 @@ def stop(pool: ProcessPoolExecutor) -> None:
     pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _ignore_sigint() -> None:
+def _init_worker(parent: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent(parent)
+
+
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+WATCHDOG_PERIOD = 1.0  # [s] between checks of the watchdog thread
+
+
+def die_with_parent(parent: int) -> str:
+    """End this process when ``parent`` (its parent's pid) dies; return how.
+
+    Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)``, the kernel's own notice (the parent
+    may already have died before the call: checked after it). Elsewhere, or if the
+    call fails: a daemon thread that checks ``os.getppid()`` every
+    :data:`WATCHDOG_PERIOD` seconds and exits the process when it changes.
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            if libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0:
+                if os.getppid() != parent:
+                    os._exit(1)
+                return "pdeathsig"
+        except (OSError, AttributeError):
+            pass
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(WATCHDOG_PERIOD)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="stickslip-parent-watchdog", daemon=True).start()
+    return "watchdog"

@@ -7,8 +7,8 @@ Layout of ``OUT``:
 - ``points/NNNNNN.json``: one record per completed point (see :mod:`.point`), written
   atomically as soon as the point finishes; this is the journal a resumed sweep reads;
 - ``points.csv``, ``points.json``: the table of every completed point (see
-  :mod:`.table`), rewritten atomically every few seconds, when the sweep ends and when
-  it is interrupted.
+  :mod:`.table`), rewritten atomically every few seconds (less often as they grow),
+  when the sweep ends and when it is interrupted.
 
 Every file is written to a temporary file and renamed (:mod:`stickslip.results.io`), so a crash
 or Ctrl-C leaves each one whole or absent. Re-running the same sweep on the same folder
@@ -20,15 +20,18 @@ from __future__ import annotations
 import json
 import os
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import OutputError, SweepError
+from ..exceptions import OutputError, StickslipWarning, SweepError
 from ..results.io import to_jsonable, write_json, write_text
+from .schema import record_problem
 from .table import columns_of, csv_text, row_of
 
 FORMAT = 1
-TABLE_INTERVAL = 5.0  # [s] between rewrites of points.csv / points.json during a sweep
+TABLE_INTERVAL = 5.0  # [s] between rewrites of points.csv / points.json during a sweep, at least
+TABLE_SHARE = 0.05  # and at most this share of the sweep's time spent rewriting them
 
 
 class SweepStore:
@@ -39,6 +42,7 @@ class SweepStore:
         self.identity = to_jsonable(identity)
         self.records: dict[int, dict[str, Any]] = {}
         self._last_tables = 0.0
+        self._interval = TABLE_INTERVAL  # grows with the cost of a rewrite
 
     @property
     def points_dir(self) -> Path:
@@ -67,19 +71,35 @@ class SweepStore:
         except OSError as exc:
             raise OutputError(f"cannot write the sweep folder {self.out}: "
                               f"{exc.strerror or exc}") from None
-        n = len(self.identity["points"])
+        self._read_records(retry_failed)
+        return dict(self.records)
+
+    def _read_records(self, retry_failed: bool) -> None:
+        """Keep the records that pass :func:`.schema.record_problem`; warn, naming the
+        others (their points run again)."""
+        points = self.identity["points"]
+        bad: list[str] = []
         for path in sorted(self.points_dir.glob("[0-9]*.json")):
+            if not path.stem.isdigit() or not 0 <= int(path.stem) < len(points):
+                bad.append(f"{path}: not a point of this grid ({len(points)} points)")
+                continue
+            index = int(path.stem)
             try:
                 record = json.loads(path.read_text(encoding="utf-8"))
-                index = int(record["index"])
-            except (OSError, ValueError, KeyError, TypeError):
-                continue  # not a record this sweep wrote: run the point again
-            if not 0 <= index < n or record.get("values") != self.identity["points"][index]:
+            except (OSError, ValueError) as exc:
+                bad.append(f"{path}: unreadable ({' '.join(str(exc).split())})")
                 continue
-            if retry_failed and record.get("status") != "ok":
+            problem = record_problem(record, index, points[index])
+            if problem is not None:
+                bad.append(f"{path}: {problem}")
+                continue
+            if retry_failed and record["status"] != "ok":
                 continue
             self.records[index] = record
-        return dict(self.records)
+        if bad:
+            more = f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""
+            warnings.warn(f"sweep resume: {bad[0]}{more}; those points run again",
+                          StickslipWarning, stacklevel=3)
 
     def _check(self, old: dict[str, Any]) -> None:
         where = f"{self.out} holds another sweep"
@@ -104,11 +124,16 @@ class SweepStore:
             raise OutputError(f"cannot write to {self.points_dir}: {exc.strerror or exc}") \
                 from None
         self.records[index] = record
-        if time.monotonic() - self._last_tables > TABLE_INTERVAL:
+        if time.monotonic() - self._last_tables > self._interval:
             self.write_tables()
 
     def write_tables(self, extra: dict[str, Any] | None = None) -> tuple[list, list]:
-        """Write ``points.csv`` and ``points.json`` from every record; return (rows, columns)."""
+        """Write ``points.csv`` and ``points.json`` from every record; return (rows, columns).
+
+        A rewrite costs time in proportion to the records; the next one during the sweep
+        waits long enough that rewriting takes at most :data:`TABLE_SHARE` of the time.
+        """
+        started = time.monotonic()
         rows, columns = table_of(self.records, self.identity["keys"])
         doc = {
             "scenario_file": self.identity.get("scenario_file"),
@@ -126,6 +151,7 @@ class SweepStore:
         except OSError as exc:
             raise OutputError(f"cannot write to {self.out}: {exc.strerror or exc}") from None
         self._last_tables = time.monotonic()
+        self._interval = max(TABLE_INTERVAL, (self._last_tables - started) / TABLE_SHARE)
         return rows, columns
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 from collections.abc import Mapping, Sequence
@@ -10,9 +11,10 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import StickslipError, SweepError
+from ..out_dir import OutLock, check_out, clean_stale
 from ..results.io import to_jsonable
-from .engine import make_engine
-from .grid import Axis, Grid
+from .engines import make_engine
+from .grid import MAX_POINTS, Axis, Grid
 from .point import PointTask, ScenarioSpec
 from .progress import Progress
 from .store import SweepStore, table_of
@@ -24,7 +26,8 @@ def sweep(scenario: Any, grid: Grid | Mapping[str, Sequence[Any]] | Sequence[Axi
           out: str | os.PathLike | None = None, engine: str = "auto",
           workers: int | None = None, chunk: int | None = None, threads: int = 1,
           scheduler: str | None = None, processes: bool = True, progress: bool = False,
-          retry_failed: bool = False, bar: str = "auto") -> SweepResult:
+          retry_failed: bool = False, bar: str = "auto",
+          max_points: int = MAX_POINTS) -> SweepResult:
     """Run ``scenario`` at every point of a grid; one row of metrics per point.
 
     Args:
@@ -47,15 +50,17 @@ def sweep(scenario: Any, grid: Grid | Mapping[str, Sequence[Any]] | Sequence[Axi
         progress: show a progress bar on stderr (tqdm if installed).
         retry_failed: run again the points a resumed folder recorded as failed.
         bar: ``"auto"``, ``"tqdm"`` or ``"plain"``.
+        max_points: the most points the grid may have (:data:`.grid.MAX_POINTS`).
 
     Returns:
         A :class:`~.table.SweepResult` (rows in grid order). A point whose run fails
         (diverges, raises) is a row with ``status = "failed"``; the sweep goes on.
 
     Raises:
-        SweepError: the grid is malformed, a point's values are invalid (checked for every
-            point before any runs; the message names the point and the key), or ``out``
-            holds another sweep.
+        SweepError: the grid is malformed, a value is invalid (every value of every axis
+            is checked before any runs, with the other axes at their first values; the
+            message names the point and the key), or ``out`` holds another sweep.
+        BudgetError: the grid has more than ``max_points`` points.
         KeyboardInterrupt: after saving every completed point (and the tables).
     """
     from ..scenario import Scenario
@@ -64,15 +69,30 @@ def sweep(scenario: Any, grid: Grid | Mapping[str, Sequence[Any]] | Sequence[Axi
     if not isinstance(scenario, Scenario):
         scenario = Scenario.from_toml(scenario)
     grid = Grid.build(grid, zip)
+    grid.check_size(max_points)
     points = [to_jsonable(p) for p in grid.points()]
-    validate(scenario, points)
+    validate(scenario, grid)
     spec = ScenarioSpec.of(scenario)
     identity = {
         "scenario": spec.data, "scenario_file": spec.source, "axes": grid.describe(),
         "keys": list(grid.keys), "points": points,
         "joint_names": list(scenario.robot.joint_names),
     }
+    lock = OutLock(check_out(out, what="out")).acquire() if out is not None else None
+    try:
+        return _run(scenario, grid, points, spec, identity, out, engine, workers, chunk,
+                    threads, scheduler, processes, progress, retry_failed, bar, started)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _run(scenario, grid, points, spec, identity, out, engine, workers, chunk, threads,
+         scheduler, processes, progress, retry_failed, bar, started) -> SweepResult:
+    """The sweep once its folder (if any) is locked."""
     store = SweepStore(out, identity) if out is not None else None
+    if store is not None and store.points_dir.is_dir():
+        clean_stale(store.points_dir)  # temporary records of a killed sweep
     records = store.open(retry_failed) if store is not None else {}
     skipped = len(records)
     tasks = [PointTask(i, p, spec) for i, p in enumerate(points) if i not in records]
@@ -105,12 +125,24 @@ def sweep(scenario: Any, grid: Grid | Mapping[str, Sequence[Any]] | Sequence[Axi
                        wall_time_s=time.perf_counter() - started, skipped=skipped)
 
 
-def validate(scenario: Any, points: Sequence[dict[str, Any]]) -> None:
-    """Build every point's scenario; the first invalid one raises, naming it and the key."""
-    for i, point in enumerate(points):
-        try:
-            scenario.with_values(point)
-        except StickslipError as exc:
-            text = ", ".join(f"{k}={json.dumps(v)}" for k, v in point.items())
-            raise SweepError(f"grid point {i} ({text}): {' '.join(str(exc).split())}") \
-                from None
+def validate(scenario: Any, grid: Grid) -> None:
+    """Build a scenario for every value of every axis (the other axes at their first
+    values): ``sum(len(axis))`` builds, not one per point. The first invalid one raises,
+    naming its point and key; an invalid combination of valid values fails its point
+    when it runs."""
+    first = [axis.values[0] for axis in grid.axes]
+    sizes = [len(axis) for axis in grid.axes]
+    for a, axis in enumerate(grid.axes):
+        for k, entry in enumerate(axis.values):
+            if k == 0 and a > 0:
+                continue  # the all-first point, built once already
+            combo = first[:a] + [entry] + first[a + 1:]
+            point = to_jsonable({key: value for ax, values in zip(grid.axes, combo, strict=True)
+                                 for key, value in zip(ax.keys, values, strict=True)})
+            index = math.prod(sizes[a + 1:]) * k  # its position in grid order
+            try:
+                scenario.with_values(point)
+            except StickslipError as exc:
+                text = ", ".join(f"{key}={json.dumps(v)}" for key, v in point.items())
+                raise SweepError(f"grid point {index} ({text}): {' '.join(str(exc).split())}") \
+                    from None
