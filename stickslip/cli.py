@@ -108,6 +108,10 @@ def _cmd_run(args) -> int:
     scenario = Scenario.from_toml(args.scenario)
     if args.set:
         scenario = scenario.with_values(parse_assignments(args.set))
+    if args.meshcat or args.zmq_url:
+        from .simulation.budget import check_frames
+
+        check_frames(scenario.options.duration, args.fps)
     viewer = _start_viewer(args, scenario) if args.meshcat or args.zmq_url else None
     try:
         with warnings.catch_warnings():

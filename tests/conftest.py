@@ -37,9 +37,13 @@ try:
 
     from hypothesis import HealthCheck, settings
 
-    settings.register_profile("default", max_examples=40, deadline=None,
+    # derandomize: hypothesis draws from a seed fixed per test (no example database), so
+    # two runs of the suite test the same examples.
+    settings.register_profile("default", max_examples=40, deadline=None, derandomize=True,
+                              database=None,
                               suppress_health_check=[HealthCheck.too_slow])
-    settings.register_profile("ci", max_examples=400, deadline=None,
+    settings.register_profile("ci", max_examples=400, deadline=None, derandomize=True,
+                              database=None,
                               suppress_health_check=[HealthCheck.too_slow])
     settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 except ImportError:  # hypothesis is a test extra; its tests skip without it

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from stickslip import ClosedLoop, Robot, SetPoint, SimulationOptions, simulate
@@ -17,8 +16,10 @@ from stickslip.simulation.pin_friction import PinocchioBoxSolver
 def test_single_solve_matches_exact_box_solution(kind, rng):
     robot = Robot.load("ur5")
     dt = 1e-3
+    lo = np.maximum(robot.model.lowerPositionLimit, -np.pi)
+    hi = np.minimum(robot.model.upperPositionLimit, np.pi)
     for _ in range(20):
-        q = pin.randomConfiguration(robot.model)
+        q = rng.uniform(lo, hi)  # seeded, unlike Pinocchio's own random configurations
         Minv = robot.Minv(q)
         active = np.flatnonzero(rng.random(6) < 0.7)
         if active.size == 0:
@@ -32,7 +33,10 @@ def test_single_solve_matches_exact_box_solution(kind, rng):
         np.testing.assert_array_equal(held, held_ref)
         np.testing.assert_allclose(f, f_ref, atol=1e-5 * (1 + bound.max()))
         assert np.all(np.abs(f) <= bound)
-        assert np.max(np.abs(w[held]), initial=0.0) < 1e-8
+        # The solvers stop on their iterates' change, not on the held velocity; the exact
+        # solve holds them at w = 0, so w = dt A (f - f_ref) there bounds it (+ rounding).
+        bound_w = dt * np.abs(A).sum(axis=1).max() * np.max(np.abs(f - f_ref)) + 1e-15
+        assert np.max(np.abs(w[held]), initial=0.0) <= bound_w
 
 
 @pytest.mark.parametrize("kind", ["pgs", "admm"])

@@ -78,8 +78,8 @@ def test_other_joints_are_declined_and_pools_fall_back_to_rnea(rng):
     ur5 = load_robot("ur5")
     floating = pin.buildModelFromUrdf(str(ur5.source.urdf), pin.JointModelFreeFlyer())
     assert pack_tree(floating) is None  # a free flyer is not a 1-DOF joint
-    Q = np.array([pin.randomConfiguration(floating, -np.ones(floating.nq),
-                                          np.ones(floating.nq)) for _ in range(20)])
+    Q = np.array([pin.normalize(floating, rng.uniform(-1.0, 1.0, floating.nq))
+                  for _ in range(20)])  # seeded; normalize makes the quaternion a unit one
     G = Pools(1).gravity(floating, Q)
     np.testing.assert_allclose(G, _oracle(floating, Q), rtol=0, atol=1e-10)
     # and the kernel's models give the same through Pools as through the oracle

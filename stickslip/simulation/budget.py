@@ -129,3 +129,25 @@ def _duration(seconds: float) -> str:
     if seconds < 7200:
         return f"{seconds / 60:.0f} min"
     return f"{seconds / 3600:.1f} h"
+
+
+MAX_FRAMES = 100_000  # viewer frames of one run or playback (~55 min at 30 fps)
+
+
+def check_frames(duration: float, fps: float, option: str = "--fps",
+                 max_frames: int = MAX_FRAMES) -> int:
+    """The number of viewer frames of ``duration`` [s] at ``fps``; refuse absurd ones.
+
+    Raises:
+        BudgetError: ``fps`` is not a positive finite number, or the frames exceed
+            ``max_frames`` (the message says how many and what to lower).
+    """
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
+        raise BudgetError(f"{option} must be a positive finite number of frames per "
+                          f"simulated second, got {fps!r}")
+    frames = float(duration) * float(fps)
+    if frames > max_frames:
+        raise BudgetError(f"{option} {fps:g} over {duration:g} s is {frames:.3g} frames, more "
+                          f"than {max_frames:g}: use {option} {max_frames / duration:.3g} or "
+                          "less")
+    return int(frames) + 1

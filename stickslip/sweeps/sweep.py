@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -126,17 +127,18 @@ def _run(scenario, grid, points, spec, identity, out, engine, workers, chunk, th
 
 
 def validate(scenario: Any, grid: Grid) -> None:
-    """Build a scenario for every value of every axis (the other axes at their first
-    values): ``sum(len(axis))`` builds, not one per point. The first invalid one raises,
-    naming its point and key; an invalid combination of valid values fails its point
-    when it runs."""
+    """Build a scenario for the values of each axis, the other axes at their first
+    values: at most ``sum(len(axis))`` builds, not one per point. An axis of plain
+    numbers is represented by :func:`_representatives` (the checks on a number are its
+    sign, size and wholeness). The first invalid one raises, naming its point and key;
+    an invalid combination of valid values fails its point when it runs."""
     first = [axis.values[0] for axis in grid.axes]
     sizes = [len(axis) for axis in grid.axes]
     for a, axis in enumerate(grid.axes):
-        for k, entry in enumerate(axis.values):
+        for k in _representatives(axis):
             if k == 0 and a > 0:
                 continue  # the all-first point, built once already
-            combo = first[:a] + [entry] + first[a + 1:]
+            combo = first[:a] + [axis.values[k]] + first[a + 1:]
             point = to_jsonable({key: value for ax, values in zip(grid.axes, combo, strict=True)
                                  for key, value in zip(ax.keys, values, strict=True)})
             index = math.prod(sizes[a + 1:]) * k  # its position in grid order
@@ -146,3 +148,20 @@ def validate(scenario: Any, grid: Grid) -> None:
                 text = ", ".join(f"{key}={json.dumps(v)}" for key, v in point.items())
                 raise SweepError(f"grid point {index} ({text}): {' '.join(str(exc).split())}") \
                     from None
+
+
+def _representatives(axis: Axis) -> list[int]:
+    """Entries of ``axis`` to validate: all of them, or for one key of plain numbers the
+    first, the smallest, the largest, the nearest to zero and the first whole and the
+    first fractional one."""
+    values = [entry[0] for entry in axis.values]
+    if len(axis.keys) != 1 or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                      for v in values):
+        return list(range(len(values)))
+    picks = {0, min(range(len(values)), key=values.__getitem__),
+             max(range(len(values)), key=values.__getitem__),
+             min(range(len(values)), key=lambda i: abs(values[i]))}
+    for whole in (True, False):
+        picks.update(itertools.islice((i for i, v in enumerate(values)
+                                       if (float(v) == int(v)) == whole), 1))
+    return sorted(picks)
