@@ -273,11 +273,12 @@ def _add_paper(sub) -> None:
 
 
 def _cmd_paper(args) -> int:
-    from .out_dir import OutLock, check_out
+    from .out_dir import OutLock, check_out, temp_patterns
     from .paper import CASES
 
     out = check_out(args.out)
-    with OutLock(out):
+    stale = temp_patterns(("summary.json", "*.npz", "*.toml")) + (".fig*.tmp.png",)
+    with OutLock(out, stale):
         summary = CASES[args.case](out, figures=not args.no_figures, workers=args.workers)
     failed = [name for name, run in summary["runs"].items() if not run["success"]]
     for line in summary_lines(summary):
@@ -393,6 +394,7 @@ def _cmd_sweep(args) -> int:
     from .scenario import Scenario
     from .sweeps import parse_axes, sweep
     from .sweeps.grid import MAX_POINTS
+    from .sweeps.store import TABLES
 
     if args.workers is not None and args.workers < 1:
         raise SweepError(f"--workers must be >= 1, got {args.workers}")
@@ -408,7 +410,7 @@ def _cmd_sweep(args) -> int:
     if args.max_points is not None and args.max_points < 1:
         raise SweepError(f"--max-points must be >= 1, got {args.max_points}")
     max_points = args.max_points or MAX_POINTS
-    check_out(args.out, ("sweep.json", "points.csv", "points.json"), [args.scenario])
+    check_out(args.out, TABLES, [args.scenario])
     grid = parse_axes(args.axes, max_points)
     scenario = Scenario.from_toml(args.scenario)
     if args.set:

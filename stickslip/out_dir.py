@@ -10,7 +10,8 @@ The rules every command that writes a folder follows (``run``, ``paper``, ``swee
   by the kernel when the process dies): a second run into the same folder fails with a
   message naming the folder and the first run's process id;
 - once the lock is held, temporary files that killed runs left behind (``.NAME.*.tmp``
-  of :func:`~stickslip.results.io.atomic_path`) are removed.
+  of :func:`~stickslip.results.io.atomic_path`, for the command's own output names
+  ``NAME`` only) are removed.
 """
 
 from __future__ import annotations
@@ -22,7 +23,12 @@ from pathlib import Path
 from .exceptions import OutputError
 
 LOCK_NAME = ".stickslip.lock"
-_TEMP_PATTERNS = (".*.tmp", ".*.tmp.png")  # atomic_path's and the figures' temporary files
+
+
+def temp_patterns(names: Iterable[str]) -> tuple[str, ...]:
+    """Glob patterns of the temporary files :func:`~stickslip.results.io.atomic_path`
+    makes for outputs named ``names`` (themselves glob patterns, e.g. ``"*.npz"``)."""
+    return tuple(f".{name}.*.tmp" for name in names)
 
 
 def check_out(out: str | os.PathLike | None, outputs: Iterable[str] = (),
@@ -61,9 +67,10 @@ def check_out(out: str | os.PathLike | None, outputs: Iterable[str] = (),
 class OutLock:
     """An exclusive lock on an output folder, held from :meth:`acquire` to :meth:`release`."""
 
-    def __init__(self, out: Path) -> None:
+    def __init__(self, out: Path, stale: Iterable[str] = ()) -> None:
         self.out = Path(out)
         self.file = self.out / LOCK_NAME
+        self.stale = tuple(stale)  # glob patterns of temporary files to clean
         self.fd: int | None = None
 
     def acquire(self) -> OutLock:
@@ -99,7 +106,7 @@ class OutLock:
             os.ftruncate(fd, 0)
             os.write(fd, f"{os.getpid()}\n".encode())
             self.fd = fd
-            clean_stale(self.out)
+            clean_stale(self.out, self.stale)
         except OSError as exc:
             raise OutputError(f"cannot write the output folder {self.out}: "
                               f"{exc.strerror or exc}") from None
@@ -120,10 +127,11 @@ class OutLock:
         self.release()
 
 
-def clean_stale(out: Path) -> list[Path]:
-    """Remove the temporary files of killed runs from ``out`` (call with its lock held)."""
+def clean_stale(out: Path, patterns: Iterable[str]) -> list[Path]:
+    """Remove the temporary files of killed runs that match ``patterns`` from ``out``
+    (call with its lock held)."""
     removed = []
-    for pattern in _TEMP_PATTERNS:
+    for pattern in patterns:
         for tmp in Path(out).glob(pattern):
             if tmp.is_file():
                 tmp.unlink(missing_ok=True)
@@ -139,8 +147,8 @@ class Claim:
     about to start, so an input rejected before that leaves the folder as it was.
     """
 
-    def __init__(self, out: Path) -> None:
-        self.lock = OutLock(out)
+    def __init__(self, out: Path, stale: Iterable[str] = ()) -> None:
+        self.lock = OutLock(out, stale)
 
     def on_start(self, robot, options) -> None:
         self.lock.acquire()

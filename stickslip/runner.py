@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .exceptions import OutputError
-from .out_dir import Claim, check_out
+from .out_dir import Claim, check_out, temp_patterns
 from .results.io import write_json, write_text
 from .scenario import Scenario
 from .results.summary import summarize
@@ -38,7 +38,7 @@ def run_to_dir(scenario: Scenario, out_dir: str | os.PathLike,
     source = scenario.robot.source
     inputs = [scenario.source, source.urdf if source else None]
     out = check_out(out_dir, OUTPUTS, inputs)
-    claim = Claim(out)
+    claim = Claim(out, temp_patterns(OUTPUTS))
     try:
         traj = scenario.run(observers=[claim, *observers])
         return traj, _write(scenario, traj, out)

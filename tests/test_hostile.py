@@ -146,11 +146,11 @@ def test_stale_temporary_files_of_killed_runs_are_cleaned(slider, tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     stale = [out / ".trajectory.npz.k1ll3d.tmp", out / ".summary.json.x.tmp"]
-    for path in stale:
+    for path in stale + [out / ".notes.txt.tmp"]:  # the last is not a stickslip file
         path.write_bytes(b"half a file")
     assert main(["run", str(slider), "--out", str(out), "--quiet"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["scenario.toml", "summary.json",
-                                                     "trajectory.npz"]
+    assert sorted(p.name for p in out.iterdir()) == [".notes.txt.tmp", "scenario.toml",
+                                                     "summary.json", "trajectory.npz"]
 
 
 def test_paper_out_a_file_is_one_line(tmp_path, capsys):

@@ -102,7 +102,7 @@ def simulate_batch(loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
         raise ParameterError(f"batch runs: {reason}; run these one by one")
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
         raise ParameterError(f"batch: 'threads' must be a positive integer, got {threads!r}")
-    check_budget(options, loop.nv, copies=len(q0))  # counts against limits, before allocating
+    check_budget(options, loop.nv, len(q0), arrays=True)  # counts vs limits, before allocating
     start = time.perf_counter()
     batch = _BatchRun(loop, np.asarray(q0, float), np.asarray(v0, float), options,
                       int(threads), bool(record_torques))

@@ -49,8 +49,10 @@ class Budget:
     bytes: float
 
 
-def estimate(options: SimulationOptions, nv: int) -> Budget:
-    """The counts, wall time [s] and sample memory [bytes] of a run of ``nv`` joints."""
+def estimate(options: SimulationOptions, nv: int, arrays: bool = False) -> Budget:
+    """The counts, wall time [s] and sample memory [bytes] of a run of ``nv`` joints
+    (``arrays``: recorded into preallocated arrays, as the batch path does, rather than
+    sample by sample)."""
     T = float(options.duration)
     scale = max(1.0, nv / 2.0)
     control = 0.0
@@ -67,7 +69,7 @@ def estimate(options: SimulationOptions, nv: int) -> Budget:
         seconds = steps * SECONDS_PER_STEP[rate] * scale
     samples = _samples(options, T, steps)
     per_sample = 8.0 * (6 * nv + 1)  # t, and q, v, tau, tau_f, q_ref, v_ref (stuck: bytes)
-    memory = samples * (2 * per_sample + _SAMPLE_OVERHEAD)
+    memory = samples * (2 * per_sample + (0 if arrays else _SAMPLE_OVERHEAD))
     return Budget(steps, samples, control, seconds, memory)
 
 
@@ -79,15 +81,17 @@ def _samples(options: SimulationOptions, T: float, steps: float) -> float:
     return steps / every + 2.0
 
 
-def check_budget(options: SimulationOptions, nv: int, copies: int = 1) -> Budget:
-    """Raise if a run of ``copies`` arms of ``nv`` joints exceeds a limit; warn if large.
+def check_budget(options: SimulationOptions, nv: int, copies: int = 1,
+                 arrays: bool = False) -> Budget:
+    """Raise if a run of ``copies`` arms of ``nv`` joints exceeds a limit; warn if large
+    (``arrays``: see :func:`estimate`).
 
     Raises:
         BudgetError: steps, samples or control periods above ``max_steps``,
             ``max_samples`` or ``max_control_samples``; the message names the options
             behind the count and how to raise the limit.
     """
-    b = estimate(options, nv)
+    b = estimate(options, nv, arrays)
     T = options.duration
     if b.steps > options.max_steps:
         why = ("duration / dt" if options.method != "event" else "duration / max_step")
@@ -111,7 +115,8 @@ def check_budget(options: SimulationOptions, nv: int, copies: int = 1) -> Budget
         raise BudgetError(
             f"simulation: duration / output_dt = {T:g} s / {period:g} s = {b.samples:.3g} "
             f"samples{per} exceeds max_samples = {options.max_samples:g}: raise "
-            "[simulation] max_samples to allow it, or use a larger output_dt")
+            "[simulation] max_samples to allow it, or use a larger output_dt or a shorter "
+            "duration")
     seconds, memory = b.seconds * copies, b.bytes * copies
     if seconds > WARN_SECONDS or memory > WARN_BYTES:
         warnings.warn(

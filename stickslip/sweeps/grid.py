@@ -60,6 +60,14 @@ class Axis:
             if len(entry) != len(self.keys):
                 raise SweepError(f"axis {', '.join(self.keys)}: an entry has {len(entry)} "
                                  f"values for {len(self.keys)} keys")
+            for key, value in zip(self.keys, entry, strict=True):
+                if not _finite(value):
+                    raise SweepError(f"grid key '{key}': {value!r} is not a finite number (a "
+                                     "grid value must be a number, a string, a boolean or a "
+                                     "list of them)")
+        # JSON-ready once per entry here, so that the grid's points need no conversion
+        object.__setattr__(self, "values", tuple(tuple(to_jsonable(v) for v in entry)
+                                                 for entry in self.values))
 
     @classmethod
     def of(cls, key: str, values: Sequence[Any]) -> Axis:
@@ -146,7 +154,7 @@ class Grid:
         return n
 
     def points(self) -> Iterator[dict[str, Any]]:
-        """Each point as ``{key: value}``, in grid order."""
+        """Each point as ``{key: value}`` (JSON-ready values), in grid order."""
         for combo in itertools.product(*(axis.values for axis in self.axes)):
             point: dict[str, Any] = {}
             for axis, entry in zip(self.axes, combo, strict=True):
@@ -274,12 +282,7 @@ def _as_list(key: str, values: Any) -> list[Any]:
     check_key(key)
     if isinstance(values, (str, bytes)) or not hasattr(values, "__iter__"):
         raise SweepError(f"grid key '{key}': expected a list of values, got {values!r}")
-    out = []
-    for value in values:
-        if not _finite(value):
-            raise SweepError(f"grid key '{key}': {value!r} is not a finite number (a grid "
-                             "value must be a number, a string, a boolean or a list of them)")
-        out.append(to_jsonable(value))
+    out = list(values)  # checked and made JSON-ready by Axis
     if not out:
         raise SweepError(f"grid key '{key}': no values")
     return out

@@ -21,15 +21,19 @@ import json
 import os
 import time
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 from ..exceptions import OutputError, StickslipWarning, SweepError
+from ..out_dir import OutLock, clean_stale, temp_patterns
 from ..results.io import to_jsonable, write_json, write_text
 from .schema import record_problem
 from .table import columns_of, csv_text, row_of
 
 FORMAT = 1
+TABLES = ("sweep.json", "points.csv", "points.json")  # the files of OUT besides points/
 TABLE_INTERVAL = 5.0  # [s] between rewrites of points.csv / points.json during a sweep, at least
 TABLE_SHARE = 0.05  # and at most this share of the sweep's time spent rewriting them
 
@@ -39,7 +43,9 @@ class SweepStore:
 
     def __init__(self, out: str | os.PathLike, identity: dict[str, Any]) -> None:
         self.out = Path(out)
-        self.identity = to_jsonable(identity)
+        points = identity["points"]  # JSON-ready already (Grid.points), and the bulk
+        self.identity = dict(to_jsonable({k: v for k, v in identity.items() if k != "points"}),
+                             points=points)
         self.records: dict[int, dict[str, Any]] = {}
         self._last_tables = 0.0
         self._interval = TABLE_INTERVAL  # grows with the cost of a rewrite
@@ -47,6 +53,18 @@ class SweepStore:
     @property
     def points_dir(self) -> Path:
         return self.out / "points"
+
+    @contextmanager
+    def owned(self) -> Iterator[SweepStore]:
+        """Hold the folder's lock (:class:`~stickslip.out_dir.OutLock`) and clean the
+        temporary files a killed sweep left, for the time of the block."""
+        lock = OutLock(self.out, temp_patterns(TABLES)).acquire()
+        try:
+            if self.points_dir.is_dir():
+                clean_stale(self.points_dir, temp_patterns(["[0-9]*.json"]))
+            yield self
+        finally:
+            lock.release()
 
     def open(self, retry_failed: bool = False) -> dict[int, dict[str, Any]]:
         """Create the folder or check it belongs to this sweep; return the records kept.
@@ -63,7 +81,8 @@ class SweepStore:
                 raise SweepError(f"{self.out}: has point records but no sweep.json; it is not "
                                  "a sweep folder this command can resume (use another --out)")
             else:
-                write_json(manifest, dict(self.identity, format=FORMAT))
+                # compact: one line per grid of any size, by json's C encoder
+                write_text(manifest, json.dumps(dict(self.identity, format=FORMAT)) + "\n")
             self.points_dir.mkdir(parents=True, exist_ok=True)
         except json.JSONDecodeError as exc:
             raise SweepError(f"{manifest}: not valid JSON ({exc}); use another --out") \

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 import math
@@ -12,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import StickslipError, SweepError
-from ..out_dir import OutLock, check_out, clean_stale
+from ..out_dir import check_out
 from ..results.io import to_jsonable
 from .engines import make_engine
 from .grid import MAX_POINTS, Axis, Grid
@@ -67,11 +68,13 @@ def sweep(scenario: Any, grid: Grid | Mapping[str, Sequence[Any]] | Sequence[Axi
     from ..scenario import Scenario
 
     started = time.perf_counter()
+    if out is not None:
+        check_out(out, what="out")
     if not isinstance(scenario, Scenario):
         scenario = Scenario.from_toml(scenario)
     grid = Grid.build(grid, zip)
     grid.check_size(max_points)
-    points = [to_jsonable(p) for p in grid.points()]
+    points = list(grid.points())
     validate(scenario, grid)
     spec = ScenarioSpec.of(scenario)
     identity = {
@@ -79,27 +82,22 @@ def sweep(scenario: Any, grid: Grid | Mapping[str, Sequence[Any]] | Sequence[Axi
         "keys": list(grid.keys), "points": points,
         "joint_names": list(scenario.robot.joint_names),
     }
-    lock = OutLock(check_out(out, what="out")).acquire() if out is not None else None
-    try:
-        return _run(scenario, grid, points, spec, identity, out, engine, workers, chunk,
-                    threads, scheduler, processes, progress, retry_failed, bar, started)
-    finally:
-        if lock is not None:
-            lock.release()
-
-
-def _run(scenario, grid, points, spec, identity, out, engine, workers, chunk, threads,
-         scheduler, processes, progress, retry_failed, bar, started) -> SweepResult:
-    """The sweep once its folder (if any) is locked."""
     store = SweepStore(out, identity) if out is not None else None
-    if store is not None and store.points_dir.is_dir():
-        clean_stale(store.points_dir)  # temporary records of a killed sweep
+    with store.owned() if store is not None else contextlib.nullcontext():
+        return _run(scenario, grid, points, spec, store, retry_failed, engine, bar, progress,
+                    started, dict(workers=workers, chunk=chunk, threads=threads,
+                                  scheduler=scheduler, processes=processes))
+
+
+def _run(scenario: Any, grid: Grid, points: list, spec: ScenarioSpec,
+         store: SweepStore | None, retry_failed: bool, engine: str, bar: str, progress: bool,
+         started: float, options: dict[str, Any]) -> SweepResult:
+    """The sweep once its folder (if any) is locked."""
+    out = store.out if store is not None else None
     records = store.open(retry_failed) if store is not None else {}
     skipped = len(records)
     tasks = [PointTask(i, p, spec) for i, p in enumerate(points) if i not in records]
-    runner = make_engine(engine, scenario, grid.keys, points, workers=workers, chunk=chunk,
-                         threads=threads, scheduler=scheduler,
-                         processes=processes) if tasks else None
+    runner = make_engine(engine, scenario, grid.keys, points, **options) if tasks else None
     bar_ = Progress(len(points), done=skipped, enabled=progress and bool(tasks), bar=bar)
     used: dict[str, None] = {}
 
