@@ -460,9 +460,9 @@ def test_workers_die_with_a_killed_sweep(engine, slider, tmp_path):
                              "--out", str(tmp_path / "s"), "--grid", "controller.kp=1,2,3,4",
                              "--engine", engine, "--workers", "2", "--chunk", "1", "--quiet"],
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    workers: list[int] = []
     try:
         deadline = time.monotonic() + 120
-        workers: list[int] = []
         while len(workers) < 2 and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.2)
             workers = [c for c in _children(proc.pid) if _alive(c)]
@@ -473,10 +473,11 @@ def test_workers_die_with_a_killed_sweep(engine, slider, tmp_path):
         while any(_alive(w) for w in workers) and time.monotonic() < deadline:
             time.sleep(0.1)
         assert not [w for w in workers if _alive(w)]
-    finally:
+    finally:  # leave nothing behind, whatever happened
         proc.kill()
-        for w in _children(proc.pid) if _alive(proc.pid) else []:
-            os.kill(w, signal.SIGKILL)
+        for w in workers:
+            if _alive(w):
+                os.kill(w, signal.SIGKILL)
 
 
 def test_engine_base_imports_no_engine():
