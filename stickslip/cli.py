@@ -323,6 +323,7 @@ def parse_assignments(items: Sequence[str]) -> dict:
     """``["controller.kp=40", "simulation.method=\\"timestep\\""]`` -> dotted dict."""
     from .exceptions import ScenarioError
     from .results.io import tomllib
+    from .scenario import loads_toml
 
     out = {}
     for item in items:
@@ -330,7 +331,7 @@ def parse_assignments(items: Sequence[str]) -> dict:
         if not sep or not key.strip():
             raise ScenarioError(f"--set {item!r}: expected TABLE.KEY=VALUE")
         try:
-            value = tomllib.loads(f"v = {text}")["v"]
+            value = loads_toml(f"v = {text}", f"--set {key.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             value = text  # a bare word: take it as a string
         out[key.strip()] = value
@@ -352,15 +353,19 @@ def _add_paper(sub) -> None:
 
 
 def _cmd_paper(args) -> int:
+    from .out_dir import OutLock, check_out, temp_patterns
+    from .paper import CASES
+    from .progress import wanted
+
+    out = check_out(args.out)
     if not args.no_figures:  # before minutes of runs: a missing matplotlib is said at once
         from .results.plot import pyplot
 
         pyplot("stickslip paper's figures (--no-figures skips them)")
-    from .paper import CASES
-    from .progress import wanted
-
-    summary = CASES[args.case](args.out, figures=not args.no_figures, workers=args.workers,
-                               progress=wanted(args.quiet))
+    stale = temp_patterns(("summary.json", "*.npz", "*.toml")) + (".fig*.tmp.png",)
+    with OutLock(out, stale):
+        summary = CASES[args.case](out, figures=not args.no_figures, workers=args.workers,
+                                   progress=wanted(args.quiet))
     failed = [name for name, run in summary["runs"].items() if not run["success"]]
     missed = [name for name, check in summary.get("checks", {}).items() if not check["pass"]]
     for line in summary_lines(summary):
@@ -479,6 +484,8 @@ def _add_sweep(sub) -> None:
     p.add_argument("--dask-threads", action="store_true",
                    help="dask LocalCluster: thread workers instead of processes (implies "
                         "--engine dask)")
+    p.add_argument("--max-points", type=int, metavar="N",
+                   help="the most points the grid may have (default 10,000,000)")
     p.add_argument("--retry-failed", action="store_true",
                    help="when resuming, run again the points recorded as failed")
     p.add_argument("--quiet", action="store_true",
@@ -490,8 +497,11 @@ def _add_sweep(sub) -> None:
 def _cmd_sweep(args) -> int:
     from .exceptions import SweepError
     from .progress import wanted
+    from .out_dir import check_out
     from .scenario import Scenario
     from .sweeps import parse_axes, sweep
+    from .sweeps.grid import MAX_POINTS
+    from .sweeps.store import TABLES
 
     if args.workers is not None and args.workers < 1:
         raise SweepError(f"--workers must be >= 1, got {args.workers}")
@@ -504,7 +514,11 @@ def _cmd_sweep(args) -> int:
         raise SweepError(f"--scheduler applies to --engine dask, not {engine}")
     if args.scheduler or args.dask_threads:
         engine = "dask"
-    grid = parse_axes(args.axes)
+    if args.max_points is not None and args.max_points < 1:
+        raise SweepError(f"--max-points must be >= 1, got {args.max_points}")
+    max_points = args.max_points or MAX_POINTS
+    check_out(args.out, TABLES, [args.scenario])
+    grid = parse_axes(args.axes, max_points)
     scenario = Scenario.from_toml(args.scenario)
     if args.set:
         scenario = scenario.with_values(parse_assignments(args.set))
@@ -512,7 +526,8 @@ def _cmd_sweep(args) -> int:
         result = sweep(scenario, grid, out=args.out, engine=engine, workers=args.workers,
                        chunk=args.chunk, threads=args.batch_threads, scheduler=args.scheduler,
                        processes=not args.dask_threads,
-                       progress=wanted(args.quiet), retry_failed=args.retry_failed)
+                       progress=wanted(args.quiet), retry_failed=args.retry_failed,
+                       max_points=max_points)
     except KeyboardInterrupt:
         saved = len(list((Path(args.out) / "points").glob("[0-9]*.json")))
         print(f"stickslip: sweep interrupted: {saved} points saved in {args.out}; run the same "

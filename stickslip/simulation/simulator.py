@@ -12,6 +12,7 @@ from ..params import joint_vector
 from ..results import Trajectory
 from . import event, karnopp, plan  # noqa: F401  (they register their methods)
 from .closed_loop import ClosedLoop
+from .budget import check_budget
 from .guards import check_run
 from .method import METHODS
 from .options import SimulationOptions
@@ -52,6 +53,7 @@ def simulate(loop: ClosedLoop, q0: Sequence[float] | np.ndarray, v0: Sequence[fl
             "with control_dt")
     q0 = joint_vector("initial", "q", q0, robot.nv, robot.joint_names)
     v0 = joint_vector("initial", "v", v0, robot.nv, robot.joint_names)
+    check_budget(opts, robot.nv)  # counts against limits, before anything is allocated
     check_run(loop, q0, v0, opts)
     recorder = Recorder(robot.joint_names, tuple(observers))
     sim = METHODS[opts.method](loop, opts, recorder)

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import itertools
 import json
+import math
 import os
 import time
 from collections.abc import Mapping, Sequence
@@ -10,9 +13,10 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import StickslipError, SweepError
+from ..out_dir import check_out
 from ..results.io import to_jsonable
-from .engine import make_engine
-from .grid import Axis, Grid
+from .engines import make_engine
+from .grid import MAX_POINTS, Axis, Grid
 from .point import PointTask, ScenarioSpec
 from ..progress import Progress
 from .store import SweepStore, table_of
@@ -24,7 +28,8 @@ def sweep(scenario: Any, grid: Grid | Mapping[str, Sequence[Any]] | Sequence[Axi
           out: str | os.PathLike | None = None, engine: str = "auto",
           workers: int | None = None, chunk: int | None = None, threads: int = 1,
           scheduler: str | None = None, processes: bool = True, progress: bool = False,
-          retry_failed: bool = False, bar: str = "auto") -> SweepResult:
+          retry_failed: bool = False, bar: str = "auto",
+          max_points: int = MAX_POINTS) -> SweepResult:
     """Run ``scenario`` at every point of a grid; one row of metrics per point.
 
     Args:
@@ -47,25 +52,30 @@ def sweep(scenario: Any, grid: Grid | Mapping[str, Sequence[Any]] | Sequence[Axi
         progress: show a progress bar on stderr (tqdm if installed).
         retry_failed: run again the points a resumed folder recorded as failed.
         bar: ``"auto"``, ``"tqdm"`` or ``"plain"``.
+        max_points: the most points the grid may have (:data:`.grid.MAX_POINTS`).
 
     Returns:
         A :class:`~.table.SweepResult` (rows in grid order). A point whose run fails
         (diverges, raises) is a row with ``status = "failed"``; the sweep goes on.
 
     Raises:
-        SweepError: the grid is malformed, a point's values are invalid (checked for every
-            point before any runs; the message names the point and the key), or ``out``
-            holds another sweep.
+        SweepError: the grid is malformed, a value is invalid (every value of every axis
+            is checked before any runs, with the other axes at their first values; the
+            message names the point and the key), or ``out`` holds another sweep.
+        BudgetError: the grid has more than ``max_points`` points.
         KeyboardInterrupt: after saving every completed point (and the tables).
     """
     from ..scenario import Scenario
 
     started = time.perf_counter()
+    if out is not None:
+        check_out(out, what="out")
     if not isinstance(scenario, Scenario):
         scenario = Scenario.from_toml(scenario)
     grid = Grid.build(grid, zip)
-    points = [to_jsonable(p) for p in grid.points()]
-    validate(scenario, points)
+    grid.check_size(max_points)
+    points = list(grid.points())
+    validate(scenario, grid)
     spec = ScenarioSpec.of(scenario)
     identity = {
         "scenario": spec.data, "scenario_file": spec.source, "axes": grid.describe(),
@@ -73,12 +83,21 @@ def sweep(scenario: Any, grid: Grid | Mapping[str, Sequence[Any]] | Sequence[Axi
         "joint_names": list(scenario.robot.joint_names),
     }
     store = SweepStore(out, identity) if out is not None else None
+    with store.owned() if store is not None else contextlib.nullcontext():
+        return _run(scenario, grid, points, spec, store, retry_failed, engine, bar, progress,
+                    started, dict(workers=workers, chunk=chunk, threads=threads,
+                                  scheduler=scheduler, processes=processes))
+
+
+def _run(scenario: Any, grid: Grid, points: list, spec: ScenarioSpec,
+         store: SweepStore | None, retry_failed: bool, engine: str, bar: str, progress: bool,
+         started: float, options: dict[str, Any]) -> SweepResult:
+    """The sweep once its folder (if any) is locked."""
+    out = store.out if store is not None else None
     records = store.open(retry_failed) if store is not None else {}
     skipped = len(records)
     tasks = [PointTask(i, p, spec) for i, p in enumerate(points) if i not in records]
-    runner = make_engine(engine, scenario, grid.keys, points, workers=workers, chunk=chunk,
-                         threads=threads, scheduler=scheduler,
-                         processes=processes) if tasks else None
+    runner = make_engine(engine, scenario, grid.keys, points, **options) if tasks else None
     bar_ = Progress(len(points), done=skipped, enabled=progress and bool(tasks), bar=bar)
     used: dict[str, None] = {}
 
@@ -105,12 +124,42 @@ def sweep(scenario: Any, grid: Grid | Mapping[str, Sequence[Any]] | Sequence[Axi
                        wall_time_s=time.perf_counter() - started, skipped=skipped)
 
 
-def validate(scenario: Any, points: Sequence[dict[str, Any]]) -> None:
-    """Build every point's scenario; the first invalid one raises, naming it and the key."""
-    for i, point in enumerate(points):
-        try:
-            scenario.with_values(point)
-        except StickslipError as exc:
-            text = ", ".join(f"{k}={json.dumps(v)}" for k, v in point.items())
-            raise SweepError(f"grid point {i} ({text}): {' '.join(str(exc).split())}") \
-                from None
+def validate(scenario: Any, grid: Grid) -> None:
+    """Build a scenario for the values of each axis, the other axes at their first
+    values: at most ``sum(len(axis))`` builds, not one per point. An axis of plain
+    numbers is represented by :func:`_representatives` (the checks on a number are its
+    sign, size and wholeness). The first invalid one raises, naming its point and key;
+    an invalid combination of valid values fails its point when it runs."""
+    first = [axis.values[0] for axis in grid.axes]
+    sizes = [len(axis) for axis in grid.axes]
+    for a, axis in enumerate(grid.axes):
+        for k in _representatives(axis):
+            if k == 0 and a > 0:
+                continue  # the all-first point, built once already
+            combo = first[:a] + [axis.values[k]] + first[a + 1:]
+            point = to_jsonable({key: value for ax, values in zip(grid.axes, combo, strict=True)
+                                 for key, value in zip(ax.keys, values, strict=True)})
+            index = math.prod(sizes[a + 1:]) * k  # its position in grid order
+            try:
+                scenario.with_values(point)
+            except StickslipError as exc:
+                text = ", ".join(f"{key}={json.dumps(v)}" for key, v in point.items())
+                raise SweepError(f"grid point {index} ({text}): {' '.join(str(exc).split())}") \
+                    from None
+
+
+def _representatives(axis: Axis) -> list[int]:
+    """Entries of ``axis`` to validate: all of them, or for one key of plain numbers the
+    first, the smallest, the largest, the nearest to zero and the first whole and the
+    first fractional one."""
+    values = [entry[0] for entry in axis.values]
+    if len(axis.keys) != 1 or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                      for v in values):
+        return list(range(len(values)))
+    picks = {0, min(range(len(values)), key=values.__getitem__),
+             max(range(len(values)), key=values.__getitem__),
+             min(range(len(values)), key=lambda i: abs(values[i]))}
+    for whole in (True, False):
+        picks.update(itertools.islice((i for i, v in enumerate(values)
+                                       if (float(v) == int(v)) == whole), 1))
+    return sorted(picks)
