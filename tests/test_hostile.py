@@ -388,7 +388,7 @@ def test_a_million_point_grid_validates_each_axis_value_once():
     assert len(built) <= 5
 
 
-def test_table_rewrites_take_a_bounded_share_of_the_sweep(tmp_path):
+def test_table_rewrites_take_a_bounded_share_of_the_sweep(tmp_path, monkeypatch):
     from stickslip.sweeps.store import TABLE_INTERVAL, TABLE_SHARE, SweepStore
 
     points = [{"controller.kp": float(i)} for i in range(20000)]
@@ -400,10 +400,10 @@ def test_table_rewrites_take_a_bounded_share_of_the_sweep(tmp_path):
                             "failed_at": None, "wall_time_s": 0.1, "engine": "process",
                             "warnings": [], "metrics": {"max_abs_final_error": 0.1},
                             "summary": None}
-    start = time.monotonic()
+    clock = iter([100.0, 103.0])  # a rewrite that takes 3 s (no timing of this machine)
+    monkeypatch.setattr("stickslip.sweeps.store.time.monotonic", lambda: next(clock))
     store.write_tables()
-    took = time.monotonic() - start
-    assert store._interval >= max(TABLE_INTERVAL, 0.99 * took / TABLE_SHARE)
+    assert store._interval == max(TABLE_INTERVAL, 3.0 / TABLE_SHARE)
 
 
 # -------------------------------------------------------------------- sweeps
