@@ -111,7 +111,7 @@ def test_missing_and_broken_urdf(tmp_path):
     floating.write_text("<robot name='f'><link name='a'/><link name='b'/>"
                         "<joint name='j' type='floating'><parent link='a'/><child link='b'/>"
                         "</joint></robot>")
-    with pytest.raises(URDFError, match="'j' has type 'floating'"):
+    with pytest.raises(URDFError, match="'j' is a floating joint.*fixed_base = true"):
         Robot.load(floating)
 
 

@@ -37,9 +37,15 @@ def _kernel(model: pin.Model, Q: np.ndarray, threads: int = 1) -> np.ndarray:
 
 @pytest.mark.parametrize("name", ROBOT_NAMES)
 def test_kernel_equals_pinocchio_on_every_robot(name, rng):
-    model = load_robot(name).model
+    robot = load_robot(name)
+    model = robot.model
     Q = _configurations(model, rng, 200)
     expected = _oracle(model, Q)
+    if robot.mimic_joints:  # the kernel declines mimic joints; Pools falls back to RNEA
+        assert pack_tree(model) is None
+        np.testing.assert_allclose(Pools(1).gravity(model, Q), expected, rtol=0,
+                                   atol=1e-12 * max(1.0, np.abs(expected).max()))
+        return
     scale = max(1.0, np.abs(expected).max())
     np.testing.assert_allclose(_kernel(model, Q), expected, rtol=0, atol=1e-12 * scale)
 
@@ -108,7 +114,11 @@ def _pinocchio_minv(model: pin.Model, Q: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("name", ROBOT_NAMES)
 def test_inverse_inertia_equals_pinocchio_on_every_robot(name, rng):
-    model = load_robot(name).model
+    robot = load_robot(name)
+    model = robot.model
+    if robot.mimic_joints:  # declined: computeMinverse does not support mimic joints either
+        assert pack_tree(model) is None
+        return
     Q = _configurations(model, rng, 100)
     Minv, ok = _inverse_inertia(model, Q)
     assert ok.all()

@@ -10,22 +10,29 @@ with every term computed by Pinocchio: ``M`` by CRBA, ``C`` by
 
 Joints must have one degree of freedom (revolute, continuous, prismatic). Continuous
 joints are loaded as unbounded revolute joints, so that ``q`` is always an angle and
-``nq == nv``.
+``nq == nv``. Mimic joints follow their leaders and have no coordinate of their own
+(:attr:`Robot.mimic_joints`); locked joints are welded at their positions
+(:attr:`Robot.locked_joints`); see :mod:`.build` for how a file becomes the model.
 """
 
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Sequence
+from typing import Any
 from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import cho_factor, cho_solve
 
+from ..exceptions import ParameterError, StickslipWarning, UnknownNameError, URDFError
+from .build import Built, build
 from .catalog import RobotSource, locate
-from ..exceptions import ParameterError, URDFError
-from .urdf import build_model, prepared_urdf
+from .joints import Mimic, mimic_joints_of, mimic_map
+from .limits import JointLimits
 
 
 class Robot:
@@ -35,15 +42,31 @@ class Robot:
         model: the Pinocchio model (not modified afterwards; never given attributes).
         name: short name for messages and file names.
         source: where the model came from (URDF path, mesh package folders).
+        locked: joints locked on load -> their positions [rad or m].
+        fixed_base: why a floating-base robot's root was nailed to the world on purpose
+            (``fixed_base = true``), else None.
+        continuous: names of continuous joints (no position limits).
+        unconstrained: with mimic joints, the same model with every mimic joint free; ``C``
+            is computed on it and projected (Pinocchio 4.1's ``computeCoriolisMatrix``
+            does not account for mimic joints: on the Panda's finger coupling its ``C``
+            is off by 0.017 N·m·s against the projection).
 
     Use :meth:`load` (a path, a ``robots/`` stem or an example-robot-data name) or
     :meth:`from_urdf` rather than the constructor.
     """
 
     def __init__(self, model: pin.Model, name: str = "robot",
-                 source: RobotSource | None = None) -> None:
+                 source: RobotSource | None = None, *, locked: dict[str, float] | None = None,
+                 fixed_base: str | None = None, continuous: frozenset[str] = frozenset(),
+                 unconstrained: pin.Model | None = None) -> None:
+        mimic = set(model.mimicking_joints)
+        if mimic and unconstrained is None:
+            raise ParameterError(f"{name}: a model with mimic joints needs its unconstrained "
+                                 "model (Robot.from_urdf builds both)")
         for jid in range(1, model.njoints):
             joint = model.joints[jid]
+            if jid in mimic:
+                continue
             if joint.nq != 1 or joint.nv != 1:
                 raise URDFError(
                     f"{name}: joint '{model.names[jid]}' ({joint.shortname()}) has "
@@ -56,34 +79,90 @@ class Robot:
         self.data = model.createData()
         self.name = name
         self.source = source
+        self.locked_joints: dict[str, float] = dict(locked or {})
+        self.fixed_base = fixed_base
+        self._continuous = frozenset(continuous)
+        self._unconstrained = unconstrained if mimic else None
+        if self._unconstrained is not None:
+            self._Gm, self._b = mimic_map(model, self._unconstrained)
+            self._udata = self._unconstrained.createData()
 
     # ------------------------------------------------------------------ loading
     @classmethod
     def load(cls, spec: str | os.PathLike, *, gravity: Sequence[float] | None = None,
-             base_dir: Path | None = None) -> Robot:
+             base_dir: Path | None = None, fixed_base: bool = False, lock: Any = None) -> Robot:
         """Load from a URDF path, a ``robots/`` file stem, or an example-robot-data name.
 
         Args:
-            spec: ``"path/to/arm.urdf"``, ``"cai_song_2link"`` or ``"ur5"``.
+            spec: ``"path/to/arm.urdf"``, ``"cai_song_2link"`` or ``"ur5"`` (names match
+                whatever their case, ``"UR5"`` too, when only one does).
             gravity: gravity vector in the world frame [m/s^2], default ``(0, 0, -9.81)``.
             base_dir: folder that relative paths are taken from (the scenario's folder).
+            fixed_base: nail a floating-base robot's root link to the world on purpose.
+            lock: joints to lock: a list of names (at 0) or a table name -> position.
         """
-        source = locate(spec, base_dir)
-        return cls.from_urdf(source.urdf, gravity=gravity, name=source.name, source=source)
+        try:
+            source = locate(spec, base_dir)
+        except UnknownNameError as exc:
+            same = [c for c in exc.choices if c.lower() == str(spec).lower()]
+            if len(same) != 1:
+                raise
+            source = locate(same[0], base_dir)
+        return cls.from_urdf(source.urdf, gravity=gravity, name=source.name, source=source,
+                             fixed_base=fixed_base, lock=lock)
 
     @classmethod
     def from_urdf(cls, path: str | os.PathLike, *, gravity: Sequence[float] | None = None,
-                  name: str | None = None, source: RobotSource | None = None) -> Robot:
+                  name: str | None = None, source: RobotSource | None = None,
+                  fixed_base: bool = False, lock: Any = None) -> Robot:
         """Build from a URDF file (continuous joints become unbounded revolute joints)."""
         path = Path(path)
         if source is None:
             source = locate(path)
-        model = build_model(prepared_urdf(path), path)
-        robot = cls(model, name or path.stem, source)
+        return cls._from_built(build(path, "urdf", fixed_base, lock), name or path.stem,
+                               source, gravity, path)
+
+    @classmethod
+    def from_mjcf(cls, path: str | os.PathLike, *, gravity: Sequence[float] | None = None,
+                  name: str | None = None, base_dir: Path | None = None,
+                  fixed_base: bool = False, lock: Any = None) -> Robot:
+        """Build from an MJCF (MuJoCo XML) file through Pinocchio's MJCF parser.
+
+        Its joints' ``frictionloss`` and ``damping`` are :attr:`urdf_friction` and
+        :attr:`urdf_damping` (the ``urdf`` friction model), as a URDF's ``<dynamics>``.
+        The file's gravity (``<option gravity>``) is not read: pass ``gravity``.
+        """
+        path = Path(path).expanduser()
+        if not path.is_absolute() and base_dir is not None:
+            path = base_dir / path
+        source = RobotSource(path.stem, path.resolve(), (path.resolve().parent,), "mjcf")
+        return cls._from_built(build(path, "mjcf", fixed_base, lock), name or path.stem,
+                               source, gravity, path)
+
+    @classmethod
+    def _from_built(cls, built: Built, name: str, source: RobotSource,
+                    gravity: Sequence[float] | None, path: Path) -> Robot:
+        robot = cls(built.model, name, source, locked=built.locked,
+                    fixed_base=built.fixed_base, continuous=built.continuous,
+                    unconstrained=built.unconstrained)
         robot.check_inertia(where=str(path))
         if gravity is not None:
             robot.set_gravity(gravity)
+        for note in robot.load_notes():
+            warnings.warn(note, StickslipWarning, stacklevel=3)
         return robot
+
+    def load_notes(self) -> list[str]:
+        """One line for each thing done to the file's joints on load (mimic, fixed base)."""
+        notes = []
+        if self.mimic_joints:
+            notes.append(f"{self.name}: {len(self.mimic_joints)} mimic joint(s) follow their "
+                         f"leaders and have no DOF of their own ("
+                         f"{', '.join(m.describe() for m in self.mimic_joints)}); nv = {self.nv}")
+        if self.fixed_base:
+            notes.append(f"{self.name}: root link nailed to the world on purpose "
+                         f"(fixed_base = true): {self.fixed_base}")
+        return notes
 
     def check_inertia(self, q: np.ndarray | None = None, where: str | None = None) -> None:
         """Raise :class:`URDFError` if ``M(q)`` (default: q = 0) is not positive definite,
@@ -98,8 +177,9 @@ class Robot:
             diag = np.diag(M)
             weak = [self.joint_names[i] for i in np.flatnonzero(
                 ~(diag > 1e-12 * max(1.0, float(np.nanmax(np.abs(diag))))))]
-            culprit = (f"joint(s) {', '.join(repr(j) for j in weak)} move no mass or inertia; "
-                       if weak else "")
+            culprit = (f"joint(s) {', '.join(repr(j) for j in weak)} move no mass or inertia "
+                       f"(lock them: [robot] lock = [{', '.join(repr(j) for j in weak)}], or "
+                       "give their links mass); " if weak else "")
             raise URDFError(
                 f"{where or self.name}: the inertia matrix M(q) is not positive definite at "
                 f"q = {np.round(q, 6).tolist()}: {culprit}check the <inertial> elements "
@@ -115,17 +195,23 @@ class Robot:
             raise ParameterError(f"robot: 'gravity' must be 3 numbers (x, y, z) [m/s^2], "
                                  f"got {gravity!r}")
         self.model.gravity.linear = g
+        if self._unconstrained is not None:
+            self._unconstrained.gravity.linear = g
 
     def copy(self) -> Robot:
         """An independent robot (own model and data), e.g. to perturb as a nominal model."""
-        return Robot(self.model.copy(), self.name, self.source)
+        return Robot(self.model.copy(), self.name, self.source, locked=self.locked_joints,
+                     fixed_base=self.fixed_base, continuous=self._continuous,
+                     unconstrained=None if self._unconstrained is None
+                     else self._unconstrained.copy())
 
     def with_joint_masses(self, masses: Sequence[float] | np.ndarray) -> Robot:
         """A copy whose body on joint ``i`` has mass ``masses[i]`` [kg].
 
         Each body's centre of mass is kept and its rotational inertia scaled with its
         mass, as when the density of a link is mis-estimated (Case 2 of the paper:
-        6 kg and 3 kg nominal for links of 4 kg and 2 kg).
+        6 kg and 3 kg nominal for links of 4 kg and 2 kg). Bodies on mimic joints keep
+        their masses.
         """
         masses = np.asarray(masses, dtype=float)
         if masses.shape != (self.nv,) or np.any(masses <= 0) or not np.all(np.isfinite(masses)):
@@ -134,12 +220,14 @@ class Robot:
                 f"({', '.join(self.joint_names)}), got {masses.tolist()}"
             )
         robot = self.copy()
-        for jid in range(1, robot.model.njoints):
+        models = [robot.model] + ([robot._unconstrained] if robot._unconstrained else [])
+        for jid in self._independent:
             inertia = robot.model.inertias[jid]
             scale = masses[robot.model.joints[jid].idx_v] / inertia.mass
-            robot.model.inertias[jid] = pin.Inertia(
-                inertia.mass * scale, inertia.lever.copy(), inertia.inertia * scale
-            )
+            for model in models:  # the same body in both models
+                body = model.getJointId(self.model.names[jid])
+                model.inertias[body] = pin.Inertia(
+                    inertia.mass * scale, inertia.lever.copy(), inertia.inertia * scale)
         return robot
 
     # --------------------------------------------------------------- properties
@@ -154,8 +242,33 @@ class Robot:
     @cached_property
     def joint_names(self) -> tuple[str, ...]:
         """Names of the moving joints, in velocity order."""
-        order = sorted(range(1, self.model.njoints), key=lambda j: self.model.joints[j].idx_v)
+        order = sorted(self._independent, key=lambda j: self.model.joints[j].idx_v)
         return tuple(self.model.names[j] for j in order)
+
+    @cached_property
+    def _independent(self) -> tuple[int, ...]:
+        """Joint ids of the joints with a DOF of their own (not mimic)."""
+        mimic = set(self.model.mimicking_joints)
+        return tuple(j for j in range(1, self.model.njoints) if j not in mimic)
+
+    @cached_property
+    def mimic_joints(self) -> tuple[Mimic, ...]:
+        """The mimic joints: each follows its leader, ``q = multiplier q_leader + offset``."""
+        return mimic_joints_of(self.model)
+
+    @cached_property
+    def limits(self) -> JointLimits:
+        """Position, velocity and effort limits of the file, in velocity order (inf: none)."""
+        return JointLimits.from_model(self.model, self._continuous)
+
+    def describe(self) -> dict[str, Any]:
+        """What was done to the file's joints and its limits, JSON-ready (``summary.json``)."""
+        return {"nv": self.nv, "joint_names": list(self.joint_names),
+                "mimic_joints": [{"name": m.name, "leader": m.leader,
+                                  "multiplier": m.multiplier, "offset": m.offset}
+                                 for m in self.mimic_joints],
+                "locked_joints": dict(self.locked_joints), "fixed_base": self.fixed_base,
+                "limits": self.limits.as_dict(self.joint_names)}
 
     @property
     def gravity(self) -> np.ndarray:
@@ -165,7 +278,7 @@ class Robot:
     def joint_masses(self) -> np.ndarray:
         """Mass of the body carried by each joint [kg], shape (nv,)."""
         out = np.zeros(self.nv)
-        for jid in range(1, self.model.njoints):
+        for jid in self._independent:
             out[self.model.joints[jid].idx_v] = self.model.inertias[jid].mass
         return out
 
@@ -189,7 +302,12 @@ class Robot:
         return self._symmetric(pin.crba(self.model, self.data, q))
 
     def Minv(self, q: np.ndarray) -> np.ndarray:
-        """Inverse of the inertia matrix (Pinocchio's computeMinverse), shape (nv, nv)."""
+        """Inverse of the inertia matrix (Pinocchio's computeMinverse), shape (nv, nv).
+
+        With mimic joints (which ``computeMinverse`` and ``aba`` do not support in
+        Pinocchio 4.1) it is inverted from CRBA's ``M`` by its Cholesky factor."""
+        if self.mimic_joints:
+            return cho_solve(cho_factor(self.M(q)), np.eye(self.nv))
         return self._symmetric(pin.computeMinverse(self.model, self.data, q))
 
     def _symmetric(self, upper: np.ndarray) -> np.ndarray:
@@ -203,7 +321,16 @@ class Robot:
         return np.tril_indices(self.nv, -1)
 
     def C(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Coriolis/centrifugal matrix with ``Mdot - 2C`` skew, shape (nv, nv)."""
+        """Coriolis/centrifugal matrix with ``Mdot - 2C`` skew, shape (nv, nv).
+
+        With mimic joints: ``Gm^T C_full(Gm q + b, Gm v) Gm`` on the unconstrained model
+        (``q_full = Gm q + b``), whose ``Mdot - 2C`` is skew as ``M = Gm^T M_full Gm`` is."""
+        if self._unconstrained is not None:
+            Gm = self._Gm
+            full = pin.computeCoriolisMatrix(self._unconstrained, self._udata,
+                                             Gm @ np.asarray(q, float) + self._b,
+                                             Gm @ np.asarray(v, float))
+            return Gm.T @ full @ Gm
         return pin.computeCoriolisMatrix(self.model, self.data, q, v).copy()
 
     def G(self, q: np.ndarray) -> np.ndarray:
@@ -219,7 +346,10 @@ class Robot:
         return pin.rnea(self.model, self.data, q, v, a).copy()
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Forward dynamics ``M^-1 (tau - C v - G)`` [rad/s^2], shape (nv,)."""
+        """Forward dynamics ``M^-1 (tau - C v - G)`` [rad/s^2], shape (nv,) (with mimic
+        joints: ``M`` by CRBA solved by Cholesky, as in :meth:`Minv`)."""
+        if self.mimic_joints:
+            return cho_solve(cho_factor(self.M(q)), np.asarray(tau, float) - self.nle(q, v))
         return pin.aba(self.model, self.data, q, v, tau).copy()
 
     def terms(self, q: np.ndarray, v: np.ndarray) -> Terms:

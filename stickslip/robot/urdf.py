@@ -5,7 +5,10 @@ Pinocchio sees it, naming the element at fault: unique link and joint names, eac
 joint's type and its ``<parent>``/``<child>`` links, finite numbers in ``<origin>``,
 ``<axis>`` (non-zero), ``<limit>``, ``<dynamics>`` (friction and damping >= 0) and
 ``<inertial>`` (mass >= 0, a positive semi-definite inertia). Continuous joints become
-unbounded revolute ones, so that ``q`` is always an angle and ``nq == nv``.
+unbounded revolute ones, so that ``q`` is always an angle and ``nq == nv``. A xacro file
+is refused with the command that expands it, an MJCF file with the key that loads it;
+XML prefixes used without a declaration (``gazebo:``) are declared, with a warning.
+``<mimic>`` couplings are returned, for :func:`~.joints.reduce_model` to apply.
 
 :func:`build_model` runs ``pinocchio.buildModelFromXML``. urdfdom reports the reason of
 a failure on the process's stderr (file descriptor 2), not in the exception, and it
@@ -21,45 +24,145 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import sys
 import tempfile
+import warnings
 import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import URDFError, URDFNotFoundError
+from ..exceptions import StickslipWarning, URDFError, URDFNotFoundError
+from .joints import Mimic
 
 ONE_DOF = ("revolute", "continuous", "prismatic")
 JOINT_TYPES = ONE_DOF + ("fixed", "floating", "planar")
+XACRO_NS = "{http://www.ros.org/wiki/xacro}"
 
 
-def prepared_urdf(path: Path) -> str:
-    """Read and check a URDF; return its XML with continuous joints made revolute."""
+@dataclass(frozen=True)
+class PreparedURDF:
+    """A checked URDF, ready for Pinocchio.
+
+    Attributes:
+        xml: the file's XML with continuous joints made revolute (and, with
+            ``fixed_base``, a floating root joint made fixed).
+        continuous: names of the joints that were continuous (no position limits).
+        mimics: the ``<mimic>`` couplings, applied after the model is built.
+        floating: the name of a ``floating`` joint the file has, else None.
+    """
+
+    xml: str
+    continuous: frozenset[str]
+    mimics: tuple[Mimic, ...]
+    floating: str | None
+
+
+def prepared_urdf(path: Path, fixed_base: bool = False) -> PreparedURDF:
+    """Read and check a URDF; return its XML with continuous joints made revolute.
+
+    Args:
+        path: the URDF file.
+        fixed_base: a ``floating`` joint becomes ``fixed`` (the scenario's
+            ``fixed_base = true``); without it, a floating joint is an error.
+    """
     if path.is_dir():
         raise URDFNotFoundError(f"URDF path is a folder, not a file: {path}")
     if not path.is_file():
         raise URDFNotFoundError(f"URDF file not found: {path}")
+    if path.name.lower().endswith(".xacro"):
+        raise URDFError(xacro_message(path))
     try:
-        tree = ET.parse(path)
-    except ET.ParseError as exc:
-        raise URDFError(f"{path}: not valid XML: {exc}") from None
+        text = path.read_text(encoding="utf-8-sig", errors="replace")
     except OSError as exc:
         raise URDFError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    root = tree.getroot()
+    root = _parse(text, path)
+    if root.tag == "mujoco":
+        raise URDFError(f"{path} is an MJCF (MuJoCo) file, not a URDF: load it with "
+                        f"[robot] mjcf = \"{path.name}\"")
     if root.tag != "robot":
         raise URDFError(f"{path}: the root element is <{root.tag}>, a URDF needs <robot>")
-    _check(root, path)
+    if any(e.tag.startswith(XACRO_NS) or any(k.startswith(XACRO_NS) for k in e.attrib)
+           for e in root.iter()):
+        raise URDFError(xacro_message(path))
+    floating = next((j.get("name") for j in root.findall("joint")
+                     if j.get("type") == "floating"), None)
+    if floating is not None and not fixed_base:
+        raise URDFError(f"{path}: joint '{floating}' is a floating joint: a floating-base "
+                        f"robot; stickslip simulates fixed-base arms. Set [robot] fixed_base "
+                        f"= true to nail it to the world on purpose")
+    continuous = set()
     for joint in root.findall("joint"):
+        if joint.get("type") == "floating":
+            joint.set("type", "fixed")
         if joint.get("type") == "continuous":
+            continuous.add(joint.get("name"))
             joint.set("type", "revolute")
             limit = joint.find("limit")
             if limit is None:
                 limit = ET.SubElement(joint, "limit", effort="1e6", velocity="1e6")
             limit.set("lower", "-1e6")
             limit.set("upper", "1e6")
-    return ET.tostring(root, encoding="unicode")
+    _check(root, path)
+    return PreparedURDF(ET.tostring(root, encoding="unicode"), frozenset(continuous),
+                        _mimics(root, path), floating)
+
+
+def xacro_message(path: Path) -> str:
+    """The refusal of a xacro file, with the command that expands it."""
+    out = path.name[:-len(".xacro")] if path.name.lower().endswith(".xacro") else path.stem
+    out = out if out.lower().endswith(".urdf") else out + ".urdf"
+    return (f"{path} is a xacro file (a URDF template with macros), not a URDF: expand it "
+            f"first with `xacro {path.name} > {out}` (pip install xacro, or ROS's xacro) and "
+            f"load {out}")
+
+
+def _parse(text: str, path: Path) -> ET.Element:
+    """The XML root; prefixes used without a declaration (``gazebo:``) are declared."""
+    try:
+        return ET.fromstring(text)
+    except ET.ParseError as exc:
+        if "xacro:" in text:
+            raise URDFError(xacro_message(path)) from None
+        if "unbound prefix" not in str(exc):
+            raise URDFError(f"{path}: not valid XML: {exc}") from None
+    declared = set(re.findall(r"xmlns:([\w.-]+)\s*=", text))
+    used = set(re.findall(r"</?([A-Za-z_][\w.-]*):[\w.-]+", text))
+    used |= set(re.findall(r"\s([A-Za-z_][\w.-]*):[\w.-]+\s*=", text)) - {"xmlns", "xml"}
+    missing = sorted(used - declared)
+    declarations = "".join(f' xmlns:{p}="urn:stickslip:undeclared:{p}"' for p in missing)
+    fixed = re.sub(r"<robot\b", "<robot" + declarations, text, count=1)
+    try:
+        root = ET.fromstring(fixed)
+    except ET.ParseError as exc:
+        raise URDFError(f"{path}: not valid XML: {exc}") from None
+    warnings.warn(f"{path}: XML prefix(es) {', '.join(p + ':' for p in missing)} used without "
+                  "a namespace declaration; declared them to read the file (URDF parsers "
+                  "ignore such elements)", StickslipWarning, stacklevel=4)
+    return root
+
+
+def _mimics(root: ET.Element, path: Path) -> tuple[Mimic, ...]:
+    out = []
+    names = {j.get("name"): j.get("type") for j in root.findall("joint")}
+    for joint in root.findall("joint"):
+        element = joint.find("mimic")
+        if element is None or joint.get("type") == "fixed":  # a fixed joint follows nothing
+            continue
+        where = f"{path}: joint '{joint.get('name')}'"
+        leader = element.get("joint")
+        if leader not in names:
+            raise URDFError(f"{where}: <mimic joint=\"{leader}\"> names no joint of the file")
+        if names[leader] == "fixed":
+            raise URDFError(f"{where} mimics the fixed joint '{leader}'; make it fixed too, or "
+                            "lock it with [robot] lock")
+        values = _numbers(element, ("multiplier", "offset"), where)
+        out.append(Mimic(joint.get("name"), leader, values.get("multiplier", 1.0),
+                         values.get("offset", 0.0)))
+    return tuple(out)
 
 
 def build_model(xml: str, path: Path) -> pin.Model:

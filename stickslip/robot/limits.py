@@ -1,0 +1,75 @@
+"""Joint position, velocity and effort limits, as the robot file gives them.
+
+Read from Pinocchio's model (``lowerPositionLimit``, ``upperPositionLimit``,
+``velocityLimit``, ``effortLimit``, filled from URDF ``<limit>`` or MJCF ``range`` and
+``actuatorfrcrange``). A limit that is not really one is infinite here: the position range
+of a continuous joint, a value of 1e6 or more (what stickslip writes for continuous
+joints, and what files use for "none"), and a velocity or effort limit of 0 (URDF files
+write 0 when they do not know).
+
+They are recorded and warned about after a run (:func:`~stickslip.results.metrics.limit_violations`);
+the simulation does not saturate or stop at them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+UNBOUNDED = 1e6
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Per-joint limits in velocity order, shape (nv,) each; ``inf`` where there is none.
+
+    Attributes:
+        lower, upper: position range [rad or m].
+        velocity: largest ``|v|`` [rad/s or m/s].
+        effort: largest ``|tau|`` [N·m or N].
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+    @classmethod
+    def from_model(cls, model: pin.Model, continuous: Iterable[str] = ()) -> JointLimits:
+        """The limits of ``model``'s independent joints (mimic joints have none of their own)."""
+        continuous = set(continuous)
+        nv = model.nv
+        lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
+        velocity, effort = np.full(nv, np.inf), np.full(nv, np.inf)
+        for j in range(1, model.njoints):
+            joint = model.joints[j]
+            if joint.nv != 1:
+                continue
+            iq, iv = joint.idx_q, joint.idx_v
+            if model.names[j] not in continuous:
+                lower[iv] = -_bound(-model.lowerPositionLimit[iq])
+                upper[iv] = _bound(model.upperPositionLimit[iq])
+            velocity[iv] = _bound(model.velocityLimit[iv], zero_is_none=True)
+            effort[iv] = _bound(model.effortLimit[iv], zero_is_none=True)
+        for arr in (lower, upper, velocity, effort):
+            arr.setflags(write=False)
+        return cls(lower, upper, velocity, effort)
+
+    def as_dict(self, joint_names: Iterable[str]) -> dict[str, dict[str, float | None]]:
+        """name -> {lower, upper, velocity, effort} (None where there is no limit), for JSON."""
+        def num(x: float) -> float | None:
+            return float(x) if np.isfinite(x) else None
+
+        return {name: {"lower": num(lo), "upper": num(hi), "velocity": num(v), "effort": num(e)}
+                for name, lo, hi, v, e in zip(joint_names, self.lower, self.upper,
+                                              self.velocity, self.effort, strict=True)}
+
+
+def _bound(value: float, zero_is_none: bool = False) -> float:
+    value = float(value)
+    if not np.isfinite(value) or value >= UNBOUNDED or (zero_is_none and value == 0.0):
+        return np.inf
+    return value

@@ -1,0 +1,118 @@
+"""Reading an MJCF (MuJoCo) file through Pinocchio's own parser (``buildModelFromMJCF``).
+
+Pinocchio reads bodies, joints (``hinge``, ``slide``, ``ball``, ``free``), ``<inertial>``,
+joint ``range``, ``damping``, ``frictionloss`` (into ``model.damping`` and
+``model.friction``, so that the ``urdf`` friction model uses them as it uses a URDF's
+``<dynamics>``) and ``armature``. What it does not read is checked here first, so that
+nothing is dropped silently:
+
+- ``<frame>`` elements (MuJoCo >= 3.2): Pinocchio 4.1 skips the bodies inside them;
+  refused, with the way to write the file without them.
+- ``<equality>``: a ``<joint>`` coupling with a linear ``polycoef`` becomes a mimic joint
+  (:mod:`.joints`); any other constraint (``connect``, ``weld``, a polynomial coupling)
+  closes a loop or couples joints nonlinearly and is refused, naming it.
+- a ``<freejoint>`` (a floating base) is refused unless ``fixed_base``, which locks it at
+  the body's pose in the file.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pinocchio as pin
+
+from ..exceptions import URDFError, URDFNotFoundError
+from .joints import Mimic
+from .urdf import _captured_stderr, _clip
+
+
+def build_mjcf_model(path: Path, fixed_base: bool = False) -> tuple[pin.Model, tuple[Mimic, ...],
+                                                                      str | None]:
+    """The Pinocchio model of an MJCF file, its joint couplings and its free joint.
+
+    Args:
+        path: the MJCF file.
+        fixed_base: lock a free joint (the root body stays where the file puts it).
+
+    Returns:
+        ``(model, mimics, free)``: the model (mimic couplings not yet applied), the
+        couplings of ``<equality><joint>``, the name of the free joint locked, or None.
+    """
+    if path.is_dir():
+        raise URDFNotFoundError(f"MJCF path is a folder, not a file: {path}")
+    if not path.is_file():
+        raise URDFNotFoundError(f"MJCF file not found: {path}")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise URDFError(f"{path}: not valid XML: {exc}") from None
+    except OSError as exc:
+        raise URDFError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if root.tag == "robot":
+        raise URDFError(f"{path} is a URDF, not an MJCF file: load it with [robot] urdf = "
+                        f"\"{path.name}\"")
+    if root.tag != "mujoco":
+        raise URDFError(f"{path}: the root element is <{root.tag}>, an MJCF file needs <mujoco>")
+    if root.find(".//worldbody//frame") is not None:
+        raise URDFError(
+            f"{path}: has <frame> elements, whose bodies Pinocchio's MJCF parser skips; write "
+            "the file without them (MuJoCo writes bodies instead with <compiler "
+            "fusestatic=\"false\"/> before mj_saveLastXML)")
+    mimics = _equality_mimics(root, path)
+    model = _build(path)
+    free = [j for j in range(1, model.njoints) if model.joints[j].shortname() ==
+            "JointModelFreeFlyer"]
+    if free and not fixed_base:
+        raise URDFError(f"{path}: joint '{model.names[free[0]]}' is a free joint: a "
+                        "floating-base robot; stickslip simulates fixed-base arms. Set "
+                        "[robot] fixed_base = true to nail it to the world on purpose")
+    name = None
+    if free:
+        name = model.names[free[0]]
+        model = pin.buildReducedModel(model, free, pin.neutral(model))
+    return model, mimics, name
+
+
+def _build(path: Path) -> pin.Model:
+    model, error, report = None, None, ""
+    try:
+        with _captured_stderr() as read:
+            try:
+                model = pin.buildModelFromMJCF(str(path))
+            except Exception as exc:  # Pinocchio raises ValueError or RuntimeError
+                error = exc
+            report = read()
+    except OSError:  # no file descriptor 2 to redirect
+        model = pin.buildModelFromMJCF(str(path))
+    if error is not None:
+        reason = str(error).strip().replace("\n", " ") or report.strip()
+        raise URDFError(f"{path}: Pinocchio could not build a model: {_clip(reason)}")
+    return model
+
+
+def _equality_mimics(root: ET.Element, path: Path) -> tuple[Mimic, ...]:
+    """``<equality><joint joint1 joint2 polycoef>``: ``q1 = a0 + a1 q2`` as mimic joints."""
+    out = []
+    for equality in root.findall("equality"):
+        for element in equality:
+            label = element.get("name") or element.get("joint1") or element.tag
+            where = f"{path}: <equality><{element.tag}> '{label}'"
+            if element.tag != "joint":
+                raise URDFError(f"{where} closes a kinematic loop or ties bodies together; "
+                                "stickslip simulates tree-shaped arms (joint couplings "
+                                "<equality><joint> are supported)")
+            if element.get("active", "true") == "false":
+                continue
+            joint1, joint2 = element.get("joint1"), element.get("joint2")
+            try:
+                coef = [float(x) for x in element.get("polycoef", "0 1 0 0 0").split()]
+            except ValueError:
+                raise URDFError(f"{where}: polycoef is not five numbers") from None
+            coef += [0.0] * (5 - len(coef))
+            if joint2 is None or any(coef[2:]):
+                raise URDFError(f"{where}: only a linear coupling of two joints (polycoef "
+                                "\"a0 a1 0 0 0\" and joint2) can be simulated; lock the joint "
+                                "with [robot] lock instead if it is held in place")
+            out.append(Mimic(joint1, joint2, coef[1], coef[0]))
+    return tuple(out)
