@@ -1,7 +1,8 @@
 """Scenario files: a whole experiment as data (TOML), validated before anything runs.
 
-    [robot]       urdf = "arm.urdf" | name = "ur5";  gravity = [0, 0, -9.81]
+    [robot]       urdf = "arm.urdf" | name = "ur5" | mjcf = "arm.xml";  gravity = [0, 0, -9.81]
                   package_dirs = ["../src"]   (folders of package:// meshes, docs/viewer.md)
+                  fixed_base = false;  lock = ["finger_joint"] | { finger_joint = 0.01 }
     [friction]    model = "coulomb_viscous";  a = 0.5;  b = [0.1, 0.2]; ...
     [controller]  type = "pd_gravity";  kp = 40;  kv = 30;  nominal_masses = [...]
                   gravity = "estimated";  gravity_estimation = { resolution = 1e-4 }
@@ -41,13 +42,14 @@ if TYPE_CHECKING:
 
 TOP_LEVEL_KEYS = {"title": str, "description": str}
 FIXED_TABLES = {
-    "robot": ("urdf", "name", "gravity", "package_dirs"),
+    "robot": ("urdf", "name", "mjcf", "gravity", "package_dirs", "fixed_base", "lock"),
     "initial": ("q", "v"),
     "simulation": tuple(f.name for f in fields(SimulationOptions)),
 }
 TABLES = ("robot", "friction", "controller", "reference", "initial", "simulation")
 CONTROLLER_MODEL_KEYS = ("nominal_robot", "nominal_masses")
 GRAVITY_SOURCES = ("model", "estimated")
+ROBOT_SOURCES = ("urdf", "name", "mjcf")
 
 
 @dataclass
@@ -276,18 +278,28 @@ def _check_layout(data: dict, where: str) -> None:
 
 
 def _build_robot(table: dict, base: Path, where: str) -> Robot:
-    if ("urdf" in table) == ("name" in table):
-        raise ScenarioError("give exactly one of 'urdf' (a path) or 'name' (a robots/ stem or "
-                            "example-robot-data name)")
-    spec = table.get("urdf", table.get("name"))
+    given = [k for k in ROBOT_SOURCES if k in table]
+    if len(given) != 1:
+        raise ScenarioError("give exactly one of 'urdf' (a path), 'name' (a robots/ stem or "
+                            "example-robot-data name) or 'mjcf' (a MuJoCo XML path)"
+                            + (f", not {' and '.join(given)}" if given else ""))
+    spec = table[given[0]]
     if not isinstance(spec, str):
-        raise ScenarioError(f"'urdf'/'name' must be a string, got {spec!r}")
+        raise ScenarioError(f"'{given[0]}' must be a string, got {spec!r}")
     dirs = table.get("package_dirs", [])
     if isinstance(dirs, str):
         dirs = [dirs]
     if not isinstance(dirs, list) or not all(isinstance(d, str) for d in dirs):
         raise ScenarioError(f"'package_dirs' must be a list of folders, got {dirs!r:.80}")
-    robot = Robot.load(spec, gravity=table.get("gravity"), base_dir=base)
+    fixed_base = table.get("fixed_base", False)
+    if not isinstance(fixed_base, bool):
+        raise ScenarioError(f"'fixed_base' must be true or false, got {fixed_base!r}")
+    options = dict(gravity=table.get("gravity"), base_dir=base, fixed_base=fixed_base,
+                   lock=table.get("lock"))
+    if given[0] == "mjcf":
+        robot = Robot.from_mjcf(spec, **options)
+    else:
+        robot = Robot.load(spec, **options)
     if dirs:  # relative to the scenario's folder, searched before the URDF's own
         robot.source = with_package_dirs(robot.source, dirs, base)
     return robot
@@ -389,7 +401,9 @@ def nominal_model(robot: Robot, keys: Mapping[str, Any], base: Path | None = Non
         spec = keys["nominal_robot"]
         if not isinstance(spec, str):
             raise ScenarioError(f"'nominal_robot' must be a string, got {spec!r}")
-        model = Robot.load(spec, gravity=robot.gravity, base_dir=base)
+        model = Robot.load(spec, gravity=robot.gravity, base_dir=base,  # the plant's joints
+                           fixed_base=robot.fixed_base is not None,
+                           lock=robot.locked_joints or None)
         if model.nv != robot.nv:
             raise ScenarioError(f"'nominal_robot' {spec!r} has nv = {model.nv}, the plant has "
                                 f"nv = {robot.nv}")

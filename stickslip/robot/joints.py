@@ -116,7 +116,7 @@ def _lock_table(model: pin.Model, lock: Any, mimics: Sequence[Mimic],
         if not isinstance(name, str) or name not in moving:
             raise UnknownNameError(f"joint to lock (in {where})", name,
                                    [n for n in moving if n not in followers])
-        if name in followers:
+        if name in followers and followers[name].leader not in table:
             raise ScenarioError(f"'lock': joint '{name}' is a mimic joint (it follows "
                                 f"'{followers[name].leader}'); lock its leader instead")
         if isinstance(value, bool) or not isinstance(value, (int, float)) \

@@ -1,0 +1,212 @@
+"""Robots as users have them: floating bases, mimic joints, locked joints, MJCF, xacro.
+
+Third-party files come from ../shared/robots (the Robotiq 2F-85) and example-robot-data;
+a missing file fails the test.
+"""
+
+from __future__ import annotations
+
+import warnings
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from stickslip import Robot, Scenario, StickslipWarning
+from stickslip.exceptions import ScenarioError, UnknownNameError, URDFError
+from stickslip.robot.catalog import locate
+
+# ../shared next to the repository (or next to the folder of worktrees holding it)
+SHARED = next((p / "shared" for p in Path(__file__).resolve().parents[1:4]
+               if (p / "shared" / "robots").is_dir()),
+              Path(__file__).resolve().parents[2] / "shared") / "robots"
+ROBOTIQ = SHARED / "robotiq_arg85" / "robotiq_arg85_description.URDF"
+CONTROL = {"type": "pd_gravity", "kp": 30.0, "kv": 6.0}
+
+
+def _sym(upper: np.ndarray) -> np.ndarray:
+    return np.triu(upper) + np.triu(upper, 1).T
+
+
+def _quiet_load(*args, **kwargs) -> Robot:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StickslipWarning)
+        return Robot.load(*args, **kwargs)
+
+
+# ---------------------------------------------------------------- floating base
+@pytest.mark.parametrize("name", ["anymal", "talos", "go2"])
+def test_legged_robots_are_refused_without_fixed_base(name):
+    with pytest.raises(URDFError, match=r"floating-base robot \(legged.*fixed_base = true"):
+        Robot.load(name)
+
+
+def test_fixed_base_nails_the_root_on_purpose_and_says_so(tmp_path):
+    with pytest.warns(StickslipWarning, match="go2: root link nailed to the world on purpose"):
+        robot = Robot.load("go2", fixed_base=True)
+    assert robot.nv == 12 and "legs" in robot.fixed_base
+    assert robot.describe()["fixed_base"] == robot.fixed_base
+    with pytest.warns(StickslipWarning, match="nailed"):
+        s = Scenario.from_dict({"robot": {"name": "anymal", "fixed_base": True},
+                                "controller": CONTROL})
+    assert s.robot.nv == 12
+    with pytest.raises(ScenarioError, match="'fixed_base' must be true or false"):
+        Scenario.from_dict({"robot": {"name": "anymal", "fixed_base": "yes"},
+                            "controller": CONTROL})
+
+
+def test_an_arm_is_not_taken_for_a_legged_robot():
+    for name in ("ur5", "baxter", "kinova", "allegro_left_hand"):
+        assert _quiet_load(name).fixed_base is None
+
+
+# ---------------------------------------------------------------- mimic joints
+def _mimic_jacobian(full: pin.Model, robot: Robot, urdf: Path) -> tuple[np.ndarray, np.ndarray]:
+    """``q_full = Gm q + b`` read from the file's <mimic> tags (independently of stickslip)."""
+    root = ET.parse(urdf).getroot()
+    mimic = {j.get("name"): j.find("mimic") for j in root.findall("joint")
+             if j.find("mimic") is not None and j.get("type") != "fixed"}
+    Gm, b = np.zeros((full.nv, robot.nv)), np.zeros(full.nv)
+    for j in range(1, full.njoints):
+        name, row = full.names[j], full.joints[j].idx_v
+        if name in mimic:
+            tag = mimic[name]
+            Gm[row, robot.joint_names.index(tag.get("joint"))] = float(tag.get("multiplier", 1))
+            b[row] = float(tag.get("offset", 0))
+        else:
+            Gm[row, robot.joint_names.index(name)] = 1.0
+    return Gm, b
+
+
+@pytest.mark.parametrize("spec", [str(ROBOTIQ), "panda"])
+def test_mimic_joints_give_the_projected_dynamics(spec, rng):
+    with pytest.warns(StickslipWarning, match="mimic joint") as record:
+        robot = Robot.load(spec)
+    assert len([w for w in record if "mimic" in str(w.message)]) == 1
+    urdf = locate(spec).urdf
+    full = pin.buildModelFromUrdf(str(urdf))  # every joint free
+    data = full.createData()
+    Gm, b = _mimic_jacobian(full, robot, urdf)
+    own = pin.buildModelFromUrdf(str(urdf), mimic=True)  # Pinocchio's own mimic model
+    own_data = own.createData()
+    for _ in range(5):
+        q, v = rng.uniform(-0.6, 0.6, robot.nv), rng.uniform(-2, 2, robot.nv)
+        qf, vf = Gm @ q + b, Gm @ v
+        M = Gm.T @ _sym(pin.crba(full, data, qf)) @ Gm
+        C = Gm.T @ pin.computeCoriolisMatrix(full, data, qf, vf) @ Gm
+        G = Gm.T @ pin.computeGeneralizedGravity(full, data, qf)
+        scale = np.abs(M).max()
+        np.testing.assert_allclose(robot.M(q), M, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(robot.C(q, v), C, rtol=0, atol=1e-12 * max(1, np.abs(C).max()))
+        np.testing.assert_allclose(robot.G(q), G, rtol=0, atol=1e-12 * max(1, np.abs(G).max()))
+        np.testing.assert_allclose(robot.M(q), _sym(pin.crba(own, own_data, q)), atol=1e-12 * scale)
+        a = rng.normal(size=robot.nv)
+        np.testing.assert_allclose(robot.aba(q, v, robot.rnea(q, v, a)), a, atol=1e-8)
+        np.testing.assert_allclose(robot.Minv(q) @ robot.M(q), np.eye(robot.nv), atol=1e-8)
+
+
+def test_robotiq_85_has_one_dof_and_says_which_joints_follow():
+    robot = _quiet_load(ROBOTIQ)
+    assert robot.nv == 1 and robot.joint_names == ("finger_joint",)
+    assert len(robot.mimic_joints) == 5
+    assert {m.leader for m in robot.mimic_joints} == {"finger_joint"}
+    assert [m["name"] for m in robot.describe()["mimic_joints"]] == \
+        [m.name for m in robot.mimic_joints]
+
+
+def test_a_mimic_arm_runs_with_both_methods():
+    # the timestep method's compiled loop calls pin.aba, which has no mimic support in
+    # Pinocchio 4.1: the general loop runs it (see docs/robots.md)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StickslipWarning)
+        s = Scenario.from_dict({"robot": {"name": "panda"}, "controller": CONTROL,
+                                "friction": {"model": "coulomb_viscous", "a": 0.2, "b": 0.1},
+                                "initial": {"q": 0.2}, "simulation": {"duration": 0.3}})
+    for options in ({"method": "event"}, {"method": "timestep", "dt": 1e-3, "loop": "general"}):
+        traj = s.run(**options)
+        assert traj.success, traj.message
+        assert traj.q.shape[1] == 8
+
+
+# ---------------------------------------------------------------- locked joints
+BRAVO_FINGERS = ["bravo_finger1_joint", "bravo_finger2_joint"]
+
+
+def test_massless_fingers_are_named_with_lock_suggested():
+    with pytest.raises(URDFError, match=r"'bravo_finger1_joint', 'bravo_finger2_joint' move no "
+                                        r"mass.*lock = \["):
+        Robot.load("bravo7_gripper")
+
+
+def test_an_arm_with_massless_fingers_runs_with_lock():
+    s = Scenario.from_dict({"robot": {"name": "bravo7_gripper", "lock": BRAVO_FINGERS},
+                            "controller": CONTROL, "initial": {"q": 0.1},
+                            "friction": {"model": "coulomb_viscous", "a": 0.2, "b": 0.1},
+                            "simulation": {"duration": 0.3}})
+    assert s.robot.nv == 6 and set(s.robot.locked_joints) == set(BRAVO_FINGERS)
+    for options in ({"method": "event"}, {"method": "timestep", "dt": 1e-4}):
+        traj = s.run(**options)
+        assert traj.success, traj.message
+
+
+def test_a_locked_joint_is_welded_at_its_position(rng):
+    ur5 = Robot.load("ur5")
+    locked = Robot.load("ur5", lock={"elbow_joint": 0.7})
+    assert locked.nv == 5 and "elbow_joint" not in locked.joint_names
+    keep = [ur5.joint_names.index(n) for n in locked.joint_names]
+    for _ in range(3):
+        q = rng.uniform(-2, 2, 6)
+        q[ur5.joint_names.index("elbow_joint")] = 0.7
+        np.testing.assert_allclose(locked.G(q[keep]), ur5.G(q)[keep], atol=1e-10)
+        np.testing.assert_allclose(locked.M(q[keep]), ur5.M(q)[np.ix_(keep, keep)], atol=1e-10)
+
+
+def test_lock_names_are_checked():
+    with pytest.raises(UnknownNameError, match="joint to lock.*'elbow'.*did you mean 'elbow_joint'"
+                                               ".*shoulder_pan_joint"):
+        Robot.load("ur5", lock=["elbow"])
+    with pytest.raises(ScenarioError, match="lock.*finite number"):
+        Robot.load("ur5", lock={"elbow_joint": "up"})
+    with pytest.raises(ScenarioError, match="mimic joint.*lock its leader"):
+        Robot.load(ROBOTIQ, lock=["left_inner_knuckle_joint"])
+    # locking the leader takes its followers along
+    robot = Robot.load("panda", lock={"panda_finger_joint1": 0.02})
+    assert robot.locked_joints == {"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02}
+    assert robot.nv == 7 and not robot.mimic_joints
+
+
+# ---------------------------------------------------------------- xacro, names, prefixes
+def test_xacro_files_are_refused_with_the_command(tmp_path):
+    text = ('<robot name="a" xmlns:xacro="http://www.ros.org/wiki/xacro">'
+            '<xacro:property name="l" value="1"/><link name="b"/></robot>')
+    for name in ("arm.urdf.xacro", "arm.urdf"):
+        path = tmp_path / name
+        path.write_text(text)
+        with pytest.raises(URDFError, match=r"xacro file.*`xacro \S+ > arm\.urdf`"):
+            Robot.load(path)
+
+
+def test_robot_names_are_case_insensitive():
+    assert _quiet_load("UR5").name == "ur5"
+    with pytest.raises(UnknownNameError, match="did you mean 'ur5'"):
+        Robot.load("ur_5")
+
+
+def test_an_unbound_prefix_is_declared_and_said(tmp_path):
+    text = (robot_text := locate("cai_song_2link").urdf.read_text()).replace(
+        "</robot>", '<gazebo:plugin name="x"/></robot>')
+    assert text != robot_text
+    path = tmp_path / "prefixed.urdf"
+    path.write_text(text)
+    with pytest.warns(StickslipWarning, match="gazebo: used without a namespace declaration"):
+        robot = Robot.load(path)
+    assert robot.nv == 2
+
+
+def test_an_mjcf_file_given_as_urdf_says_which_key(tmp_path):
+    path = tmp_path / "arm.xml"
+    path.write_text("<mujoco><worldbody/></mujoco>")
+    with pytest.raises(URDFError, match=r"MJCF \(MuJoCo\) file.*\[robot\] mjcf"):
+        Robot.load(path)
