@@ -210,3 +210,83 @@ def test_an_mjcf_file_given_as_urdf_says_which_key(tmp_path):
     path.write_text("<mujoco><worldbody/></mujoco>")
     with pytest.raises(URDFError, match=r"MJCF \(MuJoCo\) file.*\[robot\] mjcf"):
         Robot.load(path)
+
+
+# ---------------------------------------------------------------- MJCF
+def _mjcf_by_mujoco(name: str, folder: Path) -> Path:
+    """The robot's URDF written to MJCF by MuJoCo's own compiler.
+
+    The copy MuJoCo reads has no visual or collision elements (MuJoCo would need their
+    mesh files) and keeps static links as bodies (``fusestatic="false"``: MuJoCo would
+    write them as <frame>, which Pinocchio's parser skips). MuJoCo refuses a moving body
+    without rotational inertia, so the two-link arm's point masses get 1e-9 kg·m²
+    (against M entries of ~1 kg·m²: far below the 1e-5 compared to).
+    """
+    import mujoco  # a test dependency (the bench extra): missing, the test fails
+    root = ET.parse(locate(name).urdf).getroot()
+    for link in root.findall("link"):
+        for tag in ("visual", "collision"):
+            for element in link.findall(tag):
+                link.remove(element)
+        for inertia in link.iter("inertia"):
+            for key in ("ixx", "iyy", "izz"):
+                if float(inertia.get(key)) == 0.0:
+                    inertia.set(key, "1e-9")
+    extension = ET.SubElement(root, "mujoco")
+    ET.SubElement(extension, "compiler", discardvisual="true", fusestatic="false")
+    urdf = folder / f"{name}.urdf"
+    urdf.write_text(ET.tostring(root, encoding="unicode"))
+    model = mujoco.MjModel.from_xml_path(str(urdf))
+    out = folder / f"{name}.xml"
+    mujoco.mj_saveLastXML(str(out), model)
+    return out
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda", "cai_song_2link"])
+def test_mjcf_written_by_mujoco_has_the_urdf_dynamics_and_runs(name, tmp_path, rng):
+    mjcf = _mjcf_by_mujoco(name, tmp_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StickslipWarning)
+        urdf = Robot.load(name)
+        s = Scenario.from_dict({"robot": {"mjcf": mjcf.name}, "controller": CONTROL,
+                                "friction": {"model": "urdf"}, "initial": {"q": 0.1},
+                                "simulation": {"duration": 0.2}}, base_dir=tmp_path)
+    robot = s.robot
+    assert robot.joint_names == urdf.joint_names
+    assert [m.name for m in robot.mimic_joints] == [m.name for m in urdf.mimic_joints]
+    for _ in range(5):
+        q, v = rng.uniform(-1.5, 1.5, robot.nv), rng.uniform(-2, 2, robot.nv)
+        for term in (lambda r: r.M(q), lambda r: r.C(q, v), lambda r: r.G(q)):
+            expected = term(urdf)
+            np.testing.assert_allclose(term(robot), expected, rtol=0,
+                                       atol=1e-5 * np.abs(expected).max())
+    np.testing.assert_allclose(robot.urdf_friction, urdf.urdf_friction, rtol=1e-6)
+    np.testing.assert_allclose(robot.urdf_damping, urdf.urdf_damping, rtol=1e-6)
+    loop = {"loop": "general"} if robot.mimic_joints else {}  # see the mimic test above
+    for options in ({"method": "event"}, {"method": "timestep", "dt": 1e-4, **loop}):
+        traj = s.run(**options)
+        assert traj.success, traj.message
+
+
+def test_mjcf_free_joints_and_loops_are_refused(tmp_path):
+    body = ('<body name="b" pos="0 0 1">{joint}<inertial pos="0 0 0" mass="1" '
+            'diaginertia="0.1 0.1 0.1"/><body name="c"><joint name="h" type="hinge"/>'
+            '<inertial pos="0 0 -0.5" mass="1" diaginertia="0.1 0.1 0.1"/></body></body>')
+    free = tmp_path / "free.xml"
+    free_body = body.format(joint='<freejoint name="root"/>')
+    free.write_text(f"<mujoco><worldbody>{free_body}</worldbody></mujoco>")
+    with pytest.raises(URDFError, match="'root' is a free joint.*fixed_base = true"):
+        Robot.from_mjcf(free)
+    with pytest.warns(StickslipWarning, match="free joint 'root' is locked"):
+        robot = Robot.from_mjcf(free, fixed_base=True)
+    assert robot.joint_names == ("h",)
+    loop = tmp_path / "loop.xml"
+    loop.write_text(f"<mujoco><worldbody>{body.format(joint='')}</worldbody><equality>"
+                    '<connect body1="c" body2="world" anchor="0 0 0"/></equality></mujoco>')
+    with pytest.raises(URDFError, match="<equality><connect>.*closes a kinematic loop"):
+        Robot.from_mjcf(loop)
+    framed = tmp_path / "framed.xml"
+    framed.write_text(f"<mujoco><worldbody><frame>{body.format(joint='')}</frame></worldbody>"
+                      "</mujoco>")
+    with pytest.raises(URDFError, match="<frame> elements.*fusestatic"):
+        Robot.from_mjcf(framed)
