@@ -6,6 +6,11 @@ leading batch axis ``(B, nv)``) into read-only float arrays, checks that they ar
 finite and respect their sign constraint, and names the parameter, its owner and the
 offending joint in any error. Lengths are checked against the robot when the owner is
 bound to one (:func:`check_joint_shape`).
+
+Per-joint values may also be given by joint name, ``{shoulder_pan_joint = 400,
+default = 100}``: :func:`named_joint_values` turns such a table into the positional list
+against the robot's joint names (a scenario does so for every per-joint key,
+:func:`name_joint_tables`; in Python, :meth:`stickslip.Robot.joint_values`).
 """
 
 from __future__ import annotations
@@ -101,6 +106,11 @@ def _convert(owner: str, p: Param, raw: Any) -> Any:
         return bool(raw)
     if p.kind == "any":
         return raw
+    if isinstance(raw, Mapping):
+        raise ParameterError(
+            f"{owner}: '{p.name}' is a table {raw!r}; values by joint name are turned into a "
+            "list against the robot's joints: a scenario does it, in Python use "
+            "robot.joint_values({...})")
     arr = as_float_array(owner, p.name, raw)
     if p.kind == "scalar" and arr.ndim != 0:
         raise ParameterError(f"{owner}: '{p.name}' must be a single number, got {raw!r}")
@@ -193,9 +203,52 @@ def check_joint_shape(owner: str, params: Mapping[str, Any], specs: Sequence[Par
             )
 
 
+DEFAULT_KEY = "default"
+
+
+def named_joint_values(owner: str, name: str, raw: Mapping[str, Any],
+                       joint_names: Sequence[str]) -> np.ndarray:
+    """A table ``{joint_name: value, ..., default: value}`` as a vector in joint order.
+
+    Args:
+        owner, name: what the value belongs to, for messages.
+        raw: values by joint name; ``default`` (optional) is used for the joints not named.
+        joint_names: the robot's joints, in velocity order.
+
+    Returns:
+        Float array, shape (nv,). Unknown names and joints left without a value (and no
+        ``default``) are :class:`ParameterError` / :class:`UnknownNameError` naming them.
+    """
+    for key in raw:
+        if key != DEFAULT_KEY and key not in joint_names:
+            raise UnknownNameError(f"joint in {owner} '{name}'", key,
+                                   list(joint_names) + [DEFAULT_KEY])
+    missing = [j for j in joint_names if j not in raw]
+    if missing and DEFAULT_KEY not in raw:
+        raise ParameterError(f"{owner}: '{name}' gives no value for joint(s) "
+                             f"{', '.join(missing)}; name them or add 'default = ...'")
+    values = [raw.get(j, raw.get(DEFAULT_KEY)) for j in joint_names]
+    arr = as_float_array(owner, name, values)
+    if arr.ndim != 1:
+        raise ParameterError(f"{owner}: '{name}' by joint name takes one number per joint, "
+                             f"got {raw!r}")
+    return arr
+
+
+def name_joint_tables(owner: str, values: Mapping[str, Any], specs: Sequence[Param],
+                      joint_names: Sequence[str]) -> dict[str, Any]:
+    """``values`` with every per-joint parameter given as a table turned into a list."""
+    joint = {p.name for p in specs if p.kind == "joint"}
+    return {k: named_joint_values(owner, k, v, joint_names).tolist()
+            if k in joint and isinstance(v, Mapping) else v for k, v in values.items()}
+
+
 def joint_vector(owner: str, name: str, raw: Any, nv: int,
                  joint_names: Sequence[str]) -> np.ndarray:
-    """A finite float vector of length ``nv`` (a scalar broadcasts), for states and set-points."""
+    """A finite float vector of length ``nv`` (a scalar broadcasts; a table by joint name,
+    :func:`named_joint_values`), for states and set-points."""
+    if isinstance(raw, Mapping):
+        return named_joint_values(owner, name, raw, joint_names)
     arr = as_float_array(owner, name, raw)
     if arr.ndim == 0:
         return np.full(nv, float(arr))

@@ -12,6 +12,8 @@
 
 Every table and key is checked: unknown ones are errors that name the closest valid
 choice, per-joint lists must have the robot's ``nv`` values, numbers must be finite.
+Any per-joint value may be a table by joint name instead of a list,
+``kp = { shoulder_pan_joint = 400, default = 100 }`` (:func:`~.params.named_joint_values`).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ import numpy as np
 from .controllers import CONTROLLERS, Controller, make_controller
 from .exceptions import ParameterError, ScenarioError, StickslipError, UnknownNameError
 from .friction import FRICTION_MODELS, Friction, make_friction
-from .params import Param, joint_vector
+from .params import Param, joint_vector, name_joint_tables
 from .reference import REFERENCES, Reference
 from .robot import Robot
 from .robot.catalog import with_package_dirs
@@ -314,6 +316,8 @@ def _build_friction(table: dict, robot: Robot, batched: bool = False) -> Frictio
         raise UnknownNameError("friction model", model, FRICTION_MODELS)
     _check_keys(f"key in [friction] of model '{model}':", params,
                 FRICTION_MODELS[model].params, ("model",))
+    params = name_joint_tables(f"friction '{model}'", params, FRICTION_MODELS[model].params,
+                               robot.joint_names)
     friction = make_friction(model, robot, **params)
     if not batched:
         _check_not_batched(f"friction '{model}'", friction.values)
@@ -333,6 +337,8 @@ def _build_controller(table: dict, robot: Robot, base: Path, friction: Friction,
     model_keys = {k: params.pop(k) for k in CONTROLLER_MODEL_KEYS if k in params}
     for key in ("gravity", "gravity_estimation"):  # read by _set_gravity
         params.pop(key, None)
+    params = name_joint_tables(f"controller '{kind}'", params, CONTROLLERS[kind].params,
+                               robot.joint_names)
     if params.get("friction") == "plant" and any(
             p.name == "friction" for p in CONTROLLERS[kind].params):
         params["friction"] = friction  # the controller believes the plant's own model
@@ -421,6 +427,7 @@ def _build_reference(table: dict, robot: Robot) -> Reference:
     if cls is None:
         raise UnknownNameError("reference type", kind, REFERENCES)
     _check_keys(f"key in [reference] of type '{kind}':", params, cls.params, ("type",))
+    params = name_joint_tables(f"reference '{kind}'", params, cls.params, robot.joint_names)
     return cls(robot.nv, robot.joint_names, **params)
 
 

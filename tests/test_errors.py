@@ -36,7 +36,7 @@ BASE = {"robot": {"name": "slider_1dof"}, "friction": {"model": "coulomb", "a": 
 
 # (table, key, value, words the message must contain)
 WRONG_TYPES = [
-    ("robot", "name", 3, "'urdf'/'name' must be a string"),
+    ("robot", "name", 3, "'name' must be a string"),
     ("robot", "gravity", "down", "'gravity' must be a number or a list of numbers"),
     ("robot", "gravity", {"x": 1}, "'gravity' must be a number or a list of numbers"),
     ("robot", "gravity", [True, False, True], "the boolean True is not a number"),
@@ -44,7 +44,7 @@ WRONG_TYPES = [
     ("robot", "gravity", 9.81, "'gravity' must be 3 numbers"),
     ("friction", "a", "0.5", "'a' must be a number or a list of numbers, got '0.5'"),
     ("friction", "a", ["0.5"], "the string '0.5' is not a number"),
-    ("friction", "a", {"x": 1}, "'a' must be a number or a list of numbers"),
+    ("friction", "a", {"x": 1}, "unknown joint in friction 'coulomb' 'a' 'x'; valid: default, slide"),
     ("friction", "a", [[1, 2], [3]], "of equal lengths"),
     ("friction", "a", [[[1.0]]], "has shape (1, 1, 1)"),
     ("friction", "a", [], "'a' is an empty list"),
@@ -64,7 +64,7 @@ WRONG_TYPES = [
     ("reference", "q", "x", "'q' must be a number or a list of numbers"),
     ("reference", "type", [], "unknown reference type []"),
     ("reference", "qq", 0.0, "did you mean 'q'?"),
-    ("initial", "q", {"a": 1}, "'q' must be a number or a list of numbers"),
+    ("initial", "q", {"a": 1}, "unknown joint in initial 'q' 'a'; valid: default, slide"),
     ("initial", "q", [[1.0]], "shape (1, 1) (a nested list)"),
     ("initial", "q", [True], "the boolean True is not a number"),
     ("initial", "v", [float("inf")], "'v' must be finite"),

@@ -15,7 +15,7 @@ import pinocchio as pin
 import pytest
 
 from stickslip import Robot, Scenario, StickslipWarning
-from stickslip.exceptions import ScenarioError, UnknownNameError, URDFError
+from stickslip.exceptions import ParameterError, ScenarioError, UnknownNameError, URDFError
 from stickslip.robot.catalog import locate
 
 # ../shared next to the repository (or next to the folder of worktrees holding it)
@@ -290,3 +290,44 @@ def test_mjcf_free_joints_and_loops_are_refused(tmp_path):
                       "</mujoco>")
     with pytest.raises(URDFError, match="<frame> elements.*fusestatic"):
         Robot.from_mjcf(framed)
+
+
+# ---------------------------------------------------------------- named per-joint values
+def test_per_joint_values_by_joint_name_everywhere():
+    named = {"robot": {"name": "ur5"},
+             "controller": {"type": "pd_gravity", "kp": {"shoulder_pan_joint": 400,
+                                                         "default": 100}, "kv": 20,
+                            "nominal_masses": {"elbow_joint": 2.0, "default": 3.0}},
+             "friction": {"model": "coulomb_viscous", "a": {"wrist_3_joint": 0.1,
+                                                           "default": 0.5}, "b": 0.1},
+             "reference": {"q": {"elbow_joint": 0.5, "default": 0.0}},
+             "initial": {"q": {"shoulder_lift_joint": -0.3, "default": 0.1}}}
+    s = Scenario.from_dict(named)
+    np.testing.assert_array_equal(s.controller.values["kp"], [400, 100, 100, 100, 100, 100])
+    np.testing.assert_array_equal(s.friction.values["a"], [0.5] * 5 + [0.1])
+    np.testing.assert_array_equal(s.q0, [0.1, -0.3, 0.1, 0.1, 0.1, 0.1])
+    np.testing.assert_array_equal(s.reference.sample(0.0).q, [0, 0, 0.5, 0, 0, 0])
+    np.testing.assert_allclose(s.controller.model.joint_masses,
+                               [3.0, 3.0, 2.0, 3.0, 3.0, 3.0])
+    positional = Scenario.from_dict({**named, "controller": {**named["controller"],
+                                                           "kp": [400] + [100] * 5}})
+    np.testing.assert_array_equal(positional.controller.values["kp"],
+                                  s.controller.values["kp"])
+    ur5 = s.robot
+    np.testing.assert_array_equal(ur5.joint_values({"elbow_joint": 1, "default": 2}),
+                                  [2, 2, 1, 2, 2, 2])
+
+
+def test_unknown_or_missing_joint_names_list_the_valid_ones():
+    base = {"robot": {"name": "ur5"}, "controller": {"type": "pd_gravity", "kv": 20}}
+    with pytest.raises(UnknownNameError, match=r"\[controller\].*unknown joint in controller "
+                       r"'pd_gravity' 'kp' 'elbow'.*did you mean 'elbow_joint'.*default.*"
+                       r"shoulder_pan_joint"):
+        Scenario.from_dict({**base, "controller": {**base["controller"], "kp": {"elbow": 1}}})
+    with pytest.raises(ParameterError, match=r"'kp' gives no value for joint\(s\) shoulder_pan_joint"
+                                        r".*add 'default = \.\.\.'"):
+        Scenario.from_dict({**base, "controller": {**base["controller"],
+                                                   "kp": {"elbow_joint": 1,
+                                                          "shoulder_lift_joint": 1,
+                                                          "wrist_1_joint": 1, "wrist_2_joint": 1,
+                                                          "wrist_3_joint": 1}}})

@@ -292,6 +292,13 @@ class Robot:
         """Viscous damping from URDF ``<dynamics damping=...>`` [N·m·s/rad], (nv,)."""
         return np.array(self.model.damping, dtype=float)
 
+    def joint_values(self, values: Any, name: str = "value") -> np.ndarray:
+        """One value per joint from a number, a list of ``nv`` or a table by joint name
+        (``{"shoulder_pan_joint": 400, "default": 100}``), shape (nv,)."""
+        from ..params import joint_vector
+
+        return joint_vector(self.name, name, values, self.nv, self.joint_names)
+
     def neutral(self) -> np.ndarray:
         """The zero configuration, shape (nq,)."""
         return pin.neutral(self.model)
