@@ -46,6 +46,7 @@ def run_to_dir(scenario: Scenario, out_dir: str | os.PathLike,
             "name": scenario.robot.name,
             "urdf": str(source.urdf) if source else None,
             "package_dirs": [str(p) for p in source.package_dirs] if source else [],
+            **scenario.robot.describe(),  # mimic, locked joints, fixed base, file limits
         }
         summary["scenario"] = str(Path(scenario.source).resolve()) if scenario.source else None
         estimate = scenario.controller.gravity_model

@@ -331,3 +331,62 @@ def test_unknown_or_missing_joint_names_list_the_valid_ones():
                                                           "shoulder_lift_joint": 1,
                                                           "wrist_1_joint": 1, "wrist_2_joint": 1,
                                                           "wrist_3_joint": 1}}})
+
+
+# ---------------------------------------------------------------- limits
+BULLET_PANDA = SHARED / "bullet3_franka_panda" / "panda.urdf"
+
+
+def test_limits_are_read_from_the_file():
+    robot = _quiet_load(BULLET_PANDA)
+    limits = robot.limits
+    j4 = robot.joint_names.index("panda_joint4")
+    assert (limits.lower[j4], limits.upper[j4]) == (-3.1416, 0.0)
+    np.testing.assert_array_equal(limits.effort, [87] * 4 + [12] * 3 + [20])
+    assert limits.velocity[0] == 2.175
+    bravo = Robot.load("bravo7_no_ee")  # joints 1, 4, 6 are continuous, without <limit>
+    assert np.isneginf(bravo.limits.lower[[0, 3, 5]]).all()
+    assert np.isposinf(bravo.limits.effort[[0, 3, 5]]).all()
+    np.testing.assert_array_equal(bravo.limits.upper[[1, 2, 4]], 3.5)
+    described = robot.describe()["limits"]["panda_joint4"]
+    assert described == {"lower": -3.1416, "upper": 0.0, "velocity": 2.175, "effort": 87.0}
+
+
+def test_time_beyond_the_limits_is_in_the_summary_with_one_warning(tmp_path):
+    from stickslip.runner import run_to_dir
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StickslipWarning)
+        s = Scenario.from_dict({
+            "robot": {"urdf": str(BULLET_PANDA)},
+            # joint 4 is pulled to 0.5 rad, beyond its upper limit 0; kp = 400 asks for
+            # about 400 * 1.5 N·m at the start, beyond the 87 N·m effort limit
+            "controller": {"type": "pd_gravity", "kp": 400, "kv": 40},
+            "reference": {"q": {"panda_joint4": 0.5, "default": 0.0}},
+            "initial": {"q": {"panda_joint4": -1.0, "default": 0.0}},
+            "simulation": {"duration": 1.0, "method": "event", "output_dt": 1e-3}})
+    with pytest.warns(StickslipWarning, match="beyond the robot file's limits") as record:
+        traj, summary = run_to_dir(s, tmp_path / "run")
+    assert len([w for w in record if "limits" in str(w.message)]) == 1
+    j4 = summary["limits"]["panda_joint4"]
+    i4 = s.robot.joint_names.index("panda_joint4")
+    dt = np.diff(traj.t)
+    expected = float(dt[traj.q[:-1, i4] > 0.0].sum())
+    assert j4["outside_position_s"] == pytest.approx(expected) and expected > 0.5
+    assert j4["above_effort_s"] > 0 and j4["max_abs_tau"] > 87
+    assert summary["limits"]["panda_joint1"]["outside_position_s"] == 0.0
+    assert summary["robot"]["mimic_joints"][0]["name"] == "panda_finger_joint2"
+    assert summary["robot"]["limits"]["panda_joint4"]["upper"] == 0.0
+
+
+def test_a_run_inside_the_limits_reports_zeros_and_no_warning():
+    from stickslip.results.summary import summarize
+
+    s = Scenario.from_dict({"robot": {"name": "ur5"}, "controller": CONTROL,
+                            "initial": {"q": 0.1}, "simulation": {"duration": 0.2}})
+    traj = s.run()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", StickslipWarning)
+        summary = summarize(traj, s.controller, s.robot)
+    assert all(row[k] == 0.0 for row in summary["limits"].values()
+               for k in ("outside_position_s", "above_velocity_s", "above_effort_s"))

@@ -149,6 +149,49 @@ def run_metrics(traj: Trajectory, chatter_tol: float = CHATTER_TOL) -> dict[str,
     }
 
 
+def limit_violations(traj: Trajectory, limits: Any) -> dict[str, dict[str, float]]:
+    """Per joint, how long the run spent beyond the robot file's limits [s].
+
+    ``outside_position_s``: ``q`` outside ``[lower, upper]``; ``above_velocity_s``:
+    ``|v| > velocity``; ``above_effort_s``: ``|tau| > effort`` (the controller's torque).
+    Each is the summed sample interval of the recorded samples in violation (left
+    rule, at ``output_dt``), with the peak ``|v|`` and ``|tau|`` seen. Joints without a
+    limit never violate it; the run itself does not saturate or stop (recorded only).
+
+    Args:
+        traj: the run.
+        limits: a :class:`~stickslip.robot.limits.JointLimits` (``robot.limits``).
+    """
+    dt = np.diff(traj.t)
+
+    def seconds(mask: np.ndarray) -> np.ndarray:
+        return (mask[:-1] * dt[:, None]).sum(axis=0) if len(dt) else np.zeros(mask.shape[1])
+
+    with np.errstate(invalid="ignore"):  # tau is NaN when torques were not recorded
+        outside = seconds((traj.q < limits.lower) | (traj.q > limits.upper))
+        fast = seconds(np.abs(traj.v) > limits.velocity)
+        strong = seconds(np.abs(traj.tau) > limits.effort)
+    peak_v, peak_tau = np.abs(traj.v).max(axis=0), np.nanmax(np.abs(traj.tau), axis=0,
+                                                            initial=0.0)
+    return {name: {"outside_position_s": float(outside[i]), "above_velocity_s": float(fast[i]),
+                   "above_effort_s": float(strong[i]), "max_abs_v": float(peak_v[i]),
+                   "max_abs_tau": float(peak_tau[i])}
+            for i, name in enumerate(traj.joint_names)}
+
+
+def limit_message(report: dict[str, dict[str, float]], robot_name: str) -> str | None:
+    """One line naming the joints and times beyond their limits, or None if there are none."""
+    kinds = (("outside_position_s", "outside its position range"),
+             ("above_velocity_s", "above its velocity limit"),
+             ("above_effort_s", "above its effort limit"))
+    parts = [f"{name} {words} for {row[key]:.3g} s" for name, row in report.items()
+             for key, words in kinds if row[key] > 0]
+    if not parts:
+        return None
+    return (f"{robot_name}: the run went beyond the robot file's limits (not enforced): "
+            + "; ".join(parts))
+
+
 def controller_metrics(traj: Trajectory, controller: Any, robot: Any) -> dict[str, Any]:
     """Metrics that need the controller, JSON-ready; empty for controllers without any.
 

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import warnings
 from collections import Counter
 from typing import Any
 
 import numpy as np
 
-from .metrics import controller_metrics, run_metrics
+from ..exceptions import StickslipWarning
+from .metrics import controller_metrics, limit_message, limit_violations, run_metrics
 from .trajectory import Trajectory
 
 
@@ -24,7 +26,9 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None) -> di
     ``max_torque_rate``, ``torque_total_variation``, ``chattering_count``,
     ``control_effort``, ``event_counts``) and, given the ``controller`` and the plant
     ``robot``, those of :func:`~stickslip.results.metrics.controller_metrics` (``regulator``,
-    ``sliding``).
+    ``sliding``); given the ``robot``, ``limits``: per joint the time beyond the file's
+    position, velocity and effort limits (:func:`~stickslip.results.metrics.limit_violations`),
+    with one :class:`~stickslip.exceptions.StickslipWarning` naming them if there are any.
     """
     last = -1
     summary: dict[str, Any] = {
@@ -46,6 +50,11 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None) -> di
     summary.update(run_metrics(traj))
     if controller is not None and robot is not None:
         summary.update(controller_metrics(traj, controller, robot))
+    if robot is not None and hasattr(robot, "limits"):
+        summary["limits"] = limit_violations(traj, robot.limits)
+        message = limit_message(summary["limits"], robot.name)
+        if message:
+            warnings.warn(message, StickslipWarning, stacklevel=2)
     # the method's counters, without shadowing a key above (a stat named "events")
     summary.update({k: v for k, v in traj.stats.items() if k not in summary})
     return summary
