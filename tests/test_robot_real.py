@@ -390,3 +390,16 @@ def test_a_run_inside_the_limits_reports_zeros_and_no_warning():
         summary = summarize(traj, s.controller, s.robot)
     assert all(row[k] == 0.0 for row in summary["limits"].values()
                for k in ("outside_position_s", "above_velocity_s", "above_effort_s"))
+
+
+def test_mjcf_gravity_is_read_and_springs_are_said(tmp_path):
+    path = tmp_path / "spring.xml"
+    path.write_text('<mujoco><option gravity="0 0 -1.62"/><worldbody><body name="b">'
+                    '<joint name="h" type="hinge" axis="0 1 0" stiffness="3"/>'
+                    '<inertial pos="0.5 0 0" mass="2" diaginertia="0.1 0.1 0.1"/></body>'
+                    '</worldbody></mujoco>')
+    with pytest.warns(StickslipWarning, match="stiffness.*of h is not simulated"):
+        robot = Robot.from_mjcf(path)
+    np.testing.assert_allclose(robot.gravity, [0, 0, -1.62])
+    # G holds the 2 kg at 0.5 m on +x against the moon gravity: -(r x m g) about +y
+    np.testing.assert_allclose(robot.G(np.zeros(1)), [-2 * 1.62 * 0.5])

@@ -13,16 +13,20 @@ nothing is dropped silently:
   closes a loop or couples joints nonlinearly and is refused, naming it.
 - a ``<freejoint>`` (a floating base) is refused unless ``fixed_base``, which locks it at
   the body's pose in the file.
+- ``<option gravity>`` is applied to the model; joint springs (``stiffness``) are not
+  part of the plant of Eq. (4): a warning names the joints that have them.
 """
 
 from __future__ import annotations
 
+import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import numpy as np
 import pinocchio as pin
 
-from ..exceptions import URDFError, URDFNotFoundError
+from ..exceptions import StickslipWarning, URDFError, URDFNotFoundError
 from .joints import Mimic
 from .urdf import _captured_stderr, _clip
 
@@ -61,6 +65,7 @@ def build_mjcf_model(path: Path, fixed_base: bool = False) -> tuple[pin.Model, t
             "fusestatic=\"false\"/> before mj_saveLastXML)")
     mimics = _equality_mimics(root, path)
     model = _build(path)
+    _gravity_and_springs(root, model, path)
     free = [j for j in range(1, model.njoints) if model.joints[j].shortname() ==
             "JointModelFreeFlyer"]
     if free and not fixed_base:
@@ -91,6 +96,25 @@ def _build(path: Path) -> pin.Model:
     return model
 
 
+def _gravity_and_springs(root: ET.Element, model: pin.Model, path: Path) -> None:
+    option = root.find("option")
+    if option is not None and option.get("gravity") is not None:
+        try:
+            g = np.array([float(x) for x in option.get("gravity").split()])
+        except ValueError:
+            g = np.zeros(0)
+        if g.shape != (3,) or not np.all(np.isfinite(g)):
+            raise URDFError(f"{path}: <option gravity=\"{option.get('gravity')}\"> must be "
+                            "three finite numbers")
+        model.gravity.linear = g
+    springs = [j.get("name") or "?" for j in root.iter("joint")
+               if float(j.get("stiffness", "0") or 0) != 0.0]
+    if springs:
+        warnings.warn(f"{path}: joint stiffness (springs) of {', '.join(springs)} is not "
+                      "simulated (stickslip's plant has no joint springs)", StickslipWarning,
+                      stacklevel=5)
+
+
 def _equality_mimics(root: ET.Element, path: Path) -> tuple[Mimic, ...]:
     """``<equality><joint joint1 joint2 polycoef>``: ``q1 = a0 + a1 q2`` as mimic joints."""
     out = []
@@ -114,5 +138,9 @@ def _equality_mimics(root: ET.Element, path: Path) -> tuple[Mimic, ...]:
                 raise URDFError(f"{where}: only a linear coupling of two joints (polycoef "
                                 "\"a0 a1 0 0 0\" and joint2) can be simulated; lock the joint "
                                 "with [robot] lock instead if it is held in place")
+            refs = {j.get("name"): float(j.get("ref", "0")) for j in root.iter("joint")}
+            if refs.get(joint1, 0.0) or refs.get(joint2, 0.0):
+                raise URDFError(f"{where}: couples joints with a nonzero 'ref'; write the "
+                                "coupling about ref = 0")
             out.append(Mimic(joint1, joint2, coef[1], coef[0]))
     return tuple(out)

@@ -131,7 +131,7 @@ class Robot:
 
         Its joints' ``frictionloss`` and ``damping`` are :attr:`urdf_friction` and
         :attr:`urdf_damping` (the ``urdf`` friction model), as a URDF's ``<dynamics>``.
-        The file's gravity (``<option gravity>``) is not read: pass ``gravity``.
+        The file's ``<option gravity>`` applies unless ``gravity`` is given.
         """
         path = Path(path).expanduser()
         if not path.is_absolute() and base_dir is not None:
