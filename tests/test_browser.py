@@ -108,11 +108,11 @@ def other_shots(tmp_path_factory) -> dict[str, np.ndarray]:
     work = tmp_path_factory.mktemp("others")
     pages: dict[str, Path] = {}
     panda = Robot.load("panda")
-    q = [0.0, -0.5, 0.0, -2.0, 0.0, 1.5, 0.8, 0.02, 0.02]
-    pages["panda"] = _page(work / "panda", record_playback(panda, _still(panda, q, [0] * 9),
+    q = [0.0, -0.5, 0.0, -2.0, 0.0, 1.5, 0.8, 0.02]  # the second finger mimics the first
+    pages["panda"] = _page(work / "panda", record_playback(panda, _still(panda, q, [0] * 8),
                                                            markers=False))
     pages["panda_hidden"] = _page(work / "panda_hidden", _hidden(
-        record_playback(panda, _still(panda, q, [0] * 9), markers=False)))
+        record_playback(panda, _still(panda, q, [0] * 8), markers=False)))
     urdf = work / "bare_2link.urdf"
     text = (Path(__file__).resolve().parent.parent / "robots" / "cai_song_2link.urdf")
     urdf.write_text(re.sub(r"<visual>.*?</visual>", "", text.read_text(), flags=re.S))
