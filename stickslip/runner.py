@@ -1,19 +1,22 @@
 """Run a scenario into a folder: ``trajectory.npz``, ``scenario.toml``, ``summary.json``.
 
 Files are written atomically and ``summary.json`` last, so its presence means the
-folder is complete. A run that stopped early still writes its partial trajectory and
+folder is complete. A run that went beyond the robot file's joint limits is warned about
+once, after the run (``summary.json`` has the times under ``limits``). A run that stopped early still writes its partial trajectory and
 a summary with ``success = false``.
 """
 
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
-from .exceptions import OutputError
+from .exceptions import OutputError, StickslipWarning
 from .results.io import write_json, write_text
 from .scenario import Scenario
+from .results.metrics import limit_message
 from .results.summary import summarize
 from .results import Trajectory
 
@@ -56,4 +59,7 @@ def run_to_dir(scenario: Scenario, out_dir: str | os.PathLike,
     except OSError as exc:
         raise OutputError(f"cannot write to {out}: {exc.strerror or exc} "
                           f"({getattr(exc, 'filename', None) or out})") from None
+    message = limit_message(summary.get("limits", {}), scenario.robot.name)
+    if message:  # once, after the run: the limits are recorded, not enforced
+        warnings.warn(message, StickslipWarning, stacklevel=2)
     return traj, summary

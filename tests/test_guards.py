@@ -176,8 +176,10 @@ def test_cli_prints_each_warning_as_one_line_once(tmp_path, capsys):
     code = main(["run", str(scenario), "--out", str(tmp_path / "out"), "--quiet"])
     err = capsys.readouterr().err.splitlines()
     warnings_ = [line for line in err if line.startswith("stickslip: warning: ")]
-    assert len(warnings_) == 2, err  # step size and Karnopp band, once each
+    # step size and Karnopp band before the run, the effort limit it went past after it
+    assert len(warnings_) == 3, err
     assert any("dt = 0.02 s exceeds the stable step" in w for w in warnings_)
+    assert "slide above its effort limit" in warnings_[-1]
     assert code == 1 and err[-1].startswith("stickslip: run failed: diverged at t = ")
     assert Scenario.from_toml(scenario).options.method == "karnopp"
 

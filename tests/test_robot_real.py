@@ -107,6 +107,17 @@ def test_mimic_joints_give_the_projected_dynamics(spec, rng):
         np.testing.assert_allclose(robot.Minv(q) @ robot.M(q), np.eye(robot.nv), atol=1e-8)
 
 
+def test_changed_masses_keep_a_mimic_arm_consistent(rng):
+    robot = _quiet_load("panda")
+    heavier = robot.with_joint_masses(1.5 * robot.joint_masses)
+    np.testing.assert_allclose(heavier.joint_masses, 1.5 * robot.joint_masses)
+    for _ in range(3):
+        q, v, a = (rng.uniform(-1, 1, robot.nv) for _ in range(3))
+        np.testing.assert_allclose(heavier.M(q) @ a + heavier.C(q, v) @ v + heavier.G(q),
+                                   heavier.rnea(q, v, a), atol=1e-9)
+        assert not np.allclose(heavier.rnea(q, v, a), robot.rnea(q, v, a))
+
+
 def test_robotiq_85_has_one_dof_and_says_which_joints_follow():
     robot = _quiet_load(ROBOTIQ)
     assert robot.nv == 1 and robot.joint_names == ("finger_joint",)
@@ -379,15 +390,14 @@ def test_time_beyond_the_limits_is_in_the_summary_with_one_warning(tmp_path):
     assert summary["robot"]["limits"]["panda_joint4"]["upper"] == 0.0
 
 
-def test_a_run_inside_the_limits_reports_zeros_and_no_warning():
-    from stickslip.results.summary import summarize
+def test_a_run_inside_the_limits_reports_zeros_and_no_warning(tmp_path):
+    from stickslip.runner import run_to_dir
 
     s = Scenario.from_dict({"robot": {"name": "ur5"}, "controller": CONTROL,
                             "initial": {"q": 0.1}, "simulation": {"duration": 0.2}})
-    traj = s.run()
     with warnings.catch_warnings():
         warnings.simplefilter("error", StickslipWarning)
-        summary = summarize(traj, s.controller, s.robot)
+        _, summary = run_to_dir(s, tmp_path / "run")
     assert all(row[k] == 0.0 for row in summary["limits"].values()
                for k in ("outside_position_s", "above_velocity_s", "above_effort_s"))
 

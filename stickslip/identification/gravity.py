@@ -35,7 +35,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from .breakaway import PROBE_FLOOR, PROBE_METHODS, measure_breakaway
 from ..exceptions import ParameterError
@@ -86,7 +85,7 @@ class GravityRegressor:
 
     def __init__(self, robot: Robot, n_samples: int = 64, seed: int = 12345) -> None:
         self.model = robot.model
-        self.data = self.model.createData()
+        self.robot = robot  # its regressor accounts for mimic joints
         self.nv = robot.nv
         self.g0 = float(np.linalg.norm(robot.gravity))
         if self.g0 == 0.0:
@@ -113,8 +112,7 @@ class GravityRegressor:
 
     def _static(self, q: np.ndarray) -> np.ndarray:
         zero = np.zeros(self.nv)
-        Y = pin.computeJointTorqueRegressor(self.model, self.data, np.asarray(q, float),
-                                            zero, zero).reshape(self.nv, -1)
+        Y = self.robot.torque_regressor(q, zero, zero).reshape(self.nv, -1)
         return Y[:, self.columns] / self.g0
 
     def Phi(self, q: np.ndarray) -> np.ndarray:

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import warnings
 from collections import Counter
 from typing import Any
 
 import numpy as np
 
-from ..exceptions import StickslipWarning
-from .metrics import controller_metrics, limit_message, limit_violations, run_metrics
+from .metrics import controller_metrics, limit_violations, run_metrics
 from .trajectory import Trajectory
 
 
@@ -27,8 +25,8 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None) -> di
     ``control_effort``, ``event_counts``) and, given the ``controller`` and the plant
     ``robot``, those of :func:`~stickslip.results.metrics.controller_metrics` (``regulator``,
     ``sliding``); given the ``robot``, ``limits``: per joint the time beyond the file's
-    position, velocity and effort limits (:func:`~stickslip.results.metrics.limit_violations`),
-    with one :class:`~stickslip.exceptions.StickslipWarning` naming them if there are any.
+    position, velocity and effort limits (:func:`~stickslip.results.metrics.limit_violations`;
+    :func:`~stickslip.runner.run_to_dir` warns about them, sweeps keep them in the table).
     """
     last = -1
     summary: dict[str, Any] = {
@@ -52,9 +50,6 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None) -> di
         summary.update(controller_metrics(traj, controller, robot))
     if robot is not None and hasattr(robot, "limits"):
         summary["limits"] = limit_violations(traj, robot.limits)
-        message = limit_message(summary["limits"], robot.name)
-        if message:
-            warnings.warn(message, StickslipWarning, stacklevel=2)
     # the method's counters, without shadowing a key above (a stat named "events")
     summary.update({k: v for k, v in traj.stats.items() if k not in summary})
     return summary

@@ -223,12 +223,12 @@ class Robot:
         robot = self.copy()
         models = [robot.model] + ([robot._unconstrained] if robot._unconstrained else [])
         for jid in self._independent:
-            inertia = robot.model.inertias[jid]
+            inertia = robot.model.inertias[jid]  # a view into the model: read before writing
             scale = masses[robot.model.joints[jid].idx_v] / inertia.mass
+            scaled = pin.Inertia(inertia.mass * scale, inertia.lever.copy(),
+                                 inertia.inertia * scale)
             for model in models:  # the same body in both models
-                body = model.getJointId(self.model.names[jid])
-                model.inertias[body] = pin.Inertia(
-                    inertia.mass * scale, inertia.lever.copy(), inertia.inertia * scale)
+                model.inertias[model.getJointId(self.model.names[jid])] = scaled
         return robot
 
     # --------------------------------------------------------------- properties
@@ -359,6 +359,19 @@ class Robot:
         if self.mimic_joints:
             return cho_solve(cho_factor(self.M(q)), np.asarray(tau, float) - self.nle(q, v))
         return pin.aba(self.model, self.data, q, v, tau).copy()
+
+    def torque_regressor(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """``Y`` with ``rnea(q, v, a) = Y pi``, ``pi`` the 10 dynamic parameters of each body
+        in joint order (Pinocchio's ``computeJointTorqueRegressor``), shape
+        (nv, 10 (njoints - 1)); with mimic joints, ``Gm^T Y_full(Gm q + b, Gm v, Gm a)``."""
+        if self._unconstrained is not None:
+            Gm = self._Gm
+            full = pin.computeJointTorqueRegressor(
+                self._unconstrained, self._udata, Gm @ np.asarray(q, float) + self._b,
+                Gm @ np.asarray(v, float), Gm @ np.asarray(a, float))
+            return Gm.T @ full
+        return pin.computeJointTorqueRegressor(self.model, self.data, np.asarray(q, float),
+                                               np.asarray(v, float), np.asarray(a, float)).copy()
 
     def terms(self, q: np.ndarray, v: np.ndarray) -> Terms:
         """A per-step cache of this robot's dynamics terms at ``(q, v)``."""
