@@ -136,7 +136,7 @@ class Robot:
         path = Path(path).expanduser()
         if not path.is_absolute() and base_dir is not None:
             path = base_dir / path
-        source = RobotSource(path.stem, path.resolve(), (path.resolve().parent,), "mjcf")
+        source = RobotSource(path.stem, path.resolve(), (), "mjcf")
         return cls._from_built(build(path, "mjcf", fixed_base, lock), name or path.stem,
                                source, gravity, path)
 
