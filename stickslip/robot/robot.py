@@ -26,7 +26,6 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import cho_factor, cho_solve
 
 from ..exceptions import ParameterError, StickslipWarning, UnknownNameError, URDFError
 from .build import Built, build
@@ -313,9 +312,10 @@ class Robot:
         """Inverse of the inertia matrix (Pinocchio's computeMinverse), shape (nv, nv).
 
         With mimic joints (which ``computeMinverse`` and ``aba`` do not support in
-        Pinocchio 4.1) it is inverted from CRBA's ``M`` by its Cholesky factor."""
+        Pinocchio 4.1) it is inverted from CRBA's ``M`` (symmetrised)."""
         if self.mimic_joints:
-            return cho_solve(cho_factor(self.M(q)), np.eye(self.nv))
+            Minv = np.linalg.inv(self.M(q))
+            return 0.5 * (Minv + Minv.T)
         return self._symmetric(pin.computeMinverse(self.model, self.data, q))
 
     def _symmetric(self, upper: np.ndarray) -> np.ndarray:
@@ -355,9 +355,9 @@ class Robot:
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Forward dynamics ``M^-1 (tau - C v - G)`` [rad/s^2], shape (nv,) (with mimic
-        joints: ``M`` by CRBA solved by Cholesky, as in :meth:`Minv`)."""
+        joints: solved with CRBA's ``M``, as in :meth:`Minv`)."""
         if self.mimic_joints:
-            return cho_solve(cho_factor(self.M(q)), np.asarray(tau, float) - self.nle(q, v))
+            return np.linalg.solve(self.M(q), np.asarray(tau, float) - self.nle(q, v))
         return pin.aba(self.model, self.data, q, v, tau).copy()
 
     def torque_regressor(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
