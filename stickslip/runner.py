@@ -1,20 +1,23 @@
 """Run a scenario into a folder: ``trajectory.npz``, ``scenario.toml``, ``summary.json``.
 
 Files are written atomically and ``summary.json`` last, so its presence means the
-folder is complete. A run that stopped early still writes its partial trajectory and
+folder is complete. A run that went beyond the robot file's joint limits is warned about
+once, after the run (``summary.json`` has the times under ``limits``). A run that stopped early still writes its partial trajectory and
 a summary with ``success = false``.
 """
 
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
-from .exceptions import OutputError
+from .exceptions import OutputError, StickslipWarning
 from .out_dir import Claim, check_out, temp_patterns
 from .results.io import write_json, write_text
 from .scenario import Scenario
+from .results.metrics import limit_message
 from .results.summary import summarize
 from .results import Trajectory
 
@@ -41,9 +44,13 @@ def run_to_dir(scenario: Scenario, out_dir: str | os.PathLike,
     claim = Claim(out, temp_patterns(OUTPUTS))
     try:
         traj = scenario.run(observers=[claim, *observers])
-        return traj, _write(scenario, traj, out)
+        summary = _write(scenario, traj, out)
     finally:
         claim.release()
+    message = limit_message(summary.get("limits", {}), scenario.robot.name)
+    if message:  # once, after the run: the limits are recorded, not enforced
+        warnings.warn(message, StickslipWarning, stacklevel=2)
+    return traj, summary
 
 
 def _write(scenario: Scenario, traj: Trajectory, out: Path) -> dict:
@@ -58,6 +65,7 @@ def _write(scenario: Scenario, traj: Trajectory, out: Path) -> dict:
             "name": scenario.robot.name,
             "urdf": str(source.urdf) if source else None,
             "package_dirs": [str(p) for p in source.package_dirs] if source else [],
+            **scenario.robot.describe(),  # mimic, locked joints, fixed base, file limits
         }
         summary["scenario"] = str(Path(scenario.source).resolve()) if scenario.source else None
         estimate = scenario.controller.gravity_model

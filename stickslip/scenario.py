@@ -1,7 +1,8 @@
 """Scenario files: a whole experiment as data (TOML), validated before anything runs.
 
-    [robot]       urdf = "arm.urdf" | name = "ur5";  gravity = [0, 0, -9.81]
+    [robot]       urdf = "arm.urdf" | name = "ur5" | mjcf = "arm.xml";  gravity = [0, 0, -9.81]
                   package_dirs = ["../src"]   (folders of package:// meshes, docs/viewer.md)
+                  fixed_base = false;  lock = ["finger_joint"] | { finger_joint = 0.01 }
     [friction]    model = "coulomb_viscous";  a = 0.5;  b = [0.1, 0.2]; ...
     [controller]  type = "pd_gravity";  kp = 40;  kv = 30;  nominal_masses = [...]
                   gravity = "estimated";  gravity_estimation = { resolution = 1e-4 }
@@ -11,6 +12,8 @@
 
 Every table and key is checked: unknown ones are errors that name the closest valid
 choice, per-joint lists must have the robot's ``nv`` values, numbers must be finite.
+Any per-joint value may be a table by joint name instead of a list,
+``kp = { shoulder_pan_joint = 400, default = 100 }`` (:func:`~.params.named_joint_values`).
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ import numpy as np
 from .controllers import CONTROLLERS, Controller, make_controller
 from .exceptions import ParameterError, ScenarioError, StickslipError, UnknownNameError
 from .friction import FRICTION_MODELS, Friction, make_friction
-from .params import Param, joint_vector
+from .params import Param, joint_vector, name_joint_tables
 from .reference import REFERENCES, Reference
 from .robot import Robot
 from .robot.catalog import with_package_dirs
@@ -41,7 +44,7 @@ if TYPE_CHECKING:
 
 TOP_LEVEL_KEYS = {"title": str, "description": str}
 FIXED_TABLES = {
-    "robot": ("urdf", "name", "gravity", "package_dirs"),
+    "robot": ("urdf", "name", "mjcf", "gravity", "package_dirs", "fixed_base", "lock"),
     "initial": ("q", "v"),
     "simulation": tuple(f.name for f in fields(SimulationOptions)),
 }
@@ -49,6 +52,7 @@ TABLES = ("robot", "friction", "controller", "reference", "initial", "simulation
 CONTROLLER_MODEL_KEYS = ("nominal_robot", "nominal_masses")
 GRAVITY_SOURCES = ("model", "estimated")
 MAX_POSITION = 1e6  # [rad or m] largest |initial.q| (a float64 angle keeps ~1e-10 rad there)
+ROBOT_SOURCES = ("urdf", "name", "mjcf")
 
 
 @dataclass
@@ -279,18 +283,28 @@ def _check_layout(data: dict, where: str) -> None:
 
 
 def _build_robot(table: dict, base: Path, where: str) -> Robot:
-    if ("urdf" in table) == ("name" in table):
-        raise ScenarioError("give exactly one of 'urdf' (a path) or 'name' (a robots/ stem or "
-                            "example-robot-data name)")
-    spec = table.get("urdf", table.get("name"))
+    given = [k for k in ROBOT_SOURCES if k in table]
+    if len(given) != 1:
+        raise ScenarioError("give exactly one of 'urdf' (a path), 'name' (a robots/ stem or "
+                            "example-robot-data name) or 'mjcf' (a MuJoCo XML path)"
+                            + (f", not {' and '.join(given)}" if given else ""))
+    spec = table[given[0]]
     if not isinstance(spec, str):
-        raise ScenarioError(f"'urdf'/'name' must be a string, got {spec!r}")
+        raise ScenarioError(f"'{given[0]}' must be a string, got {spec!r}")
     dirs = table.get("package_dirs", [])
     if isinstance(dirs, str):
         dirs = [dirs]
     if not isinstance(dirs, list) or not all(isinstance(d, str) for d in dirs):
         raise ScenarioError(f"'package_dirs' must be a list of folders, got {dirs!r:.80}")
-    robot = Robot.load(spec, gravity=table.get("gravity"), base_dir=base)
+    fixed_base = table.get("fixed_base", False)
+    if not isinstance(fixed_base, bool):
+        raise ScenarioError(f"'fixed_base' must be true or false, got {fixed_base!r}")
+    options = dict(gravity=table.get("gravity"), base_dir=base, fixed_base=fixed_base,
+                   lock=table.get("lock"))
+    if given[0] == "mjcf":
+        robot = Robot.from_mjcf(spec, **options)
+    else:
+        robot = Robot.load(spec, **options)
     if dirs:  # relative to the scenario's folder, searched before the URDF's own
         robot.source = with_package_dirs(robot.source, dirs, base)
     return robot
@@ -305,6 +319,8 @@ def _build_friction(table: dict, robot: Robot, batched: bool = False) -> Frictio
         raise UnknownNameError("friction model", model, FRICTION_MODELS)
     _check_keys(f"key in [friction] of model '{model}':", params,
                 FRICTION_MODELS[model].params, ("model",))
+    params = name_joint_tables(f"friction '{model}'", params, FRICTION_MODELS[model].params,
+                               robot.joint_names)
     friction = make_friction(model, robot, **params)
     if not batched:
         _check_not_batched(f"friction '{model}'", friction.values)
@@ -324,6 +340,8 @@ def _build_controller(table: dict, robot: Robot, base: Path, friction: Friction,
     model_keys = {k: params.pop(k) for k in CONTROLLER_MODEL_KEYS if k in params}
     for key in ("gravity", "gravity_estimation"):  # read by _set_gravity
         params.pop(key, None)
+    params = name_joint_tables(f"controller '{kind}'", params, CONTROLLERS[kind].params,
+                               robot.joint_names)
     if params.get("friction") == "plant" and any(
             p.name == "friction" for p in CONTROLLERS[kind].params):
         params["friction"] = friction  # the controller believes the plant's own model
@@ -392,7 +410,9 @@ def nominal_model(robot: Robot, keys: Mapping[str, Any], base: Path | None = Non
         spec = keys["nominal_robot"]
         if not isinstance(spec, str):
             raise ScenarioError(f"'nominal_robot' must be a string, got {spec!r}")
-        model = Robot.load(spec, gravity=robot.gravity, base_dir=base)
+        model = Robot.load(spec, gravity=robot.gravity, base_dir=base,  # the plant's joints
+                           fixed_base=robot.fixed_base is not None,
+                           lock=robot.locked_joints or None)
         if model.nv != robot.nv:
             raise ScenarioError(f"'nominal_robot' {spec!r} has nv = {model.nv}, the plant has "
                                 f"nv = {robot.nv}")
@@ -424,6 +444,7 @@ def _build_reference(table: dict, robot: Robot) -> Reference:
     if cls is None:
         raise UnknownNameError("reference type", kind, REFERENCES)
     _check_keys(f"key in [reference] of type '{kind}':", params, cls.params, ("type",))
+    params = name_joint_tables(f"reference '{kind}'", params, cls.params, robot.joint_names)
     return cls(robot.nv, robot.joint_names, **params)
 
 

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .metrics import controller_metrics, run_metrics
+from .metrics import controller_metrics, limit_violations, run_metrics
 from .trajectory import Trajectory
 
 
@@ -24,7 +24,9 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None) -> di
     ``max_torque_rate``, ``torque_total_variation``, ``chattering_count``,
     ``control_effort``, ``event_counts``) and, given the ``controller`` and the plant
     ``robot``, those of :func:`~stickslip.results.metrics.controller_metrics` (``regulator``,
-    ``sliding``).
+    ``sliding``); given the ``robot``, ``limits``: per joint the time beyond the file's
+    position, velocity and effort limits (:func:`~stickslip.results.metrics.limit_violations`;
+    :func:`~stickslip.runner.run_to_dir` warns about them, sweeps keep them in the table).
     """
     last = -1
     summary: dict[str, Any] = {
@@ -46,6 +48,8 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None) -> di
     summary.update(run_metrics(traj))
     if controller is not None and robot is not None:
         summary.update(controller_metrics(traj, controller, robot))
+    if robot is not None and hasattr(robot, "limits"):
+        summary["limits"] = limit_violations(traj, robot.limits)
     # the method's counters, without shadowing a key above (a stat named "events")
     summary.update({k: v for k, v in traj.stats.items() if k not in summary})
     return summary
