@@ -9,7 +9,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from ..exceptions import LogError, ParameterError, StickslipWarning, UnknownNameError
 from ..friction import FRICTION_MODELS, Friction
@@ -241,7 +240,12 @@ def _reduced_robot(spec, log: JointLog, notes: list[str]) -> tuple[Robot, JointL
                "at their neutral position and merged into their parent bodies")
         warnings.warn(msg, StickslipWarning, stacklevel=3)
         notes.append(msg)
-        model = pin.buildReducedModel(robot.model, [robot.model.getJointId(j) for j in locked],
-                                      robot.neutral())
-        robot = Robot(model, robot.name, robot.source)
+        lock = {**robot.locked_joints, **{j: 0.0 for j in locked}}  # mimic followers go along
+        source = robot.source
+        if source is None or source.origin == "mjcf":
+            raise LogError(f"{log.source}: joints {', '.join(locked)} of robot {robot.name} "
+                           "are not in the log, and only a robot loaded from a URDF can have "
+                           "them locked here; lock them on load ([robot] lock)")
+        robot = Robot.from_urdf(source.urdf, name=robot.name, source=source, lock=lock,
+                                fixed_base=robot.fixed_base, gravity=robot.gravity)
     return robot, log.columns(robot.joint_names)
