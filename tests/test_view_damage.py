@@ -183,22 +183,24 @@ def test_compressed_zeros_are_refused_from_the_header(tmp_path):
     folder = _good(tmp_path / "run")
     _bomb_npz(folder / "trajectory.npz")
     assert (folder / "trajectory.npz").stat().st_size < 3e6
-    script = ("import resource, sys, time\n"
+    # memory as the peak of what main() allocates (tracemalloc follows NumPy's buffers):
+    # the process's ru_maxrss would start at the forking pytest's own size
+    script = ("import sys, time, tracemalloc\n"
               "from stickslip.cli import main\n"
               "import stickslip.run_dir, stickslip.visualization.html  # imports not timed\n"
+              "tracemalloc.start()\n"
               "start = time.perf_counter()\n"
               f"rc = main(['view', {str(folder)!r}, '--html', {str(tmp_path / 'o.html')!r}])\n"
-              "print(time.perf_counter() - start, "
-              "resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+              "print(time.perf_counter() - start, tracemalloc.get_traced_memory()[1] / 1024)\n"
               "sys.exit(rc)\n")
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                           env=env, timeout=300)
     assert done.returncode == 2, done.stderr
-    seconds, rss_kb = map(float, done.stdout.split())
+    seconds, peak_kb = map(float, done.stdout.split())
     # the refusal itself takes ~0.02 s (measured); the bound only says "no hang" on a
     # loaded CI machine, while the memory bound is the issue's
-    assert seconds < 60 and rss_kb < 500_000, (seconds, rss_kb)
+    assert seconds < 60 and peak_kb < 500_000, (seconds, peak_kb)
     (line,) = done.stderr.strip().splitlines()
     assert "trajectory.npz" in line and "MiB" in line
 
