@@ -27,7 +27,7 @@ def write_identified_urdf(robot: Robot, pi: np.ndarray | None, path: str | Path)
             the URDF's inertias.
         path: the file to write.
     """
-    root = ET.fromstring(prepared_urdf(Path(robot.source.urdf)))
+    root = ET.fromstring(prepared_urdf(Path(robot.source.urdf)).xml)
     model = robot.model
     moving = set(model.names[1:])
     for joint in root.iter("joint"):
