@@ -9,7 +9,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from ..exceptions import LogError, ParameterError, StickslipWarning, UnknownNameError
 from ..friction import FRICTION_MODELS, Friction
@@ -241,7 +240,5 @@ def _reduced_robot(spec, log: JointLog, notes: list[str]) -> tuple[Robot, JointL
                "at their neutral position and merged into their parent bodies")
         warnings.warn(msg, StickslipWarning, stacklevel=3)
         notes.append(msg)
-        model = pin.buildReducedModel(robot.model, [robot.model.getJointId(j) for j in locked],
-                                      robot.neutral())
-        robot = Robot(model, robot.name, robot.source)
+        robot = robot.with_locked({j: 0.0 for j in locked})  # mimic followers follow
     return robot, log.columns(robot.joint_names)

@@ -152,6 +152,17 @@ class Robot:
             warnings.warn(note, StickslipWarning, stacklevel=3)
         return robot
 
+    def with_locked(self, lock: dict[str, float]) -> Robot:
+        """This robot rebuilt from its file with the joints of ``lock`` (name -> position
+        [rad or m]) locked too; locking a mimic leader locks its followers."""
+        if self.source is None:
+            raise ParameterError(f"{self.name}: no file to rebuild from; load it with "
+                                 "Robot.load, from_urdf or from_mjcf")
+        kind = "mjcf" if self.source.origin == "mjcf" else "urdf"
+        built = build(self.source.urdf, kind, self.fixed_base is not None,
+                      {**self.locked_joints, **lock})
+        return Robot._from_built(built, self.name, self.source, self.gravity, self.source.urdf)
+
     def load_notes(self) -> list[str]:
         """One line for each thing done to the file's joints on load (mimic, fixed base)."""
         notes = []
