@@ -413,3 +413,12 @@ def test_mjcf_gravity_is_read_and_springs_are_said(tmp_path):
     np.testing.assert_allclose(robot.gravity, [0, 0, -1.62])
     # G holds the 2 kg at 0.5 m on +x against the moon gravity: -(r x m g) about +y
     np.testing.assert_allclose(robot.G(np.zeros(1)), [-2 * 1.62 * 0.5])
+
+
+def test_with_locked_rebuilds_from_the_file_keeping_earlier_locks():
+    robot = Robot.load("ur5", lock={"wrist_3_joint": 0.3})
+    fewer = robot.with_locked({"wrist_2_joint": 0.0})
+    assert fewer.locked_joints == {"wrist_3_joint": 0.3, "wrist_2_joint": 0.0}
+    assert fewer.nv == 4
+    fingers = _quiet_load("panda").with_locked({"panda_finger_joint1": 0.0})
+    assert fingers.nv == 7 and not fingers.mimic_joints
