@@ -240,12 +240,5 @@ def _reduced_robot(spec, log: JointLog, notes: list[str]) -> tuple[Robot, JointL
                "at their neutral position and merged into their parent bodies")
         warnings.warn(msg, StickslipWarning, stacklevel=3)
         notes.append(msg)
-        lock = {**robot.locked_joints, **{j: 0.0 for j in locked}}  # mimic followers go along
-        source = robot.source
-        if source is None or source.origin == "mjcf":
-            raise LogError(f"{log.source}: joints {', '.join(locked)} of robot {robot.name} "
-                           "are not in the log, and only a robot loaded from a URDF can have "
-                           "them locked here; lock them on load ([robot] lock)")
-        robot = Robot.from_urdf(source.urdf, name=robot.name, source=source, lock=lock,
-                                fixed_base=robot.fixed_base, gravity=robot.gravity)
+        robot = robot.with_locked({j: 0.0 for j in locked})  # mimic followers follow
     return robot, log.columns(robot.joint_names)
