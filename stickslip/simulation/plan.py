@@ -71,12 +71,19 @@ def plan(loop: ClosedLoop, options: SimulationOptions, batch: int | None = None)
     return Plan("general", note=f"general loop: {laws}")
 
 
+#: why robots with mimic joints take the numpy loop (Robot.aba solves with CRBA's M instead)
+_MIMIC = ("the robot has mimic joints, which Pinocchio 4.1's aba, computeMinverse and "
+          "abaInParallel refuse")
+
+
 def _compiled(loop: ClosedLoop, options: SimulationOptions, batch: int | None) -> tuple | str:
     """The compiled laws, or why the compiled loop cannot run them."""
     if not HAVE_NUMBA:
         return f"numba is not installed ({INSTALL_HINT})"
     if options.friction_solver != "exact":
         return f"friction_solver = {options.friction_solver!r} (the fast loop solves exactly)"
+    if loop.robot.mimic_joints:
+        return _MIMIC
     return compiled_laws(loop, batch)
 
 
@@ -88,6 +95,8 @@ def _batch_refusal(loop: ClosedLoop, options: SimulationOptions) -> str | None:
         return "they use friction_solver = 'exact'"
     if loop.stateful or loop.nc:
         return "friction or controllers with internal state (LuGre, integrators) do not batch"
+    if loop.robot.mimic_joints:
+        return _MIMIC
     ctrl = loop.controller
     if not ctrl.batches:  # its torque needs single-robot terms (M, C, RNEA)
         return (f"controller '{ctrl.name}' does not batch (Controller.batches: its torque "
