@@ -10,8 +10,18 @@ torque up to ``tau_max`` (Eq. 3), joint by joint,
 
 where ``tau_appl = tau - C(q, v) v - G(q)`` is every non-friction torque on the
 joint. Inertial coupling from other joints is ignored, as in the paper, so a joint
-"stuck" in the band can still drift. The controller is evaluated at every RK stage
-(continuous control inside the integrator, as in the paper's simulation software).
+"stuck" in the band can still drift.
+
+The paper does not say when its simulation evaluated the controller. Two readings are
+offered (``SimulationOptions.karnopp_control``):
+
+- ``"stage"`` (default): the controller is evaluated at every RK4 stage, i.e. an
+  analog controller inside the integrator;
+- ``"hold"``: the torque computed at the start of each step is held over the step (a
+  digital controller with a zero-order hold of period ``dt``), which the paper's remark
+  that the torque jumps "will not happen if an analog controller is implemented"
+  (Section 5.1) suggests. The plant, its friction rule and any controller state are
+  still integrated by RK4.
 """
 
 from __future__ import annotations
@@ -34,12 +44,16 @@ class KarnoppSimulator:
         self.slices = (slice(0, nv), slice(nv, 2 * nv), slice(2 * nv, 2 * nv + loop.nz),
                        slice(2 * nv + loop.nz, 2 * nv + loop.nz + loop.nc))
 
-    def evaluate(self, t: float, x: np.ndarray):
-        """State derivative, torque, friction, band mask and reference at ``(t, x)``."""
+    def evaluate(self, t: float, x: np.ndarray, held: tuple | None = None):
+        """State derivative, torque, friction, band mask and reference at ``(t, x)``.
+
+        ``held``: the ``(tau, ref)`` of the step's first stage, reused instead of
+        evaluating the controller (``karnopp_control = "hold"``).
+        """
         loop = self.loop
         q, v, z, xc = (x[s] for s in self.slices)
         terms = loop.robot.terms(q, v)
-        tau, ref = loop.control(t, q, v, terms, xc)
+        tau, ref = held if held is not None else loop.control(t, q, v, terms, xc)
         zdot = z
         band = np.abs(v) <= self.opts.zero_velocity_band
         if loop.stateful:
@@ -81,9 +95,10 @@ class KarnoppSimulator:
                 self.rec.sample(t, x[:nv], x[nv:2 * nv], tau, f, stuck, ref.q, ref.v)
             if k == n_steps:
                 break
-            k2 = self.evaluate(t + dt / 2, x + dt / 2 * k1)[0]
-            k3 = self.evaluate(t + dt / 2, x + dt / 2 * k2)[0]
-            k4 = self.evaluate(t + dt, x + dt * k3)[0]
+            held = (tau, ref) if opts.karnopp_control == "hold" else None
+            k2 = self.evaluate(t + dt / 2, x + dt / 2 * k1, held)[0]
+            k3 = self.evaluate(t + dt / 2, x + dt / 2 * k2, held)[0]
+            k4 = self.evaluate(t + dt, x + dt * k3, held)[0]
             x_next = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             v_next = x_next[nv:2 * nv]
             if not (np.all(np.isfinite(x_next)) and np.max(np.abs(v_next)) <= opts.max_velocity):

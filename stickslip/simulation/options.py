@@ -12,7 +12,8 @@ from ..exceptions import ParameterError, UnknownNameError
 METHODS = ("event", "timestep", "karnopp")
 LOOPS = ("auto", "fast", "general")
 FRICTION_SOLVERS = ("exact", "pgs", "admm")
-_STRING_FIELDS = ("method", "integrator", "loop", "friction_solver")
+KARNOPP_CONTROLS = ("stage", "hold")
+_STRING_FIELDS = ("method", "integrator", "loop", "friction_solver", "karnopp_control")
 INTEGRATORS = ("RK45", "DOP853", "LSODA", "Radau", "BDF", "RK23")
 
 
@@ -47,6 +48,10 @@ class SimulationOptions:
             (``JointFrictionConstraintModel``; general loop only).
         solver_tol: feasibility/complementarity tolerance of ``pgs``/``admm`` [rad/s].
         solver_max_iter: their iteration limit.
+        karnopp_control: ``karnopp`` only: ``"stage"`` (the controller evaluated at every
+            RK4 stage, an analog controller) or ``"hold"`` (its torque held over each
+            step, a digital controller with a zero-order hold of period ``dt``): two
+            readings of the paper's scheme, which does not say.
     """
 
     duration: float = 1.0
@@ -64,6 +69,7 @@ class SimulationOptions:
     friction_solver: str = "exact"
     solver_tol: float = 1e-12
     solver_max_iter: int = 1000
+    karnopp_control: str = "stage"
 
     def __post_init__(self) -> None:
         for name in ("method", "integrator"):
@@ -74,7 +80,8 @@ class SimulationOptions:
             raise UnknownNameError("simulation method", self.method, METHODS)
         if self.integrator not in INTEGRATORS:
             raise UnknownNameError("integrator", self.integrator, INTEGRATORS)
-        for name, choices in (("loop", LOOPS), ("friction_solver", FRICTION_SOLVERS)):
+        for name, choices in (("loop", LOOPS), ("friction_solver", FRICTION_SOLVERS),
+                              ("karnopp_control", KARNOPP_CONTROLS)):
             if getattr(self, name) not in choices:
                 raise UnknownNameError(f"simulation {name}", getattr(self, name), choices)
         for f in fields(self):
@@ -98,7 +105,9 @@ class SimulationOptions:
                 f"simulation: 'control_dt' applies to method \"event\" only; the "
                 f"\"{self.method}\" method " + ("samples the controller at dt already"
                                                 if self.method == "timestep" else
-                                                "evaluates it at every RK4 stage"))
+                                                "evaluates it at every RK4 stage, or "
+                                                "holds it over the step with "
+                                                "karnopp_control = \"hold\""))
         if not (isinstance(self.solver_max_iter, numbers.Integral)
                 and 1 <= self.solver_max_iter <= 2**31 - 1):
             raise ParameterError(f"simulation: 'solver_max_iter' must be a whole number from 1 "

@@ -78,7 +78,8 @@ def simulate(loop: ClosedLoop, q0: Sequence[float] | np.ndarray, v0: Sequence[fl
     stats = dict(sim.stats, wall_time_s=time.perf_counter() - start)
     if not success:
         stats["failed_at"] = failed_at if failed_at is not None else recorder.last_time
-    if opts.method == "timestep" or opts.control_dt is not None:
+    if (opts.method == "timestep" or opts.control_dt is not None
+            or (opts.method == "karnopp" and opts.karnopp_control == "hold")):
         control = "sampled"
     else:
         control = "continuous"
