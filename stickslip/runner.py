@@ -40,7 +40,7 @@ def run_to_dir(scenario: Scenario, out_dir: str | os.PathLike,
     try:
         traj.save(out / "trajectory.npz")
         write_text(out / "scenario.toml", scenario.to_toml())
-        summary = summarize(traj, scenario.controller, scenario.robot)
+        summary = summarize(traj, scenario.controller, scenario.robot, scenario.reference)
         source = scenario.robot.source
         summary["robot"] = {
             "name": scenario.robot.name,

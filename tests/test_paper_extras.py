@@ -51,3 +51,36 @@ def test_karnopp_hold_is_an_exact_zero_order_hold():
 def test_karnopp_control_is_validated():
     with pytest.raises(UnknownNameError, match="karnopp_control"):
         SimulationOptions(method="karnopp", karnopp_control="sampled")
+
+
+# ------------------------------------------------------------ Eqs. (17)-(18)
+def test_invariant_radius_solves_eq18_and_lies_inside_q_max(rng):
+    from stickslip.controllers import q_max
+    from stickslip.controllers.invariant_set import invariant_radius
+
+    for _ in range(50):
+        kp, tau_max = rng.uniform(0.1, 100, 3), rng.uniform(0.1, 2, 3)
+        eps, alpha = rng.uniform(0.01, 1, 3), 10.0 ** rng.uniform(0, 8, 3)
+        rho = invariant_radius(kp, tau_max, eps, alpha)
+        lhs = kp * rho + (tau_max + eps) * np.tanh(alpha * rho)  # Eq. (18) at its edge
+        np.testing.assert_allclose(lhs, tau_max, rtol=1e-12)
+        assert np.all(rho < q_max(tau_max, eps, alpha))
+    # K_p -> 0 recovers Eq. (8), which drops the K_p |q| term (Eq. 19)
+    np.testing.assert_allclose(invariant_radius(1e-12, 1.0, 0.04, 1e8),
+                               q_max(1.0, 0.04, 1e8), rtol=1e-9)
+
+
+def test_regulator_summary_has_the_exact_radius_beside_q_max():
+    from stickslip.paper.runs import build, case_data
+    from stickslip.results.summary import summarize
+
+    scenario = build(case_data("case1"), {"simulation.duration": 0.05})
+    reg = summarize(scenario.run(), scenario.controller, scenario.robot,
+                    scenario.reference)["regulator"]
+    rho, qm = np.array(reg["invariant_radius"]), np.array(reg["q_max"])
+    # first order in K_p: Eq. (18)'s root sits below q_max by
+    # K_p q_max / (alpha tau_ms sech^2(alpha q_max)), sech^2 = 1 - (tau_max / tau_ms)^2
+    p = scenario.controller.p
+    tau_ms = p.tau_max + p.eps
+    shift = p.kp * qm / (p.alpha * tau_ms * (1.0 - (p.tau_max / tau_ms) ** 2))
+    np.testing.assert_allclose(qm - rho, shift, rtol=1e-3)

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..controllers import q_max
+from ..controllers.invariant_set import invariant_radius
 from ..results.io import write_json, write_text
 from .runs import Variant, case_data, case_text, run_summary, run_variants, save_trajectories
 
@@ -60,6 +61,8 @@ def run_case1(out: str | os.PathLike, figures: bool = True, workers: int | None 
     summary: dict[str, Any] = {
         "case": "case1",
         "q_max": bound.tolist(),
+        "invariant_radius": invariant_radius(ctrl["kp"], ctrl["tau_max"], ctrl["eps"],
+                                             ctrl["alpha"]).tolist(),
         "dead_band": dead_band.tolist(),
         "runs": {name: run_summary(*run, RUN_KEYS) for name, run in runs.items()},
     }

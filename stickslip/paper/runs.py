@@ -75,7 +75,7 @@ def run_variants(data: Mapping[str, Any], variants: list[Variant],
 
 def run_summary(scenario: Scenario, traj: Trajectory, keep: tuple[str, ...]) -> dict[str, Any]:
     """``summarize`` of one run (with the controller's metrics), restricted to ``keep``."""
-    s = summarize(traj, scenario.controller, scenario.robot)
+    s = summarize(traj, scenario.controller, scenario.robot, scenario.reference)
     return {k: s[k] for k in keep if k in s}
 
 

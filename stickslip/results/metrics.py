@@ -149,7 +149,8 @@ def run_metrics(traj: Trajectory, chatter_tol: float = CHATTER_TOL) -> dict[str,
     }
 
 
-def controller_metrics(traj: Trajectory, controller: Any, robot: Any) -> dict[str, Any]:
+def controller_metrics(traj: Trajectory, controller: Any, robot: Any,
+                       reference: Any = None) -> dict[str, Any]:
     """Metrics that need the controller, JSON-ready; empty for controllers without any.
 
     - Controllers with ``lyapunov`` and ``q_max`` (the regulator): key ``"regulator"``
@@ -159,14 +160,27 @@ def controller_metrics(traj: Trajectory, controller: Any, robot: Any) -> dict[st
     - Controllers with ``sliding_variable`` (the tracking family): key ``"sliding"``
       with ``final``, ``rms`` and ``max_late`` (largest ``|r_i|`` over the last quarter
       of the run) of ``r`` [rad/s].
+    - The tracking controller of Eq. (35) (``cai_song_tracking`` and ``_practical``),
+      given the run's ``reference``: key ``"theorem2"``, Theorem 2's bounds along the run
+      (:meth:`~stickslip.controllers.theorem2.Theorem2Trace.summary`: ``eta``,
+      ``max_alpha0``, ``worst_margin``, whether B2 and the bound on ``||r||`` held).
+    - The regulator's entry also holds ``invariant_radius``, the exact radius of the
+      invariant set of Eqs. (17)-(18) (with ``K_p``) beside Eq. (8)'s ``q_max``, from the
+      controller's own ``tau_max`` (Theorem 1 assumes it exact), and ``within_invariant``.
     """
     out: dict[str, Any] = {}
     if hasattr(controller, "lyapunov") and hasattr(controller, "q_max"):
         bound = np.broadcast_to(controller.q_max(), (traj.nv,))
         V = lyapunov_trace(traj, controller, robot)
+        from ..controllers.invariant_set import invariant_radius
+
+        p = controller.p
+        exact = np.broadcast_to(invariant_radius(p.kp, p.tau_max, p.eps, p.alpha), (traj.nv,))
         out["regulator"] = {
             "q_max": bound.tolist(),
             "within_q_max": (np.abs(traj.error[-1]) <= bound).tolist(),
+            "invariant_radius": exact.tolist(),
+            "within_invariant": (np.abs(traj.error[-1]) <= exact).tolist(),
             "lyapunov_initial": float(V[0]),
             "lyapunov_final": float(V[-1]),
             "lyapunov_max_rise": largest_rise(V),
@@ -179,6 +193,10 @@ def controller_metrics(traj: Trajectory, controller: Any, robot: Any) -> dict[st
             "rms": _rms(traj.t, r).tolist(),
             "max_late": np.abs(r[late]).max(axis=0).tolist(),
         }
+    if reference is not None and hasattr(controller, "gamma0"):
+        from ..controllers.theorem2 import theorem2_trace
+
+        out["theorem2"] = theorem2_trace(traj, controller, robot, reference).summary()
     return out
 
 

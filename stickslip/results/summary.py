@@ -11,7 +11,8 @@ from .metrics import controller_metrics, run_metrics
 from .trajectory import Trajectory
 
 
-def summarize(traj: Trajectory, controller: Any = None, robot: Any = None) -> dict[str, Any]:
+def summarize(traj: Trajectory, controller: Any = None, robot: Any = None,
+              reference: Any = None) -> dict[str, Any]:
     """Final state and error, sticking, the run's metrics, and how it was computed.
 
     Keys: ``success``, ``message``, ``failed_at`` (when a run that stopped early failed:
@@ -24,7 +25,7 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None) -> di
     ``max_torque_rate``, ``torque_total_variation``, ``chattering_count``,
     ``control_effort``, ``event_counts``) and, given the ``controller`` and the plant
     ``robot``, those of :func:`~stickslip.results.metrics.controller_metrics` (``regulator``,
-    ``sliding``).
+    ``sliding``, and with the run's ``reference`` Theorem 2's ``theorem2``).
     """
     last = -1
     summary: dict[str, Any] = {
@@ -45,7 +46,7 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None) -> di
     }
     summary.update(run_metrics(traj))
     if controller is not None and robot is not None:
-        summary.update(controller_metrics(traj, controller, robot))
+        summary.update(controller_metrics(traj, controller, robot, reference))
     # the method's counters, without shadowing a key above (a stat named "events")
     summary.update({k: v for k, v in traj.stats.items() if k not in summary})
     return summary
