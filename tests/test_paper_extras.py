@@ -84,3 +84,52 @@ def test_regulator_summary_has_the_exact_radius_beside_q_max():
     tau_ms = p.tau_max + p.eps
     shift = p.kp * qm / (p.alpha * tau_ms * (1.0 - (p.tau_max / tau_ms) ** 2))
     np.testing.assert_allclose(qm - rho, shift, rtol=1e-3)
+
+
+# ------------------------------------------------------------ Appendix A as printed
+CASE1_FRICTION = dict(tau_max=[1.0, 0.75], tau_a=[0.5, 0.325], qdot0=10.0, k_v=5.0)
+
+
+def test_planar_phi_is_eq_a3(rng):
+    from stickslip.identification.planar import PlanarGravityRegressor
+
+    robot = Robot.load("cai_song_2link")
+    reg = PlanarGravityRegressor(robot)
+    assert reg.n_parameters == 2
+    for q in rng.uniform(-np.pi, np.pi, (10, 2)):
+        c1, c12 = np.cos(q[0]), np.cos(q[0] + q[1])
+        np.testing.assert_allclose(reg.Phi(q), [[c1, c12], [0.0, c12]], atol=1e-12)
+    g = 9.81  # Eq. (A2): psi = (m12 l1 g, m2 l2 g) with m = 4, 2 kg and l = 0.5, 0.35 m
+    np.testing.assert_allclose(reg.parameters(robot), [6.0 * 0.5 * g, 2.0 * 0.35 * g],
+                               rtol=1e-12)
+
+
+def test_a3_from_one_configuration_recovers_the_gravity_parameters():
+    from stickslip.identification.gravity import estimate_gravity
+
+    robot = Robot.load("cai_song_2link")
+    friction = make_friction("exponential_viscous", robot, **CASE1_FRICTION)
+    est = estimate_gravity(robot, friction, form="planar", resolution=1e-4)
+    assert est.configurations.shape == (1, 2) and est.directions == "positive"  # A4 as printed
+    truth = est.regressor.parameters(robot)
+    np.testing.assert_allclose(est.psi, truth, rtol=1e-4)
+    q = np.array([0.3, -0.7])
+    assert np.all(np.abs(est.G(q) - robot.G(q)) <= est.error_bound(q) + 1e-12)
+
+
+def test_planar_form_refuses_what_it_cannot_represent():
+    import pinocchio as pin
+
+    from stickslip.exceptions import ParameterError, StickslipWarning
+    from stickslip.identification.planar import PlanarGravityRegressor, planar_violation
+
+    assert "not parallel" in planar_violation(Robot.load("ur5"))
+    with pytest.raises(ParameterError, match="planar arm"):
+        PlanarGravityRegressor(Robot.load("ur5"))
+    offset = Robot.load("cai_song_2link").copy()
+    old = offset.model.inertias[1]  # link 1's mass 5 cm across the line to joint 2
+    offset.model.inertias[1] = pin.Inertia(old.mass, np.array([0.5, 0.0, 0.05]), old.inertia)
+    with pytest.raises(ParameterError, match="off the link line"):
+        PlanarGravityRegressor(offset)
+    with pytest.warns(StickslipWarning, match="assumes every body"):
+        PlanarGravityRegressor(offset, on_link_line=True)

@@ -23,8 +23,11 @@ conditioned, measures ``Gamma_ma`` there in simulation
 (:func:`~stickslip.identification.breakaway.measure_breakaway`) and solves Eq. (A4) by least
 squares. Measuring the breakaway in both directions brackets ``G``,
 ``Gamma_ma+ - tau_max = G = Gamma_ma- + tau_max``, so their mean needs no prior
-``tau_max`` at all (``directions = "both"``, the default); ``"positive"`` is the
-paper's Eq. (A4) as printed.
+``tau_max`` at all (``directions = "both"``, the default of this generalised solve:
+with an exact prior the two agree to the resolution, with a wrong prior ``"positive"``
+carries the prior's error straight into ``G``); ``"positive"`` is the paper's Eq. (A4)
+as printed, and the default of ``form = "planar"``: Eq. (A3)'s one-parameter-per-link
+``Phi`` solved from a single configuration (:mod:`~stickslip.identification.planar`).
 """
 
 from __future__ import annotations
@@ -44,18 +47,26 @@ from ..params import Param, check_joint_shape, resolve_params
 from ..robot import Robot
 
 DIRECTIONS = ("both", "positive", "negative")
+FORMS = ("general", "planar")
 _STATIC = ("mx", "my", "mz", "m")  # preferred order of a body's static parameters
 _PIN_COLUMN = {"m": 0, "mx": 1, "my": 2, "mz": 3}  # Pinocchio's dynamic-parameter order
 
 SETTINGS = (
     Param("n_configs", default=None, kind="scalar", minimum=1.0,
-          doc="static configurations measured; default 2 ceil(r / nv) + 1"),
+          doc="static configurations measured; default 2 ceil(r / nv) + 1 (form 'general') "
+              "or 1 (form 'planar', the paper's single configuration)"),
     Param("configurations", default=None, kind="any",
           doc="explicit configurations, shape (K, nv) [rad]; default: chosen for conditioning"),
     Param("resolution", default=1e-4, kind="scalar", strict=True,
           doc="width each breakaway torque is bisected to [N·m]"),
-    Param("directions", default="both", kind="str",
-          doc="'both' (mean of the two breakaways), 'positive' (Eq. A4) or 'negative'"),
+    Param("directions", default=None, kind="str",
+          doc="'both' (mean of the two breakaways), 'positive' (Eq. A4) or 'negative'; "
+              "default 'both' for form 'general', 'positive' (as printed) for 'planar'"),
+    Param("form", default="general", kind="str",
+          doc="'general' (any arm, first moments in 3-D) or 'planar' (Eq. A3 as printed)"),
+    Param("on_link_line", default=None, kind="bool",
+          doc="form 'planar': assert every centre of mass on its link line (default: "
+              "checked on the model's inertials)"),
     Param("tau_max", default=None,
           doc="prior breakaway torques Gamma_max [N·m]; default the plant's tau_max(q)"),
     Param("method", default="timestep", kind="str",
@@ -93,7 +104,7 @@ class GravityRegressor:
             raise ParameterError(f"{robot.name}: gravity is zero, there is no G(q) to estimate")
         bodies = range(1, self.model.njoints)
         self.columns = [10 * (j - 1) + _PIN_COLUMN[k] for j in bodies for k in _STATIC]
-        labels = [f"{k}({self.model.names[j]})" for j in bodies for k in _STATIC]
+        labels = self._labels()
         qs = sample_configurations(robot, n_samples, np.random.default_rng(seed))
         W = np.vstack([self._static(q) for q in qs])
         self.base, dependent = _independent_columns(W)
@@ -111,11 +122,21 @@ class GravityRegressor:
         """``r``, the size of ``Psi``."""
         return len(self.base)
 
+    def _labels(self) -> list[str]:
+        """What each column of :meth:`_static` multiplies (before the base reduction)."""
+        return [f"{k}({self.model.names[j]})" for j in range(1, self.model.njoints)
+                for k in _STATIC]
+
     def _static(self, q: np.ndarray) -> np.ndarray:
         zero = np.zeros(self.nv)
         Y = pin.computeJointTorqueRegressor(self.model, self.data, np.asarray(q, float),
                                             zero, zero).reshape(self.nv, -1)
         return Y[:, self.columns] / self.g0
+
+    def _dynamic_parameters(self, robot: Robot) -> np.ndarray:
+        """``robot``'s values of the columns of :meth:`_static`, before the reduction."""
+        return np.concatenate([robot.model.inertias[j].toDynamicParameters()
+                               for j in range(1, robot.model.njoints)])[self.columns]
 
     def Phi(self, q: np.ndarray) -> np.ndarray:
         """The regressor at ``q`` (nv,): shape (nv, r); units m (mass columns) or 1."""
@@ -123,8 +144,7 @@ class GravityRegressor:
 
     def parameters(self, robot: Robot) -> np.ndarray:
         """``Psi`` of ``robot``'s own inertias (the truth, for checking an estimate), (r,)."""
-        pi = np.concatenate([robot.model.inertias[j].toDynamicParameters()
-                             for j in range(1, robot.model.njoints)])[self.columns]
+        pi = self._dynamic_parameters(robot)
         return self.g0 * (pi[self.base] + self.K @ pi[self.dependent])
 
 
@@ -219,14 +239,21 @@ def estimate_gravity(robot: Robot, friction: Friction, model: Robot | None = Non
     """
     s = _settings(robot, settings)
     start = time.perf_counter()
-    regressor = GravityRegressor(model if model is not None else robot)
+    kinematics = model if model is not None else robot
+    if s["form"] == "planar":
+        from .planar import PlanarGravityRegressor
+
+        regressor: GravityRegressor = PlanarGravityRegressor(kinematics, s["on_link_line"])
+    else:
+        regressor = GravityRegressor(kinematics)
     if regressor.nv != robot.nv:
         raise ParameterError(f"gravity estimation: the model has nv = {regressor.nv}, the "
                              f"plant nv = {robot.nv}")
     r, nv = regressor.n_parameters, robot.nv
     qs = s["configurations"]
     if qs is None:
-        n_configs = s["n_configs"] or 2 * math.ceil(r / nv) + 1
+        n_configs = s["n_configs"] or (math.ceil(r / nv) if s["form"] == "planar"
+                                       else 2 * math.ceil(r / nv) + 1)
         rng = np.random.default_rng(s["seed"])
         qs = select_configurations(regressor, sample_configurations(
             robot, s["n_candidates"], rng), n_configs)
@@ -291,7 +318,10 @@ def _settings(robot: Robot, values: dict) -> dict:
     owner = "gravity estimation"
     s = resolve_params(owner, SETTINGS, values)
     check_joint_shape(owner, s, SETTINGS, robot.nv, robot.joint_names)
-    for key, choices in (("directions", DIRECTIONS), ("method", PROBE_METHODS)):
+    if s["directions"] is None:
+        s["directions"] = "positive" if s["form"] == "planar" else "both"
+    for key, choices in (("directions", DIRECTIONS), ("method", PROBE_METHODS),
+                         ("form", FORMS)):
         if s[key] not in choices:
             raise ParameterError(f"{owner}: '{key}' must be one of {', '.join(choices)}, "
                                  f"got {s[key]!r}")
