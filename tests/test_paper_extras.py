@@ -133,3 +133,50 @@ def test_planar_form_refuses_what_it_cannot_represent():
         PlanarGravityRegressor(offset)
     with pytest.warns(StickslipWarning, match="assumes every body"):
         PlanarGravityRegressor(offset, on_link_line=True)
+
+
+# ------------------------------------------------------------ beta from bounds (B4-B6)
+def _two_link_sups():
+    # the point-mass arm of Eq. (A2), l = (0.5, 0.35) m, mass errors dm = (2, 1) kg:
+    # Mtilde depends on q2 only, worst at cos q2 = 1; Gtilde worst at q = 0
+    l1, l2, dm1, dm2, g = 0.5, 0.35, 2.0, 1.0, 9.81
+    dM = np.array([[dm1 * l1**2 + dm2 * (l1**2 + l2**2 + 2 * l1 * l2), dm2 * (l2**2 + l1 * l2)],
+                   [dm2 * (l2**2 + l1 * l2), dm2 * l2**2]])
+    dG = np.array([(dm1 + dm2) * g * l1 + dm2 * g * l2, dm2 * g * l2])
+    return np.linalg.norm(dM, 2), np.linalg.norm(dG)
+
+
+def test_beta_bounds_of_case2_match_the_closed_form():
+    from stickslip.controllers.beta_bounds import beta_bounds
+
+    robot = Robot.load("cai_song_2link")
+    b = beta_bounds(robot.with_joint_masses([6.0, 3.0]), [robot], n_samples=400, seed=3)
+    sup_M, sup_G = _two_link_sups()
+    # a sampled maximum never exceeds the supremum; 400 samples come within 2 % of it here
+    assert 0.98 * sup_M <= b.sup_M <= sup_M + 1e-12
+    assert 0.98 * sup_G <= b.sup_G <= sup_G + 1e-12
+    # Ctilde = dm2 l1 l2 sin q2 [[-u2, -(u1 + u2)], [u1, 0]]: its largest norm over unit u
+    u = np.stack([np.cos(th := np.linspace(0, np.pi, 20001)), np.sin(th)], axis=1)
+    norms = [np.linalg.norm([[-a2, -(a1 + a2)], [a1, 0.0]], 2) for a1, a2 in u]
+    sup_C = 1.0 * 0.5 * 0.35 * max(norms)
+    assert 0.95 * sup_C <= b.sup_C <= sup_C + 1e-9
+    assert b.beta == pytest.approx((b.sup_M, b.sup_C, b.sup_G))
+
+
+def test_beta_bounds_over_a_mass_box_cover_its_interior(rng):
+    from stickslip.controllers.beta_bounds import beta_bounds
+
+    robot = Robot.load("cai_song_2link")
+    nominal = robot.with_joint_masses([6.0, 3.0])
+    box = [[3.0, 5.0], [1.5, 2.5]]
+    corners = beta_bounds(nominal, mass_ranges=box, n_samples=100, seed=1)
+    inside = [robot.with_joint_masses(rng.uniform([3.0, 1.5], [5.0, 2.5])) for _ in range(5)]
+    interior = beta_bounds(nominal, inside, n_samples=100, seed=1)  # the same samples
+    for a, b in ((corners.sup_M, interior.sup_M), (corners.sup_C, interior.sup_C),
+                 (corners.sup_G, interior.sup_G)):
+        assert a >= b - 1e-12
+    assert corners.sampling["n_plants"] == 4
+    from stickslip.exceptions import ParameterError
+
+    with pytest.raises(ParameterError, match="exactly one"):
+        beta_bounds(nominal)

@@ -17,7 +17,7 @@ or on scaled link masses, ``nominal_robot`` / ``nominal_masses``), and ``rho0`` 
 the uncertainty ``||Mtilde a_r + Ctilde v_r + Gtilde + Gamma_fric||`` (Appendix B):
 
     rho0 = beta1 ||a_r|| + beta2 ||qdot|| ||v_r|| + beta3 + xi1,                (B1)
-    xi1  = xi0 + xi_v ||qdot|| + xi_q ||q||.
+    xi1  = xi0 + xi_v ||qdot|| + xi_q ||q|| + xi_qv ||q|| ||qdot||.
 
 Interpretation of Table V (garbled in the paper's text). Table V prints
 ``xi1' = 1.3 + 1.1 ||q||``. Eq. (B7) defines ``xi1(q, qdot) = k4 ||Gamma_fric||``, a bound
@@ -26,7 +26,10 @@ friction; a friction bound grows with speed, not with position. With Table IV, C
 slip friction is at most ``(1.05 + 0.2 |qdot_1|, 0.71 + 0.1 |qdot_2|)`` N·m, whose norm
 is below ``1.3 + 1.1 ||qdot||`` (``sqrt(1.05^2 + 0.71^2) = 1.27``). We therefore read
 the entry as ``xi1 = 1.3 + 1.1 ||qdot||`` (``xi0 = 1.3, xi_v = 1.1``); the literal
-reading is ``xi0 = 1.3, xi_q = 1.1``, and both can be given. (The holding torque of a
+reading is ``xi0 = 1.3, xi_q = 1.1``, and Appendix B's product ``xi1 = xi1' ||qdot||`` with
+Table V's ``xi1'`` is ``xi_v = 1.3, xi_qv = 1.1``; all three can be given (the shipped
+``case2.toml`` uses the first; ``stickslip paper case2`` runs the other two beside it).
+(The holding torque of a
 stuck joint can reach the breakaway bound of Eq. 47, ``(1.2, 0.9)`` N·m, norm 1.5, above
 1.3; ``beta3 = 20`` dominates ``rho0`` in Case 2 and covers it either way.)
 """
@@ -74,6 +77,9 @@ SLIDING_PARAMS = (
           doc="friction bound xi1, coefficient of ||qdot|| [N·m·s/rad] (B7)"),
     Param("xi_q", default=0.0, kind="scalar",
           doc="friction bound xi1, coefficient of ||q|| [N·m/rad] (Table V read literally)"),
+    Param("xi_qv", default=0.0, kind="scalar",
+          doc="friction bound xi1, coefficient of ||q|| ||qdot|| [N·m·s/rad^2] (Appendix B's "
+              "product xi1 = xi1' ||qdot||)"),
 )
 
 
@@ -105,7 +111,8 @@ class SlidingController(Controller):
         """The uncertainty bound of Eq. (B1) [N·m], shape () (or (B,) for batched input)."""
         p = self.p
         speed = np.linalg.norm(v, axis=-1)
-        xi1 = p.xi0 + p.xi_v * speed + p.xi_q * np.linalg.norm(q, axis=-1)
+        size = np.linalg.norm(q, axis=-1)
+        xi1 = p.xi0 + p.xi_v * speed + p.xi_q * size + p.xi_qv * size * speed
         return (p.beta1 * np.linalg.norm(s.a_r, axis=-1)
                 + p.beta2 * speed * np.linalg.norm(s.v_r, axis=-1) + p.beta3 + xi1)
 
