@@ -290,6 +290,11 @@ def summary_lines(summary: dict) -> list[str]:
                      f"max torque rate [{rate}] N·m/s")
     for key, value in summary.get("checks", {}).items():
         lines.append(f"  check {key}: {value}")
+    if "beta_from_bounds" in summary:  # case2: Eqs. (B4)-(B6) beside Table V
+        b = summary["beta_from_bounds"]
+        lines.append("  beta1-3 from the model error (B4-B6, k = 1): "
+                     f"[{', '.join(f'{x:.3g}' for x in b['derived'])}]; Table V: "
+                     f"[{', '.join(f'{x:g}' for x in b['table_v'])}]")
     return lines
 
 

@@ -17,7 +17,15 @@ def test_case1_meets_theorem_1_and_the_dead_band(tmp_path):
     np.testing.assert_allclose(q_max, [1.966e-8, 2.165e-8], rtol=1e-3)  # Eq. (8), Tables II-III
     runs = summary["runs"]
     assert set(runs) == {"with_compensator", "without_compensator", "karnopp_with_compensator",
-                         "karnopp_without_compensator"}
+                         "karnopp_without_compensator", "karnopp_paper_timing"}
+    # the exact simulation arrives late; one named change to the paper's scheme arrives in
+    # Fig. 7's window (4.5-4.9 s) with both joints
+    timing = summary["paper_timing"]
+    assert timing["change"] == {"simulation.zero_velocity_band": {"printed": 1e-7, "used": 6e-3}}
+    assert timing["within_window"] == [True, True]
+    assert all(4.5 <= t <= 4.9 for t in timing["arrival"])
+    assert all(t > 5.0 for t in timing["exact_arrival"])
+    assert np.all(np.array(summary["invariant_radius"]) < q_max)  # Eqs. (17)-(18) inside Eq. (8)
     assert np.all(np.abs(runs["with_compensator"]["final_error"]) <= q_max)
     assert runs["with_compensator"]["stuck_at_end"] == [True, True]
     dead_band = np.array([1.0 / 41.9, 0.75 / 40.1])
@@ -58,3 +66,14 @@ def test_case2_tracks_smoothly_while_sliding_mode_chatters(tmp_path):
     assert (tmp_path / "trajectory.npz").is_file() and (tmp_path / "sliding_mode.npz").is_file()
     for n in range(14, 24):
         assert (tmp_path / f"fig{n:02d}.png").stat().st_size > 10_000
+    # Theorem 2 along every run of Eq. (35), in each reading of xi1; halving rho0 breaks B2
+    for name in ("cai_song_tracking", "cai_song_tracking_practical", "cai_song_tracking_sampled",
+                 "cai_song_tracking_xi1_additive", "cai_song_tracking_xi1_product"):
+        t2 = runs[name]["theorem2"]
+        assert t2["b2_held"] and t2["max_alpha0"] < 1 and t2["bound_held"], name
+    assert not runs["cai_song_tracking_half_rho0"]["theorem2"]["b2_held"]
+    assert runs["cai_song_tracking_half_rho0"]["theorem2"]["worst_margin"] < 0
+    assert (tmp_path / "theorem2.png").stat().st_size > 10_000
+    derived = summary["beta_from_bounds"]
+    assert derived["table_v"] == [2.0, 2.0, 20.0]
+    assert all(0 < d < t for d, t in zip(derived["derived"], derived["table_v"], strict=True))

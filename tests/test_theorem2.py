@@ -6,11 +6,9 @@ import numpy as np
 import pytest
 
 from stickslip.controllers.theorem2 import omega0, theorem2_trace
+from stickslip.paper.case2 import HALF_RHO0
 from stickslip.paper.runs import build, case_data
 from stickslip.results.summary import summarize
-
-HALF_RHO0 = {"controller.beta1": 1.0, "controller.beta2": 1.0, "controller.beta3": 10.0,
-             "controller.xi0": 0.65, "controller.xi_v": 0.55}
 
 
 def test_omega0_closes_the_error_equation_38(rng):
@@ -68,3 +66,19 @@ def test_halved_rho0_is_reported_as_violating_b2(case2_runs):
     t2 = summarize(traj, scenario.controller, scenario.robot, scenario.reference)["theorem2"]
     assert not t2["b2_held"] and t2["worst_margin"] < 0 and t2["max_alpha0"] > 1
     assert not t2["bound_held"]  # the bound is void (inf) from the first violation on
+
+
+@pytest.mark.parametrize("reading", ["speed", "additive", "product"])
+def test_each_reading_of_xi1_is_a_scenario_choice(reading, rng):
+    from stickslip.paper.case2 import XI1_READINGS
+
+    ctrl = build(case_data("case2"), XI1_READINGS[reading]).controller
+    base = build(case_data("case2"), {"controller.xi0": 0.0, "controller.xi_v": 0.0}).controller
+    ref = build(case_data("case2"), {}).reference
+    for _ in range(10):
+        q, v = rng.uniform(-2, 2, 2), rng.uniform(-1, 1, 2)
+        s = ctrl.sliding(q, v, ref.sample(rng.uniform(0, 10)))
+        nq, nv = np.linalg.norm(q), np.linalg.norm(v)
+        xi1 = {"speed": 1.3 + 1.1 * nv, "additive": 1.3 + 1.1 * nq,
+               "product": (1.3 + 1.1 * nq) * nv}[reading]  # Table V's entry, three ways
+        assert ctrl.rho0(q, v, s) == pytest.approx(base.rho0(q, v, s) + xi1, rel=1e-14)

@@ -9,9 +9,11 @@ from typing import Any
 
 from ..exceptions import UnknownNameError
 from .bang_bang import BangBang
+from .beta_bounds import BetaBounds, beta_bounds
 from .computed_torque import ComputedTorque
 from .controller import Controller
 from .friction_feedforward import FrictionFeedforward
+from .invariant_set import invariant_radius
 from .pd import PD, PDGravity
 from .pid import PID
 from .regulator import (
@@ -24,6 +26,7 @@ from .regulator import (
 )
 from .sliding import Sliding, SlidingController
 from .switching import BoundaryLayer, SlidingMode
+from .theorem2 import Theorem2Trace, theorem2_trace
 from .tracking import CaiSongTracking, CaiSongTrackingPractical
 
 CONTROLLERS: dict[str, type[Controller]] = {
@@ -42,8 +45,9 @@ def make_controller(kind: str, **params: Any) -> Controller:
 
 
 __all__ = [
-    "BangBang", "BoundaryLayer", "CONTROLLERS", "CaiSongRegulator", "CaiSongTracking",
-    "CaiSongTrackingPractical", "ComputedTorque", "Controller", "FrictionFeedforward", "PD",
-    "PDGravity", "PID", "Sliding", "SlidingController", "SlidingMode", "alpha_for",
-    "design_regulator", "eps_for", "make_controller", "q_max", "sampled_alpha_limit",
+    "BangBang", "BetaBounds", "BoundaryLayer", "CONTROLLERS", "CaiSongRegulator",
+    "CaiSongTracking", "CaiSongTrackingPractical", "ComputedTorque", "Controller",
+    "FrictionFeedforward", "PD", "PDGravity", "PID", "Sliding", "SlidingController",
+    "SlidingMode", "Theorem2Trace", "alpha_for", "beta_bounds", "design_regulator", "eps_for",
+    "invariant_radius", "make_controller", "q_max", "sampled_alpha_limit", "theorem2_trace",
 ]

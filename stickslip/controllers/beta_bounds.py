@@ -135,4 +135,5 @@ def beta_bounds(nominal: Robot, true_models: Sequence[Robot] | None = None, *,
                 "configurations": "uniform in the joint limits within [-pi, pi]",
                 "plants": "explicit models" if true_models is not None else
                 "corners of the mass box"}
-    return BetaBounds(float(sup[0]), float(sup[1]), float(sup[2]), k, sampling)  # type: ignore[arg-type]
+    margins: tuple[float, float, float] = (k[0], k[1], k[2])
+    return BetaBounds(float(sup[0]), float(sup[1]), float(sup[2]), margins, sampling)

@@ -3,7 +3,11 @@
 Runs the shipped ``case1.toml`` four ways: with and without the nonlinear
 compensator (Eq. 7; without it the controller is PD + gravity, Fig. 6), each with the
 exact ``event`` method (the reference, an analog controller) and with the paper's
-own ``karnopp`` scheme (fixed-step RK4, zero-velocity band DV = 1e-7).
+own ``karnopp`` scheme (fixed-step RK4, zero-velocity band DV = 1e-7); and a fifth run,
+the paper's scheme with the ONE change that best reproduces its timing (both joints
+arriving near 4.7 s, Figs. 7, 10-13; the exact runs arrive later): :data:`PAPER_TIMING`,
+named in ``summary.json``'s ``paper_timing``. ``docs/paper.md`` has the sensitivity study
+(``benchmarks/case1_timing.py``) it was chosen from.
 """
 
 from __future__ import annotations
@@ -22,6 +26,13 @@ from .runs import Variant, case_data, case_text, run_summary, run_variants, save
 
 #: fixed step of the Karnopp runs [s]; DV = 1e-7 would need ~1e-7 s to be landed in.
 KARNOPP_DT = 1e-4
+#: the one change to the paper's Karnopp scheme that reproduces its arrival near 4.7 s: a
+#: zero-velocity band DV of 6e-3 rad/s instead of the printed 1e-7 (docs/paper.md)
+PAPER_TIMING = {"simulation.zero_velocity_band": 6e-3}
+#: "arrival": the first time |e_i| is below this [rad] (Fig. 7 is a position close-up)
+ARRIVAL_BAND = 1e-4
+#: the paper's window for the arrival [s] (Fig. 7's close-up: 4.5-4.9 s)
+PAPER_WINDOW = (4.5, 4.9)
 #: what summary.json keeps of each run
 RUN_KEYS = ("success", "message", "method", "control", "final_error", "max_abs_final_error",
             "stuck_at_end", "stick_time", "events", "rms_error", "max_torque_rate",
@@ -41,6 +52,8 @@ def variants(karnopp_dt: float = KARNOPP_DT) -> list[Variant]:
                 karnopp),
         Variant("karnopp_without_compensator",
                 f"PD + gravity only (Karnopp RK4, dt={karnopp_dt:g})", {**without, **karnopp}),
+        Variant("karnopp_paper_timing", "with compensator (Karnopp RK4, DV = "
+                f"{PAPER_TIMING['simulation.zero_velocity_band']:g})", {**karnopp, **PAPER_TIMING}),
     ]
 
 
@@ -73,6 +86,8 @@ def run_case1(out: str | os.PathLike, figures: bool = True, workers: int | None 
         "without_compensator_dead_band_relative_error":
             (np.abs(without_err - dead_band) / dead_band).tolist(),
     }
+    summary["paper_timing"] = paper_timing(trajectories, data)
+    summary["checks"]["paper_timing_arrival_in_4.5_4.9"] = summary["paper_timing"]["within_window"]
     if figures:
         from .figures import case1_figures
 
@@ -80,3 +95,26 @@ def run_case1(out: str | os.PathLike, figures: bool = True, workers: int | None 
     summary["wall_time_s"] = time.perf_counter() - start
     write_json(out / "summary.json", summary)
     return summary
+
+
+def paper_timing(runs: dict, data: dict) -> dict[str, Any]:
+    """The timing run against the exact one: the change, its value, both arrivals."""
+    from ..results.metrics import arrival_time
+
+    key = next(iter(PAPER_TIMING))
+    section, name = key.split(".")
+    printed = data.get(section, {}).get(name)
+    timed, exact = runs["karnopp_paper_timing"], runs["with_compensator"]
+    arrival = arrival_time(timed, ARRIVAL_BAND)
+    lo, hi = PAPER_WINDOW
+    return {
+        "run": "karnopp_paper_timing",
+        "change": {key: {"printed": printed, "used": PAPER_TIMING[key]}},
+        "arrival_definition": f"first time |e_i| < {ARRIVAL_BAND:g} rad",
+        "paper_window": list(PAPER_WINDOW),
+        "arrival": arrival,
+        "rest": timed.stick_times(),
+        "exact_arrival": arrival_time(exact, ARRIVAL_BAND),
+        "exact_rest": exact.stick_times(),
+        "within_window": [t is not None and lo <= t <= hi for t in arrival],
+    }

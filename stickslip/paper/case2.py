@@ -6,11 +6,13 @@ a = 100, b = 10, Lambda = diag(100, 100), K_D = diag(30, 20) and Table V's bound
 analog controller integrated by the ``event`` method (BDF: the loop is stiff). The
 desired motion exists only as Figs. 14-15; ``case2.toml`` says which one we chose.
 
-Beside it: Remark 3's variant (no ``b t``), the boundary-layer compensator (the
-paper's "continuous type"), and sign-switching sliding mode, which cannot be
-simulated as an analog controller (it switches infinitely often) and so runs with a
-10 kHz zero-order hold; a like-for-like pair (Eq. 35 and sliding mode, both sampled
-at 100 kHz for the first half second) closes the comparison.
+Beside it: the two other readings of Table V's ``xi1`` (:data:`XI1_READINGS`), Table V's
+bound halved (Theorem 2's B2 then fails, and the summary says so), Remark 3's variant
+(no ``b t``), the boundary-layer compensator (the paper's "continuous type"), and
+sign-switching sliding mode, which cannot be simulated as an analog controller (it
+switches infinitely often) and so runs with a 10 kHz zero-order hold; a like-for-like
+pair (Eq. 35 and sliding mode, both sampled at 100 kHz for the first half second)
+closes the comparison.
 """
 
 from __future__ import annotations
@@ -31,7 +33,22 @@ from .runs import Variant, case_data, case_text, run_summary, run_variants, save
 T_SETTLE = 1.0
 RUN_KEYS = ("success", "message", "method", "control", "final_error", "rms_error",
             "max_torque_rate", "torque_total_variation", "chattering_count", "control_effort",
-            "events", "sliding", "steps", "wall_time_s")
+            "events", "sliding", "theorem2", "steps", "wall_time_s")
+#: Table V's xi1 entry (``1.3 + 1.1 ||q||`` as printed, garbled) in its three readings, as
+#: the controller's coefficients (see :mod:`stickslip.controllers.sliding`); ``case2.toml``
+#: ships "speed"
+XI1_READINGS = {
+    "speed": {"controller.xi0": 1.3, "controller.xi_v": 1.1},  # 1.3 + 1.1 ||qdot||
+    "additive": {"controller.xi0": 1.3, "controller.xi_v": 0.0, "controller.xi_q": 1.1},
+    "product": {"controller.xi0": 0.0, "controller.xi_v": 1.3,  # (1.3 + 1.1 ||q||) ||qdot||
+                "controller.xi_qv": 1.1},
+}
+#: the runs of Eq. (35) that Theorem 2 speaks for (all but the mutated one hold it)
+TRACKING_RUNS = ("cai_song_tracking", "cai_song_tracking_practical", "cai_song_tracking_sampled",
+                 "cai_song_tracking_xi1_additive", "cai_song_tracking_xi1_product")
+#: Table V's bound halved: Theorem 2's B2 must be reported violated
+HALF_RHO0 = {"controller.beta1": 1.0, "controller.beta2": 1.0, "controller.beta3": 10.0,
+             "controller.xi0": 0.65, "controller.xi_v": 0.55}
 _NO_TANH = {"controller.a": None, "controller.b": None}
 
 
@@ -51,6 +68,12 @@ def variants() -> list[Variant]:
         Variant("sliding_mode_sampled", "sliding mode, sampled 100 kHz, first 0.5 s",
                 {**_NO_TANH, **sampled, "controller.type": "sliding_mode", "simulation.dt": 1e-5,
                  "simulation.duration": 0.5}),
+        Variant("cai_song_tracking_xi1_additive", "Eq. (35), xi1 = 1.3 + 1.1 ||q|| (event)",
+                XI1_READINGS["additive"]),
+        Variant("cai_song_tracking_xi1_product",
+                "Eq. (35), xi1 = (1.3 + 1.1 ||q||) ||qdot|| (event)", XI1_READINGS["product"]),
+        Variant("cai_song_tracking_half_rho0", "Eq. (35) with Table V's rho0 halved (event)",
+                HALF_RHO0),
     ]
 
 
@@ -76,11 +99,23 @@ def run_case2(out: str | os.PathLike, figures: bool = True,
     summary["checks"] = {
         "error_after_1s_within_1e-3": [e <= 1e-3 for e in main["max_abs_error_late"]],
         "torque_rate_after_1s_below_5e3": [r < 5e3 for r in main["max_torque_rate_late"]],
+        "theorem2_b2_held": {n: summary["runs"][n]["theorem2"]["b2_held"]
+                             for n in TRACKING_RUNS},
+        "theorem2_bound_held": {n: summary["runs"][n]["theorem2"]["bound_held"]
+                                for n in TRACKING_RUNS},
+        "half_rho0_reports_b2_violated":
+            not summary["runs"]["cai_song_tracking_half_rho0"]["theorem2"]["b2_held"],
     }
+    summary["beta_from_bounds"] = table_v_comparison(runs["cai_song_tracking"][0])
     if figures:
-        from .figures import case2_figures
+        from ..controllers.theorem2 import theorem2_trace
+        from .figures import case2_figures, theorem2_figure
 
         summary["figures"] = case2_figures(out, {n: t for n, (_, t) in runs.items()})
+        traces = {n: theorem2_trace(t, s.controller, s.robot, s.reference)
+                  for n, (s, t) in runs.items() if n in TRACKING_RUNS[:2] + (
+                      "cai_song_tracking_half_rho0",)}
+        summary["figures"].append(theorem2_figure(out, traces))
     summary["wall_time_s"] = time.perf_counter() - start
     write_json(out / "summary.json", summary)
     return summary
@@ -97,3 +132,21 @@ def late_window(traj: Trajectory) -> dict[str, Any]:
         "max_abs_error_late": np.abs(traj.error[late]).max(axis=0).tolist(),
         "max_torque_rate_late": rate.max(axis=0).tolist(),
     }
+
+
+def table_v_comparison(scenario, n_samples: int = 1000, seed: int = 0) -> dict[str, Any]:
+    """Table V's ``beta1-beta3`` beside those Eqs. (B4)-(B6) give for the case's two models.
+
+    The controller's nominal arm (6 kg, 3 kg) against the plant (4 kg, 2 kg), with
+    ``k = 1`` (the sampled suprema, :func:`~stickslip.controllers.beta_bounds.beta_bounds`);
+    ``implied_k`` is the margin each Table V value carries over its supremum.
+    """
+    from ..controllers.beta_bounds import beta_bounds
+
+    bounds = beta_bounds(scenario.controller.model, [scenario.robot], n_samples=n_samples,
+                         seed=seed)
+    p = scenario.controller.p
+    table = [float(p.beta1), float(p.beta2), float(p.beta3)]
+    return {"derived": list(bounds.beta), "table_v": table,
+            "implied_k": [t / d for t, d in zip(table, bounds.beta, strict=True)],
+            "sampling": bounds.sampling}

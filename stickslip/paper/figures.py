@@ -79,6 +79,12 @@ def case1_figures(out: Path, runs: Mapping[str, Trajectory], q_max: np.ndarray,
         axes[0].plot(w.t[m], w.q[m, j], color=f"C{j}", label=f"q{j + 1} (event)")
         axes[0].plot(kw.t[mk], kw.q[mk, j], "--", color=f"C{j}", alpha=0.7,
                      label=f"q{j + 1} (Karnopp)")
+    timed = runs.get("karnopp_paper_timing")
+    if timed is not None:  # the one change that reproduces the paper's timing
+        mt = _window(timed, 4.5, 4.9)
+        for j in range(2):
+            axes[0].plot(timed.t[mt], timed.q[mt, j], ":", color=f"C{j}", lw=2,
+                         label=f"q{j + 1} (Karnopp, the timing run)")
     axes[0].set(xlabel="t [s]", ylabel="q [rad]", title="4.5-4.9 s (the paper's window)")
     m = _window(w, t_stick - 0.05, t_stick + 0.05)
     mk = _window(kw, t_stick - 0.05, t_stick + 0.05)
@@ -189,3 +195,26 @@ def case2_figures(out: Path, runs: Mapping[str, Trajectory]) -> list[str]:
         names.append(_save(fig, out, name, f"Fig. {20 + joint}: applied torque on joint "
                            f"{joint + 1}: smooth, against the chattering of sliding mode"))
     return sorted(names)
+
+
+def theorem2_figure(out: Path, traces: Mapping) -> str:
+    """Theorem 2 along the Case 2 runs: ``||r||`` under its bound, ``alpha0`` under 1.
+
+    ``traces``: run name -> :class:`~stickslip.controllers.theorem2.Theorem2Trace`.
+    """
+    plt = _plt()
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for i, (name, tr) in enumerate(traces.items()):
+        color = f"C{i}"
+        axes[0].semilogy(tr.t, np.maximum(tr.r_norm, 1e-12), color=color, label=f"||r||, {name}")
+        axes[0].semilogy(tr.t, tr.bound, "--", color=color, lw=0.9,
+                         label="bound (Eq. 45 with the ball of Eq. 42)")
+        axes[1].plot(tr.t, tr.alpha0, color=color, label=f"alpha0 = ||omega0||/rho0, {name}")
+    axes[1].axhline(1.0, color="k", lw=0.8, ls=":", label="B2: alpha0 < 1")
+    axes[0].set(ylabel="[rad/s]")
+    axes[1].set(xlabel="t [s]", ylabel="alpha0")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    return _save(fig, out, "theorem2", "Theorem 2 along the run: ||r|| under its bound "
+                 "(void where alpha0 >= 1), B2's alpha0 under 1")

@@ -67,6 +67,19 @@ def settling_time(traj: Trajectory, band: Any = None,
 
 
 # ------------------------------------------------------- torque smoothness
+def arrival_time(traj: Trajectory, band: float) -> list[float | None]:
+    """Per joint: the first sample time with ``|e_i| < band`` [s], or None if never.
+
+    What a position close-up such as the paper's Fig. 7 shows as the arrival; unlike
+    :func:`settling_time` it does not ask the joint to stay in the band.
+    """
+    out: list[float | None] = []
+    for j in range(traj.nv):
+        hit = np.flatnonzero(np.abs(traj.error[:, j]) < band)
+        out.append(float(traj.t[hit[0]]) if hit.size else None)
+    return out
+
+
 def torque_rate(traj: Trajectory) -> np.ndarray:
     """Finite-difference rate of the applied torque [N·m/s], shape (N - 1, nv)."""
     dt = np.diff(traj.t)[:, None]
