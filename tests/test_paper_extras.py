@@ -180,3 +180,13 @@ def test_beta_bounds_over_a_mass_box_cover_its_interior(rng):
 
     with pytest.raises(ParameterError, match="exactly one"):
         beta_bounds(nominal)
+
+
+def test_gravity_estimation_form_is_validated():
+    from stickslip.exceptions import ParameterError
+    from stickslip.identification.gravity import estimate_gravity
+
+    robot = Robot.load("cai_song_2link")
+    friction = make_friction("exponential_viscous", robot, **CASE1_FRICTION)
+    with pytest.raises(ParameterError, match="'form' must be one of general, planar"):
+        estimate_gravity(robot, friction, form="printed")
