@@ -82,3 +82,14 @@ def test_each_reading_of_xi1_is_a_scenario_choice(reading, rng):
         xi1 = {"speed": 1.3 + 1.1 * nv, "additive": 1.3 + 1.1 * nq,
                "product": (1.3 + 1.1 * nq) * nv}[reading]  # Table V's entry, three ways
         assert ctrl.rho0(q, v, s) == pytest.approx(base.rho0(q, v, s) + xi1, rel=1e-14)
+
+
+def test_run_folders_of_tracking_runs_carry_theorem2(tmp_path):
+    from stickslip.runner import run_to_dir
+
+    scenario = build(case_data("case2"), {"simulation.duration": 0.2})
+    _, summary = run_to_dir(scenario, tmp_path)
+    assert summary["theorem2"]["b2_held"] and summary["theorem2"]["eta"] > 0
+    regulator = build(case_data("case1"), {"simulation.duration": 0.05})
+    _, summary = run_to_dir(regulator, tmp_path / "reg")
+    assert "theorem2" not in summary and "invariant_radius" in summary["regulator"]
