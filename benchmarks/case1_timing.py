@@ -10,7 +10,8 @@ controller evaluated at every RK stage, unless the row changes one of these).
 
 Per joint it reports the arrival ``t_rest`` (the joint's last ``stick`` event, i.e. when it
 came to rest for good: in the Karnopp rows when it entered the zero-velocity band for
-the last time), the first time ``|e| < 1e-4`` rad, and the torque-rate reversals
+the last time), the first time ``|e| < 1e-4`` rad, the time from which it stays below
+(``settling_time``), the overshoot past the target, and the torque-rate reversals
 (``chattering_count`` at the 1 ms output rate). Writes ``case1_timing.json`` and
 ``case1_timing.md`` and prints the table; the total wall time is in both.
 """
@@ -44,6 +45,7 @@ ROWS: list[tuple[str, dict]] = [
     *[(f"Karnopp, dt = {dt:g}", {**KARNOPP, "simulation.dt": dt, "simulation.output_dt": dt})
       for dt in (1e-3, 5e-3)],
     ("Karnopp, eps x 2", {**KARNOPP, "controller.eps": (2 * EPS).tolist()}),
+    ("Karnopp, eps = (0.08, 0.1)", {**KARNOPP, "controller.eps": [0.08, 0.1]}),
     ("Karnopp, kp x 1.1", {**KARNOPP, "controller.kp": (1.1 * KP).tolist()}),
     ("Karnopp, friction k_v = 2", {**KARNOPP, "friction.k_v": 2.0}),
     ("Karnopp, qdot0 = 0.1", {**KARNOPP, "friction.qdot0": 0.1}),
@@ -59,6 +61,8 @@ def measure(changes: dict) -> dict:
         traj = build(case_data("case1"), changes).run()
     return {"changes": changes, "t_rest": traj.stick_times(),
             "t_e_below_1e-4": metrics.arrival_time(traj, 1e-4),
+            "t_settle_1e-4": metrics.settling_time(traj, band=1e-4),
+            "overshoot": metrics.overshoot(traj).tolist(),
             "final_error": traj.error[-1].tolist(),
         "chattering_count": metrics.chattering_count(traj).tolist(),
         "wall_time_s": time.perf_counter() - start}
@@ -78,10 +82,13 @@ def main() -> None:
         results = dict(zip([name for name, _ in ROWS],
                            pool.map(measure, [c for _, c in ROWS]), strict=True))
     total = time.perf_counter() - start
-    lines = ["| run (one change) | t_rest j1 / j2 [s] | first abs(e) < 1e-4 [s] | torque "
-             "reversals j1 / j2 | wall [s] |", "|---|---|---|---|---|"]
+    lines = ["| run (one change) | t_rest j1 / j2 [s] | first abs(e) < 1e-4 [s] | stays "
+             "< 1e-4 from [s] | overshoot [rad] | torque reversals j1 / j2 | wall [s] |",
+             "|---|---|---|---|---|---|---|"]
     for name, r in results.items():
+        over = " / ".join(f"{x:.1e}" for x in r["overshoot"])
         lines.append(f"| {name} | {_fmt(r['t_rest'])} | {_fmt(r['t_e_below_1e-4'])} | "
+                     f"{_fmt(r['t_settle_1e-4'])} | {over} | "
                      f"{' / '.join(str(c) for c in r['chattering_count'])} | "
                      f"{r['wall_time_s']:.0f} |")
     lines.append(f"\nTotal wall time {total:.0f} s with {args.workers} workers.")

@@ -190,3 +190,18 @@ def test_gravity_estimation_form_is_validated():
     friction = make_friction("exponential_viscous", robot, **CASE1_FRICTION)
     with pytest.raises(ParameterError, match="'form' must be one of general, planar"):
         estimate_gravity(robot, friction, form="printed")
+
+
+def test_overshoot_of_a_damped_oscillator():
+    from stickslip import metrics
+
+    traj = _slider_run("stage", dt=0.01, duration=1.5)  # unit mass, kp = 40, kv = 3
+    zeta = 3.0 / (2.0 * np.sqrt(40.0))
+    peak = 0.2 * np.exp(-np.pi * zeta / np.sqrt(1.0 - zeta**2))  # first overshoot of e(0) = 0.2
+    # sampled every 10 ms, the peak is missed by at most (omega_d dt / 2)^2 / 2 = 5e-4 relative
+    assert metrics.overshoot(traj)[0] == pytest.approx(peak, rel=2e-3)
+    # it crosses into |e| < 0.05 early, swings out to the overshoot at t = pi / omega_d, and
+    # stays in after it (the next peak, 0.2 exp(-2 pi zeta / sqrt(1 - zeta^2)) = 0.043, is in)
+    t_peak = np.pi / (np.sqrt(40.0) * np.sqrt(1.0 - zeta**2))
+    assert metrics.arrival_time(traj, 0.05)[0] < 0.3 < t_peak < metrics.settling_time(
+        traj, band=0.05)[0]

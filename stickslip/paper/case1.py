@@ -99,7 +99,7 @@ def run_case1(out: str | os.PathLike, figures: bool = True, workers: int | None 
 
 def paper_timing(runs: dict, data: dict) -> dict[str, Any]:
     """The timing run against the exact one: the change, its value, both arrivals."""
-    from ..results.metrics import arrival_time
+    from ..results.metrics import arrival_time, overshoot, settling_time
 
     key = next(iter(PAPER_TIMING))
     section, name = key.split(".")
@@ -113,6 +113,8 @@ def paper_timing(runs: dict, data: dict) -> dict[str, Any]:
         "arrival_definition": f"first time |e_i| < {ARRIVAL_BAND:g} rad",
         "paper_window": list(PAPER_WINDOW),
         "arrival": arrival,
+        "stays_within_band_from": settling_time(timed, band=ARRIVAL_BAND),
+        "overshoot": overshoot(timed).tolist(),
         "rest": timed.stick_times(),
         "exact_arrival": arrival_time(exact, ARRIVAL_BAND),
         "exact_rest": exact.stick_times(),

@@ -80,6 +80,14 @@ def arrival_time(traj: Trajectory, band: float) -> list[float | None]:
     return out
 
 
+def overshoot(traj: Trajectory) -> np.ndarray:
+    """Per joint: how far ``e_i`` went past zero, against the sign it started with [rad], (nv,).
+
+    0 for a joint that approached its target from one side only.
+    """
+    return np.maximum(-traj.error * np.sign(traj.error[0]), 0.0).max(axis=0)
+
+
 def torque_rate(traj: Trajectory) -> np.ndarray:
     """Finite-difference rate of the applied torque [N·m/s], shape (N - 1, nv)."""
     dt = np.diff(traj.t)[:, None]
