@@ -1,8 +1,9 @@
 """A paper case's checks: each measured value beside its bar, and whether it passes.
 
 Every check is one dictionary in ``summary.json["checks"]``: ``what`` (the quantity),
-``values`` and ``bar`` (per joint, in ``unit``), ``relation`` (``"<="`` or ``"<"``:
-a value passes if ``value relation bar``), ``source`` (where the bar comes from) and
+``values`` and ``bar`` (per joint, in ``unit``), ``relation`` (``"<="``, ``"<"`` or
+``">"``: a value passes if ``value relation bar``; ``"in"``: if it lies in the window
+``bar = [low, high]``), ``source`` (where the bar comes from) and
 ``pass``; :func:`check_line` prints one as a line.
 """
 
@@ -14,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-RELATIONS = {"<=": operator.le, "<": operator.lt}
+RELATIONS = {"<=": operator.le, "<": operator.lt, ">": operator.gt}
 
 
 def check(what: str, values: Any, bar: Any, unit: str, source: str, relation: str = "<=",
@@ -35,6 +36,17 @@ def check(what: str, values: Any, bar: Any, unit: str, source: str, relation: st
     passed = RELATIONS[relation](values, bar)
     return {"what": what, "values": values.tolist(), "relation": relation,
             "bar": bar.tolist(), "bar_name": bar_name, "unit": unit, "source": source,
+            "pass_per_joint": passed.tolist(), "pass": bool(passed.all())}
+
+
+def check_window(what: str, values: Any, low: float, high: float, unit: str,
+                 source: str) -> dict[str, Any]:
+    """The check ``low <= value <= high`` per joint (a missing value, None, fails)."""
+    values = np.array([np.nan if v is None else v for v in np.atleast_1d(values)], float)
+    with np.errstate(invalid="ignore"):
+        passed = (values >= low) & (values <= high)
+    return {"what": what, "values": values.tolist(), "relation": "in",
+            "bar": [float(low), float(high)], "bar_name": "", "unit": unit, "source": source,
             "pass_per_joint": passed.tolist(), "pass": bool(passed.all())}
 
 
