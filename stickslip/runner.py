@@ -59,7 +59,7 @@ def _write(scenario: Scenario, traj: Trajectory, out: Path) -> dict:
         (out / "summary.json").unlink(missing_ok=True)
         traj.save(out / "trajectory.npz")
         write_text(out / "scenario.toml", scenario.to_toml())
-        summary = summarize(traj, scenario.controller, scenario.robot)
+        summary = summarize(traj, scenario.controller, scenario.robot, scenario.reference)
         source = scenario.robot.source
         summary["robot"] = {
             "name": scenario.robot.name,

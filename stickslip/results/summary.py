@@ -11,7 +11,8 @@ from .metrics import controller_metrics, limit_violations, run_metrics
 from .trajectory import Trajectory
 
 
-def summarize(traj: Trajectory, controller: Any = None, robot: Any = None) -> dict[str, Any]:
+def summarize(traj: Trajectory, controller: Any = None, robot: Any = None,
+              reference: Any = None) -> dict[str, Any]:
     """Final state and error, sticking, the run's metrics, and how it was computed.
 
     Keys: ``success``, ``message``, ``failed_at`` (when a run that stopped early failed:
@@ -26,7 +27,8 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None) -> di
     ``robot``, those of :func:`~stickslip.results.metrics.controller_metrics` (``regulator``,
     ``sliding``); given the ``robot``, ``limits``: per joint the time beyond the file's
     position, velocity and effort limits (:func:`~stickslip.results.metrics.limit_violations`;
-    :func:`~stickslip.runner.run_to_dir` warns about them, sweeps keep them in the table).
+    :func:`~stickslip.runner.run_to_dir` warns about them, sweeps keep them in the table);
+    with the run's ``reference``, Theorem 2's ``theorem2``.
     """
     last = -1
     summary: dict[str, Any] = {
@@ -47,7 +49,7 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None) -> di
     }
     summary.update(run_metrics(traj))
     if controller is not None and robot is not None:
-        summary.update(controller_metrics(traj, controller, robot))
+        summary.update(controller_metrics(traj, controller, robot, reference))
     if robot is not None and hasattr(robot, "limits"):
         summary["limits"] = limit_violations(traj, robot.limits)
     # the method's counters, without shadowing a key above (a stat named "events")

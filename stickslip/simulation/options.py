@@ -12,7 +12,8 @@ from .method import METHODS  # the registry: filled as the method modules load
 
 LOOPS = ("auto", "fast", "general")
 FRICTION_SOLVERS = ("exact", "pgs", "admm")
-_STRING_FIELDS = ("method", "integrator", "loop", "friction_solver")
+KARNOPP_CONTROLS = ("stage", "hold")
+_STRING_FIELDS = ("method", "integrator", "loop", "friction_solver", "karnopp_control")
 INTEGRATORS = ("RK45", "DOP853", "LSODA", "Radau", "BDF", "RK23")
 
 
@@ -51,6 +52,10 @@ class SimulationOptions:
             ``event``: ``duration / max_step``); see :mod:`stickslip.simulation.budget`.
         max_samples: the most samples a run may record (``duration / output_dt``).
         max_control_samples: ``event`` with ``control_dt``: the most control periods.
+        karnopp_control: ``karnopp`` only: ``"stage"`` (the controller evaluated at every
+            RK4 stage, an analog controller) or ``"hold"`` (its torque held over each
+            step, a digital controller with a zero-order hold of period ``dt``): two
+            readings of the paper's scheme, which does not say.
     """
 
     duration: float = 1.0
@@ -71,6 +76,7 @@ class SimulationOptions:
     max_steps: float = 1e8
     max_samples: float = 5e6
     max_control_samples: float = 1e7
+    karnopp_control: str = "stage"
 
     def __post_init__(self) -> None:
         for name in ("method", "integrator"):
@@ -81,7 +87,8 @@ class SimulationOptions:
             raise UnknownNameError("simulation method", self.method, METHODS)
         if self.integrator not in INTEGRATORS:
             raise UnknownNameError("integrator", self.integrator, INTEGRATORS)
-        for name, choices in (("loop", LOOPS), ("friction_solver", FRICTION_SOLVERS)):
+        for name, choices in (("loop", LOOPS), ("friction_solver", FRICTION_SOLVERS),
+                              ("karnopp_control", KARNOPP_CONTROLS)):
             if getattr(self, name) not in choices:
                 raise UnknownNameError(f"simulation {name}", getattr(self, name), choices)
         for f in fields(self):
@@ -105,7 +112,9 @@ class SimulationOptions:
                 f"simulation: 'control_dt' applies to method \"event\" only; the "
                 f"\"{self.method}\" method " + ("samples the controller at dt already"
                                                 if self.method == "timestep" else
-                                                "evaluates it at every RK4 stage"))
+                                                "evaluates it at every RK4 stage, or "
+                                                "holds it over the step with "
+                                                "karnopp_control = \"hold\""))
         if not (isinstance(self.solver_max_iter, numbers.Integral)
                 and 1 <= self.solver_max_iter <= 2**31 - 1):
             raise ParameterError(f"simulation: 'solver_max_iter' must be a whole number from 1 "
