@@ -136,8 +136,8 @@ def _cmd_run(args) -> int:
         if viewer is not None:
             viewer.close()
     if args.plot:
-        from .run_plot import PLOT_FILE, plot_run
         from .run_dir import run_title
+        from .run_plot import PLOT_FILE, plot_run
 
         plot_run(traj, summary, os.path.join(args.out, PLOT_FILE), run_title(Path(args.out)))
     if not traj.success:
@@ -501,8 +501,8 @@ def _add_sweep(sub) -> None:
 
 def _cmd_sweep(args) -> int:
     from .exceptions import SweepError
-    from .progress import wanted
     from .out_dir import check_out
+    from .progress import wanted
     from .scenario import Scenario
     from .sweeps import parse_axes, sweep
     from .sweeps.grid import MAX_POINTS

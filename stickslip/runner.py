@@ -2,7 +2,8 @@
 
 Files are written atomically and ``summary.json`` last, so its presence means the
 folder is complete. A run that went beyond the robot file's joint limits is warned about
-once, after the run (``summary.json`` has the times under ``limits``). A run that stopped early still writes its partial trajectory and
+once, after the run (``summary.json`` has the times under ``limits``). A run that stopped
+early still writes its partial trajectory and
 a summary with ``success = false``.
 """
 
@@ -15,11 +16,11 @@ from pathlib import Path
 
 from .exceptions import OutputError, StickslipWarning
 from .out_dir import Claim, check_out, temp_patterns
+from .results import Trajectory
 from .results.io import write_json, write_text
-from .scenario import Scenario
 from .results.metrics import limit_message
 from .results.summary import summarize
-from .results import Trajectory
+from .scenario import Scenario
 
 OUTPUTS = ("trajectory.npz", "scenario.toml", "summary.json")
 

@@ -33,11 +33,11 @@ from .exceptions import ParameterError, ScenarioError, StickslipError, UnknownNa
 from .friction import FRICTION_MODELS, Friction, make_friction
 from .params import Param, joint_vector, name_joint_tables
 from .reference import REFERENCES, Reference
+from .results import Trajectory
+from .results.io import tomllib
 from .robot import Robot
 from .robot.catalog import with_package_dirs
 from .simulation import ClosedLoop, SimulationOptions, simulate
-from .results import Trajectory
-from .results.io import tomllib
 
 if TYPE_CHECKING:
     from .results import BatchTrajectory

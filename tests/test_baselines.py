@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from stickslip import ClosedLoop, Robot, Scenario, SetPoint, SimulationOptions, simulate
-from stickslip.exceptions import ParameterError, SimulationError
 from stickslip.controllers import CONTROLLERS, make_controller
+from stickslip.exceptions import ParameterError, SimulationError
 from stickslip.friction import make_friction
 from stickslip.reference import Reference, RefSample
 

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from stickslip import BatchTrajectory, Scenario, simulate, summarize
-from stickslip.exceptions import ScenarioError
-from stickslip.exceptions import ParameterError
+from stickslip.exceptions import ParameterError, ScenarioError
 
 
 def ur5_scenario(controller="pd_gravity", **extra):

@@ -7,13 +7,13 @@ import pinocchio as pin
 import pytest
 
 from stickslip import Robot
-from stickslip.exceptions import ParameterError
 from stickslip.bench import bars, cases, speed
 from stickslip.bench.accuracy import coulomb_oscillator, holding, single_solves
 from stickslip.bench.report import markdown
 from stickslip.bench.timing import interleaved
-from stickslip.robot.chain import chain_urdf, load_chain
 from stickslip.cli import main
+from stickslip.exceptions import ParameterError
+from stickslip.robot.chain import chain_urdf, load_chain
 
 
 @pytest.mark.parametrize("n", [1, 2, 7, 32])

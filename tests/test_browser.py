@@ -16,8 +16,13 @@ from pathlib import Path
 import meshcat
 import numpy as np
 import pytest
-from _viewer_support import (CONSOLE_ERROR, differing_pixels, screenshot, screenshots,
-                             shot_and_console)
+from _viewer_support import (
+    CONSOLE_ERROR,
+    differing_pixels,
+    screenshot,
+    screenshots,
+    shot_and_console,
+)
 from meshcat.commands import SetProperty
 
 from stickslip import Robot, Trajectory

@@ -20,11 +20,29 @@ import numpy as np
 import pytest
 
 import stickslip
-from stickslip import CONTROLLERS, FRICTION_MODELS, ClosedLoop, Robot, Scenario, SetPoint, SimulationOptions, StickslipError, Trajectory, make_controller, make_friction, simulate
-from stickslip.exceptions import ParameterError, SimulationError, URDFError, URDFNotFoundError
+from stickslip import (
+    CONTROLLERS,
+    FRICTION_MODELS,
+    ClosedLoop,
+    Robot,
+    Scenario,
+    SetPoint,
+    SimulationOptions,
+    StickslipError,
+    Trajectory,
+    make_controller,
+    make_friction,
+    simulate,
+)
 from stickslip.cli import main
 from stickslip.controllers import PD
-from stickslip.exceptions import OutputError
+from stickslip.exceptions import (
+    OutputError,
+    ParameterError,
+    SimulationError,
+    URDFError,
+    URDFNotFoundError,
+)
 from stickslip.out_dir import LOCK_NAME
 from stickslip.params import REQUIRED
 

@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from stickslip import ClosedLoop, Robot, Scenario, SetPoint, SimulationOptions, simulate
-from stickslip.exceptions import ParameterError, ScenarioError, UnknownNameError
-from stickslip.identification.breakaway import PROBE_FLOOR, measure_breakaway
 from stickslip.controllers import make_controller
+from stickslip.exceptions import ParameterError, ScenarioError, UnknownNameError
 from stickslip.friction import make_friction
+from stickslip.identification.breakaway import PROBE_FLOOR, measure_breakaway
 from stickslip.identification.gravity import (
     GravityRegressor,
     estimate_gravity,

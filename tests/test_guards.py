@@ -9,10 +9,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stickslip import ClosedLoop, Robot, Scenario, SetPoint, SimulationOptions, make_controller, make_friction, simulate
-from stickslip.exceptions import SimulationError
+from stickslip import (
+    ClosedLoop,
+    Robot,
+    Scenario,
+    SetPoint,
+    SimulationOptions,
+    make_controller,
+    make_friction,
+    simulate,
+)
 from stickslip.cli import main
-from stickslip.exceptions import StickslipWarning
+from stickslip.exceptions import SimulationError, StickslipWarning
 from stickslip.simulation.guards import stable_step
 
 

@@ -8,8 +8,8 @@ import pytest
 
 from stickslip.cli import main
 from stickslip.exceptions import OptionalDependencyError, UnknownNameError
-from stickslip.robot import Robot, catalog
 from stickslip.results.plot import pyplot
+from stickslip.robot import Robot, catalog
 
 
 @pytest.fixture

@@ -12,8 +12,8 @@ from stickslip.cli import main
 from stickslip.exceptions import ParameterError
 from stickslip.paper import case_scenario
 from stickslip.results.plot import COLUMNS, MAX_ROWS, pyplot, select_joints
-from stickslip.runner import run_to_dir
 from stickslip.run_dir import read_results
+from stickslip.runner import run_to_dir
 from stickslip.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from stickslip.exceptions import ParameterError, UnknownNameError
-from stickslip.reference import REFERENCES
-from stickslip.reference import Quintic, SetPoint, Sinusoid
+from stickslip.reference import REFERENCES, Quintic, SetPoint, Sinusoid
 
 NAMES = ("j1", "j2")
 

@@ -8,8 +8,15 @@ import numpy as np
 import pytest
 from conftest import load_robot
 
-from stickslip import ClosedLoop, SetPoint, SimulationOptions, make_controller, make_friction, metrics, simulate
-from stickslip.exceptions import ParameterError
+from stickslip import (
+    ClosedLoop,
+    SetPoint,
+    SimulationOptions,
+    make_controller,
+    make_friction,
+    metrics,
+    simulate,
+)
 from stickslip.controllers.regulator import (
     CaiSongRegulator,
     alpha_for,
@@ -18,7 +25,7 @@ from stickslip.controllers.regulator import (
     q_max,
     sampled_alpha_limit,
 )
-from stickslip.exceptions import SamplingWarning
+from stickslip.exceptions import ParameterError, SamplingWarning
 
 # Case 1 of the paper: Table II friction (Eq. 46), Table III gains, start (1.0, 0.65).
 TABLE_II = dict(tau_max=[1.0, 0.75], tau_a=[0.5, 0.325], qdot0=10.0, k_v=5.0)

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from stickslip import Scenario, StickslipError, Trajectory
-from stickslip.exceptions import ParameterError, ScenarioError
 from stickslip.cli import main
+from stickslip.exceptions import ParameterError, ScenarioError
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 

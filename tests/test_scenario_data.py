@@ -1,8 +1,7 @@
 """Scenarios are data: loading runs nothing, and derived scenarios reuse what they can."""
 
-import tomllib
-
 import numpy as np
+import tomllib
 
 import stickslip.identification.gravity as gravity_module
 from stickslip import Scenario

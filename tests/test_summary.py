@@ -10,8 +10,8 @@ import pytest
 
 import stickslip.paper
 from stickslip import Scenario, run_to_dir
-from stickslip.exceptions import ParameterError, UnknownNameError
 from stickslip.cli import main
+from stickslip.exceptions import ParameterError, UnknownNameError
 
 CASES = Path(stickslip.paper.__file__).resolve().parent  # the shipped case1/case2.toml
 

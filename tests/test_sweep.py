@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from stickslip import Scenario
-from stickslip.exceptions import SweepError
 from stickslip.cli import main
-from stickslip.sweeps import Axis, Grid, batch_reason, parse_axes, parse_axis, sweep
+from stickslip.exceptions import SweepError
 from stickslip.progress import Progress
+from stickslip.sweeps import Axis, Grid, batch_reason, parse_axes, parse_axis, sweep
 from stickslip.sweeps.table import METRIC_KEYS, csv_text, metrics_of
 
 TWO_LINK = {

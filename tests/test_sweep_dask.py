@@ -7,8 +7,8 @@ import json
 import pytest
 
 from stickslip import Scenario
-from stickslip.exceptions import SweepError
 from stickslip.cli import main
+from stickslip.exceptions import SweepError
 from stickslip.sweeps import sweep
 
 distributed = pytest.importorskip("distributed")

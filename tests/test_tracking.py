@@ -16,10 +16,17 @@ import pytest
 from conftest import load_robot
 
 import stickslip.paper
-from stickslip import ClosedLoop, Scenario, SimulationOptions, make_controller, make_friction, metrics, simulate
-from stickslip.reference import RefSample
+from stickslip import (
+    ClosedLoop,
+    Scenario,
+    SimulationOptions,
+    make_controller,
+    make_friction,
+    metrics,
+    simulate,
+)
 from stickslip.controllers import CONTROLLERS, CaiSongTracking, CaiSongTrackingPractical
-from stickslip.reference import Sinusoid
+from stickslip.reference import RefSample, Sinusoid
 
 CASE2 = Path(stickslip.paper.__file__).resolve().parent / "case2.toml"  # as shipped
 GAINS = dict(lam=100.0, kd=[30.0, 20.0], beta1=2.0, beta2=2.0, beta3=20.0, xi0=1.3, xi_v=1.1)

@@ -19,9 +19,8 @@ from conftest import ROBOT_NAMES, load_robot
 
 import stickslip.visualization as viz
 from stickslip import Robot, Scenario, Trajectory
-from stickslip.exceptions import OptionalDependencyError
 from stickslip.cli import main
-from stickslip.exceptions import MeshWarning, RunNotFoundError, ViewerError
+from stickslip.exceptions import MeshWarning, OptionalDependencyError, RunNotFoundError
 from stickslip.run_dir import read_run
 
 ROBOTS_DIR = Path(__file__).resolve().parent.parent / "robots"

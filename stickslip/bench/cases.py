@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..robot.chain import load_chain
 from ..controllers import make_controller
 from ..friction import make_friction
 from ..reference import SetPoint
 from ..robot import Robot
+from ..robot.chain import load_chain
 from ..simulation import ClosedLoop
 
 FRICTION = {"a": 1.0, "b": 0.5, "tau_max": 1.5}

@@ -113,7 +113,7 @@ def beta_bounds(nominal: Robot, true_models: Sequence[Robot] | None = None, *,
     k = tuple(float(x) for x in np.broadcast_to(np.asarray(k, dtype=float), (3,)))
     if any(not np.isfinite(x) or x < 1.0 for x in k):
         raise ParameterError(f"beta bounds: the margins 'k' must be >= 1 (B4-B7), got {k}")
-    from ..identification.gravity import sample_configurations
+    from ..robot.limits import sample_configurations
 
     rng = np.random.default_rng(seed)
     qs = sample_configurations(nominal, n_samples, rng)

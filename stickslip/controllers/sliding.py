@@ -36,15 +36,17 @@ stuck joint can reach the breakaway bound of Eq. 47, ``(1.2, 0.9)`` N·m, norm 1
 
 from __future__ import annotations
 
-from typing import ClassVar, NamedTuple
+from typing import TYPE_CHECKING, ClassVar, NamedTuple
 
 import numpy as np
 
 from ..params import Param
 from ..reference import RefSample
 from ..robot import Terms
-from ..results import Trajectory
 from .controller import Controller
+
+if TYPE_CHECKING:  # a type only: controllers never import the results back
+    from ..results import Trajectory
 
 
 class Sliding(NamedTuple):

@@ -34,14 +34,16 @@ friction torque; :func:`omega0` reuses the controller's own feedforward (Eq. 36)
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..reference import Reference, RefSample
-from ..results import Trajectory
 from ..robot import Robot, Terms
 from .tracking import CaiSongTracking
+
+if TYPE_CHECKING:  # a type only: controllers never import the results back
+    from ..results import Trajectory
 
 
 def omega0(controller: CaiSongTracking, terms: Terms, ref: RefSample,

@@ -34,7 +34,7 @@ import pinocchio as pin
 
 from ..exceptions import ParameterError, StickslipWarning
 from ..robot import Robot
-from .gravity import GravityRegressor
+from .regressor import GravityRegressor
 
 _TOL = 1e-9
 

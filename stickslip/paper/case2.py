@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 
 from .. import metrics
-from ..results.io import write_json, write_text
 from ..results import Trajectory
+from ..results.io import write_json, write_text
 from .checks import check
 from .runs import Variant, case_data, case_text, run_summary, run_variants, save_trajectories
 

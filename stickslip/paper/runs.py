@@ -11,10 +11,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..results.io import tomllib
-from ..scenario import Scenario
-from ..results.summary import summarize
 from ..results import Trajectory
+from ..results.io import tomllib
+from ..results.summary import summarize
+from ..scenario import Scenario
 
 
 @dataclass(frozen=True)

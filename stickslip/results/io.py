@@ -17,9 +17,9 @@ from typing import Any
 import numpy as np
 
 if sys.version_info >= (3, 11):  # the TOML reader of scenario files and run folders
-    import tomllib
+    import tomllib  # noqa: F401  (re-exported: scenario, run_dir, cli)
 else:  # pragma: no cover
-    import tomli as tomllib
+    import tomli as tomllib  # noqa: F401
 
 
 @contextmanager

@@ -1,4 +1,5 @@
-"""The numbers a run is judged by: pure functions of a :class:`~stickslip.results.trajectory.Trajectory`.
+"""The numbers a run is judged by: pure functions of a
+:class:`~stickslip.results.trajectory.Trajectory`.
 
 Per-joint results are arrays of shape (nv,) in the joint's units (rad or m for
 positions, N·m or N for torques; "N·m" below stands for either). Quantities that
@@ -13,11 +14,14 @@ go into ``summary.json``.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .trajectory import EVENT_KINDS, Trajectory
+from .events import EVENT_KINDS
+
+if TYPE_CHECKING:  # a type only: Trajectory.plot() reaches the metrics through plot
+    from .trajectory import Trajectory
 
 CHATTER_TOL = 1e-6  # [N·m] per sample: smaller torque increments are not counted
 

@@ -65,5 +65,5 @@ def write_chain_urdf(n: int, folder: str | Path | None = None, **kwargs: float) 
 
 
 def load_chain(n: int, folder: str | Path | None = None, **kwargs: float) -> Robot:
-    """The generated ``n``-joint chain as a :class:`~stickslip.robot.robot.Robot` (name ``chainN``)."""
+    """The generated ``n``-joint chain as a :class:`~stickslip.robot.Robot` (``chainN``)."""
     return Robot.from_urdf(write_chain_urdf(n, folder, **kwargs), name=f"chain{n}")

@@ -7,7 +7,8 @@ of a continuous joint, a value of 1e6 or more (what stickslip writes for continu
 joints, and what files use for "none"), and a velocity or effort limit of 0 (URDF files
 write 0 when they do not know).
 
-They are recorded and warned about after a run (:func:`~stickslip.results.metrics.limit_violations`);
+They are recorded and warned about after a run
+(:func:`~stickslip.results.metrics.limit_violations`);
 the simulation does not saturate or stop at them.
 """
 
@@ -15,9 +16,12 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
+
+from ..exceptions import ParameterError
 
 UNBOUNDED = 1e6
 
@@ -73,3 +77,14 @@ def _bound(value: float, zero_is_none: bool = False) -> float:
     if not np.isfinite(value) or value >= UNBOUNDED or (zero_is_none and value == 0.0):
         return np.inf
     return value
+
+
+def sample_configurations(robot: Any, n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` random configurations within the joint limits (and within ``[-pi, pi]``)."""
+    lo = np.maximum(robot.model.lowerPositionLimit, -np.pi)
+    hi = np.minimum(robot.model.upperPositionLimit, np.pi)
+    if np.any(hi <= lo):
+        bad = int(np.flatnonzero(hi <= lo)[0])
+        raise ParameterError(f"{robot.name}: joint '{robot.joint_names[bad]}' has an empty "
+                             "position range to sample")
+    return rng.uniform(lo, hi, size=(n, robot.nv))

@@ -27,6 +27,7 @@ from .recorder import Recorder
 from .timestep import TimestepSimulator
 from .timestep_loop import compiled_laws
 
+
 @dataclass(frozen=True)
 class Plan:
     """The answer of :func:`plan`.

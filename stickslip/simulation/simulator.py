@@ -11,8 +11,8 @@ from ..exceptions import SimulationError, StickslipError
 from ..params import joint_vector
 from ..results import Trajectory
 from . import event, karnopp, plan  # noqa: F401  (they register their methods)
-from .closed_loop import ClosedLoop
 from .budget import check_budget
+from .closed_loop import ClosedLoop
 from .guards import check_run
 from .method import METHODS
 from .options import SimulationOptions

@@ -14,11 +14,11 @@ from typing import Any
 
 from ..exceptions import StickslipError, SweepError
 from ..out_dir import check_out
+from ..progress import Progress
 from ..results.io import to_jsonable
 from .engines import make_engine
 from .grid import MAX_POINTS, Axis, Grid
 from .point import PointTask, ScenarioSpec
-from ..progress import Progress
 from .store import SweepStore, table_of
 from .table import SweepResult
 

@@ -24,7 +24,8 @@ from .viewer import MeshcatViewer, ViewerWarning
 from .visuals import visual_model
 
 __all__ = [
-    "Connection", "Frames", "HtmlExport", "MeshcatServer", "MeshcatViewer", "Recording", "RobotScene",
+    "Connection", "Frames", "HtmlExport", "MeshcatServer", "MeshcatViewer", "Recording",
+    "RobotScene",
     "ViewerWarning", "build_animation", "export_html", "frames_of", "html_document",
     "record_playback", "require_meshcat", "visual_model", "write_html",
 ]

@@ -66,7 +66,8 @@ def check_frames(duration: float, fps: float, limit: int = MAX_FRAMES) -> int:
     if not count <= limit:
         raise ParameterError(f"--fps {fps:g} over {duration:g} s of simulated time makes "
                              f"{count:.3g} animation frames, more than the limit of {limit}; "
-                             f"lower --fps (at most {max(limit - 2, 1) / max(duration, 1e-300):.3g})")
+                             "lower --fps (at most "
+                             f"{max(limit - 2, 1) / max(duration, 1e-300):.3g})")
     return int(count)
 
 

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..exceptions import OutputError
+from ..results import Trajectory
 from ..results.io import write_text
 from ..robot import Robot
-from ..results import Trajectory
 from .animation import build_animation, frames_of, send_animation
 from .connection import Recording, require_meshcat
 from .scene import RobotScene

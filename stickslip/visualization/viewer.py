@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ParameterError, ViewerError
-from ..robot import Robot
 from ..results import Trajectory
+from ..robot import Robot
 from .animation import build_animation, check_fps, frames_of, send_animation
 from .connection import DEFAULT_TIMEOUT, Connection, MeshcatServer, require_meshcat
 from .scene import ROOT, RobotScene
