@@ -3,7 +3,9 @@
 Every robot gets the same closed loop (the issue's reference work): ``pd_gravity``
 with ``kp = 50``, ``kv = 5`` to a zero set-point, ``coulomb_viscous`` friction with
 ``a = 1``, ``b = 0.5``, ``tau_max = 1.5`` on every joint, starting at rest from
-``q0_i = 0.3 sin(1.3 (i + 1))``, ``dt = 1e-3``.
+``q0_i = 0.3 sin(1.3 (i + 1))``, ``dt = 1e-3``. The Panda's gripper is locked (its
+second finger mimics the first, and Pinocchio's ``aba``, the reference the costs are
+measured against, refuses mimic joints): the arm's 7 joints.
 """
 
 from __future__ import annotations
@@ -26,13 +28,15 @@ DT = 1e-3
 ROBOTS_FULL = ("cai_song_2link", "ur5", "panda", "chain2", "chain4", "chain8", "chain16",
                "chain32")
 ROBOTS_QUICK = ("cai_song_2link", "ur5", "panda", "chain8", "chain32")
+#: joints locked on load, by robot
+LOCK = {"panda": ["panda_finger_joint1"]}
 
 
 def load_robot(name: str, folder: Path) -> Robot:
     """A robot by name; ``chainN`` is the generated N-joint chain."""
     if name.startswith("chain") and name[5:].isdigit():
         return load_chain(int(name[5:]), folder)
-    return Robot.load(name)
+    return Robot.load(name, lock=LOCK.get(name))
 
 
 def pd_loop(robot: Robot, controller: str = "pd_gravity") -> ClosedLoop:

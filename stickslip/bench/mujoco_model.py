@@ -30,10 +30,22 @@ def import_mujoco() -> Any:
 
 
 def stripped_urdf(robot: Robot) -> str:
-    """The robot's URDF without visual or collision geometry, with a MuJoCo compiler tag."""
+    """The robot's URDF without visual or collision geometry, with a MuJoCo compiler tag;
+    joints locked on load (and the mimic joints that follow them) become fixed."""
     if robot.source is None:
         raise ValueError(f"{robot.name}: no URDF file to load into MuJoCo")
     root = ET.parse(robot.source.urdf).getroot()
+    locked = set(robot.locked_joints)
+    for joint in root.findall("joint"):
+        mimic = joint.find("mimic")
+        if joint.get("name") in locked or (mimic is not None and mimic.get("joint") in locked):
+            if robot.locked_joints.get(joint.get("name"), 0.0) != 0.0:
+                raise ValueError(f"{robot.name}: joint '{joint.get('name')}' is locked away "
+                                 "from 0, which a fixed URDF joint cannot say")
+            joint.set("type", "fixed")
+            for tag in ("limit", "dynamics", "axis", "mimic"):
+                for element in joint.findall(tag):
+                    joint.remove(element)
     for link in root.findall("link"):
         for tag in ("visual", "collision"):
             for element in link.findall(tag):
