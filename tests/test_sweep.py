@@ -224,7 +224,7 @@ def test_ur5_batch_matches_process():
 @pytest.mark.parametrize("changes,grid,reason", [
     ({}, {"simulation.dt": [1e-3, 2e-3]}, "'simulation.dt' is not a per-copy parameter"),
     ({}, {"reference.q": [0.0, 0.1]}, "'reference.q' is not a per-copy parameter"),
-    ({"simulation.method": "event"}, {"controller.kp": [10.0]}, "not 'event'"),
+    ({"simulation.method": "event"}, {"controller.kp": [10.0]}, "method is 'event'"),
     ({"controller.type": "cai_song_tracking", "controller.kp": None, "controller.kv": None,
       "controller.lam": 10.0, "controller.kd": 5.0, "controller.a": 10.0, "controller.b": 1.0,
       "controller.beta1": 1.0, "controller.beta2": 1.0, "controller.beta3": 1.0},

@@ -91,9 +91,11 @@ def _compiled(loop: ClosedLoop, options: SimulationOptions, batch: int | None) -
 def _batch_refusal(loop: ClosedLoop, options: SimulationOptions) -> str | None:
     """Why a batch run cannot simulate ``loop`` with ``options`` (None if it can)."""
     if options.method != "timestep":
-        return f"they use method = 'timestep', not {options.method!r}"
+        return (f"they need method = 'timestep', and this scenario's method is "
+                f"{options.method!r}")
     if options.friction_solver != "exact":
-        return "they use friction_solver = 'exact'"
+        return (f"they need friction_solver = 'exact', and this scenario's is "
+                f"{options.friction_solver!r}")
     if loop.stateful or loop.nc:
         return "friction or controllers with internal state (LuGre, integrators) do not batch"
     if loop.robot.mimic_joints:

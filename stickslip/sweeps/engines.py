@@ -38,7 +38,7 @@ def batch_reason(scenario: Any, keys: Sequence[str], points: Sequence[dict]) -> 
 
     reason = plan(scenario.loop, scenario.options, batch=max(1, len(points))).refusal
     if reason is not None:
-        return f"batch runs: {reason}"  # e.g. "batch runs: they use method = 'timestep', ..."
+        return f"batch runs: {reason}"  # e.g. "batch runs: they need method = 'timestep', ..."
     specs = {"friction": type(scenario.friction).params,
              "controller": type(scenario.controller).params}
     for key in keys:
