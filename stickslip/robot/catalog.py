@@ -44,7 +44,7 @@ def robots_dir() -> Path:
             return path
     except ModuleNotFoundError:
         pass
-    return Path(__file__).resolve().parent.parent / "robots"
+    return Path(__file__).resolve().parents[2] / "robots"  # a source tree: beside stickslip/
 
 
 ERD_HINT = 'pip install "stickslip[robots]"'
