@@ -374,7 +374,7 @@ def test_a_million_point_grid_validates_each_axis_value_once():
     grid = Grid((Axis.of("controller.kp", [f"{v}" for v in range(1000)]),
                  Axis.of("controller.kv", [float(v) - 300.0 for v in range(999)] + [7.25])))
     assert len(grid) == 10**6
-    with bounded(10):
+    with bounded():
         validate(Counting(), grid)
     # every string of the first axis; the numbers' extremes, nearest to 0, whole, fractional
     assert len(built) == 1000 + 3
