@@ -103,6 +103,12 @@ class StickslipWarning(UserWarning):
     """
 
 
+def clip(text: str, limit: int) -> str:
+    """``text`` cut to ``limit`` characters (ending in ``...``), for a one-line message
+    that quotes a user's value (a 4 kB path, a whole file's error)."""
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
 def unknown_message(what: str, name: object, choices: Iterable[str]) -> str:
     """Message for an unknown name: the closest valid choice, then all of them (once each)."""
     choices = sorted(set(choices))

@@ -26,10 +26,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .exceptions import RunNotFoundError, StickslipError, URDFNotFoundError
+from .exceptions import RunNotFoundError, StickslipError, URDFNotFoundError, clip
 from .results import Trajectory
 from .results.io import tomllib
 from .results.trajectory import ARRAYS
+
+
+def _clip(text: str) -> str:
+    return clip(text, 160)  # long values in this module's messages
 
 if TYPE_CHECKING:  # pragma: no cover - the robot (Pinocchio) loads only when asked for
     from .robot import Robot
@@ -258,7 +262,3 @@ def _exists(path: Path, dir: bool = False) -> bool:
         return path.is_dir() if dir else path.is_file()
     except (OSError, ValueError):  # a name too long, a NUL byte
         return False
-
-
-def _clip(text: str, limit: int = 160) -> str:
-    return text if len(text) <= limit else text[:limit - 3] + "..."

@@ -14,7 +14,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from ..exceptions import UnknownNameError, URDFNotFoundError
+from ..exceptions import UnknownNameError, URDFNotFoundError, clip
+
+
+def _clip(text: str) -> str:
+    return clip(text, 120)  # long values in this module's messages
 
 
 @dataclass(frozen=True)
@@ -151,8 +155,6 @@ def with_package_dirs(source: RobotSource, dirs: Sequence[str | os.PathLike],
     return replace(source, package_dirs=tuple(dict.fromkeys([*out, *source.package_dirs])))
 
 
-def _clip(text: str, limit: int = 120) -> str:
-    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def _locate_erd(name: str) -> RobotSource | None:

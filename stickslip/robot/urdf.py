@@ -35,8 +35,12 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import StickslipWarning, URDFError, URDFNotFoundError
+from ..exceptions import StickslipWarning, URDFError, URDFNotFoundError, clip
 from .joints import Mimic
+
+
+def _clip(text: str) -> str:
+    return clip(text, 240)  # long values in this module's messages
 
 ONE_DOF = ("revolute", "continuous", "prismatic")
 JOINT_TYPES = ONE_DOF + ("fixed", "floating", "planar")
@@ -326,8 +330,6 @@ def _vector(element: ET.Element | None, attributes: tuple[str, ...],
     return out
 
 
-def _clip(text: str, limit: int = 240) -> str:
-    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 class _captured_stderr:
