@@ -30,15 +30,15 @@ import numpy as np
 
 from ..results.trajectory import EventKind
 from .closed_loop import ClosedLoop
-from .method import register
 from .options import SimulationOptions
 from .recorder import Recorder
 from .step_rules import FINE, diverged, divergence_error
 
 
-@register("karnopp")
 class KarnoppSimulator:
-    """Fixed-step RK4 with Karnopp's zero-velocity band and the per-joint stiction rule."""
+    """Fixed-step RK4 with Karnopp's zero-velocity band and the per-joint stiction rule:
+    the numpy reference (:mod:`.plan` registers the method; the compiled loop,
+    :mod:`.karnopp_run`, gives the same trajectory)."""
 
     def __init__(self, loop: ClosedLoop, options: SimulationOptions, recorder: Recorder) -> None:
         self.loop, self.opts, self.rec = loop, options, recorder

@@ -11,6 +11,13 @@ and the friction model and controller have compiled laws; a single run falls bac
 the numpy reference (:mod:`.timestep`), a batch to laws evaluated in Python around the
 same compiled step. ``loop = "fast"`` asks for the compiled laws or an error saying why
 not; ``loop = "general"`` for the numpy reference (single) or Python laws (batch).
+
+For ``karnopp``, the compiled loop (:mod:`.karnopp_run`) runs where numba is installed,
+the laws compile, neither the friction nor the controller has internal state, the
+controller's gravity term is the plant's own (or none), and the robot's tree packs
+(:func:`~.tree_kernel.pack_tree`: 1-DOF revolute and prismatic joints, no mimic joints);
+else the numpy reference (:mod:`.karnopp`), with the reason in ``loop_note``. ``loop``
+asks for either as for ``timestep``.
 """
 
 from __future__ import annotations
@@ -21,11 +28,14 @@ from ..exceptions import ParameterError
 from .closed_loop import ClosedLoop
 from .compiled_run import CompiledRun
 from .jit import HAVE_NUMBA, INSTALL_HINT
+from .karnopp import KarnoppSimulator
+from .karnopp_run import CompiledKarnopp
 from .method import register
 from .options import SimulationOptions
 from .recorder import Recorder
 from .timestep import TimestepSimulator
 from .timestep_loop import compiled_laws
+from .tree_kernel import pack_tree
 
 
 @dataclass(frozen=True)
@@ -34,7 +44,7 @@ class Plan:
 
     Attributes:
         loop: ``"fast"`` (compiled laws and step), ``"general"`` (numpy reference),
-            ``"batch"``, or the method's name for ``event`` and ``karnopp``.
+            ``"batch"``, or the method's name for ``event``.
         laws: the compiled laws the compiled loop runs (None: the Python classes).
         note: why the faster loop does not run (None if it does, or was not asked for).
         refusal: why a batch cannot run at all (None if it can).
@@ -56,11 +66,12 @@ def plan(loop: ClosedLoop, options: SimulationOptions, batch: int | None = None)
         refusal = _batch_refusal(loop, options)
         if refusal is not None:
             return Plan("batch", refusal=refusal)
-    elif options.method != "timestep":
+    elif options.method not in ("timestep", "karnopp"):
         return Plan(options.method)
     if options.loop == "general":
         return Plan("batch" if batch is not None else "general")
-    laws = _compiled(loop, options, batch)
+    laws = (_karnopp_compiled(loop) if options.method == "karnopp"
+            else _compiled(loop, options, batch))
     if isinstance(laws, tuple):
         return Plan("fast" if batch is None else "batch", laws=laws)
     if options.loop == "fast":
@@ -88,6 +99,27 @@ def _compiled(loop: ClosedLoop, options: SimulationOptions, batch: int | None) -
     return compiled_laws(loop, batch)
 
 
+def _karnopp_compiled(loop: ClosedLoop) -> tuple | str:
+    """The compiled laws of the Karnopp loop, or why it cannot run them."""
+    if not HAVE_NUMBA:
+        return f"numba is not installed ({INSTALL_HINT})"
+    if loop.robot.mimic_joints:
+        return _MIMIC
+    if loop.stateful:
+        return (f"friction {type(loop.friction).__name__} has internal state (the compiled "
+                "Karnopp loop integrates q and v only)")
+    if loop.nc:
+        return (f"controller '{loop.controller.name}' has internal state (the compiled "
+                "Karnopp loop integrates q and v only)")
+    if pack_tree(loop.robot.model) is None:
+        return "the robot has a joint the compiled tree does not take (1-DOF revolute or prismatic)"
+    laws = compiled_laws(loop)
+    if isinstance(laws, tuple) and laws[1].gravity == "nominal":
+        return (f"controller '{loop.controller.name}' compensates gravity with a model other "
+                "than the plant's")
+    return laws
+
+
 def _batch_refusal(loop: ClosedLoop, options: SimulationOptions) -> str | None:
     """Why a batch run cannot simulate ``loop`` with ``options`` (None if it can)."""
     if options.method != "timestep":
@@ -107,6 +139,19 @@ def _batch_refusal(loop: ClosedLoop, options: SimulationOptions) -> str | None:
     if ctrl.gravity_model is not None:
         return "a controller with an Appendix-A gravity estimate does not batch"
     return None
+
+
+@register("karnopp")
+def karnopp(loop: ClosedLoop, options: SimulationOptions, recorder: Recorder):
+    """The ``karnopp`` method: the compiled loop or the numpy reference, as planned."""
+    chosen = plan(loop, options)
+    if chosen.loop == "fast":
+        return CompiledKarnopp(loop, options, recorder, chosen.laws)
+    sim = KarnoppSimulator(loop, options, recorder)
+    sim.stats["loop"] = "general"
+    if chosen.note:
+        sim.stats["loop_note"] = chosen.note
+    return sim
 
 
 @register("timestep")

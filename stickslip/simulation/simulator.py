@@ -10,7 +10,7 @@ import numpy as np
 from ..exceptions import SimulationError, StickslipError
 from ..params import joint_vector
 from ..results import Trajectory
-from . import event, karnopp, plan  # noqa: F401  (they register their methods)
+from . import event, plan  # noqa: F401  (they register their methods)
 from .budget import check_budget
 from .closed_loop import ClosedLoop
 from .guards import check_run

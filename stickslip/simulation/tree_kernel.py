@@ -226,40 +226,46 @@ def gravity_many_threads(parent, kind, axis, R_place, t_place, mass, lever, iner
 
 
 @njit_inline
+def body_at_origin(i, kind, axis, mass, lever, inertia, R, p, m, h, J, S, A, c) -> None:
+    """Body ``i`` at the world origin, from its joint frame ``R[i]``, ``p[i]``: mass
+    ``m[i]``, first moment ``h[i]`` (3,), rotational inertia ``J[i]`` (3, 3) about the
+    origin, and its joint's unit twist ``S[i] = (angular, linear)`` there (``A`` (3, 3),
+    ``c`` (3,): work)."""
+    for r in range(3):  # the body's centre of mass in the world
+        c[r] = p[i, r] + R[i, r, 0] * lever[i, 0] + R[i, r, 1] * lever[i, 1] \
+            + R[i, r, 2] * lever[i, 2]
+    for r in range(3):
+        for k in range(3):
+            A[r, k] = R[i, r, 0] * inertia[i, 0, k] + R[i, r, 1] * inertia[i, 1, k] \
+                + R[i, r, 2] * inertia[i, 2, k]
+    cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
+    for r in range(3):
+        for k in range(3):
+            Iw = A[r, 0] * R[i, k, 0] + A[r, 1] * R[i, k, 1] + A[r, 2] * R[i, k, 2]
+            J[i, r, k] = Iw + mass[i] * ((cc if r == k else 0.0) - c[r] * c[k])
+        h[i, r] = mass[i] * c[r]
+    m[i] = mass[i]
+    w0 = R[i, 0, 0] * axis[i, 0] + R[i, 0, 1] * axis[i, 1] + R[i, 0, 2] * axis[i, 2]
+    w1 = R[i, 1, 0] * axis[i, 0] + R[i, 1, 1] * axis[i, 1] + R[i, 1, 2] * axis[i, 2]
+    w2 = R[i, 2, 0] * axis[i, 0] + R[i, 2, 1] * axis[i, 1] + R[i, 2, 2] * axis[i, 2]
+    if kind[i] == REVOLUTE:
+        S[i, 0], S[i, 1], S[i, 2] = w0, w1, w2
+        S[i, 3] = p[i, 1] * w2 - p[i, 2] * w1
+        S[i, 4] = p[i, 2] * w0 - p[i, 0] * w2
+        S[i, 5] = p[i, 0] * w1 - p[i, 1] * w0
+    else:
+        S[i, 0], S[i, 1], S[i, 2] = 0.0, 0.0, 0.0
+        S[i, 3], S[i, 4], S[i, 5] = w0, w1, w2
+
+
+@njit_inline
 def _mass_matrix(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature,
                  idx_q, idx_v, q, M, R, p, A, Rj, t, m, h, J, S) -> None:
     """``M(q)`` into ``M`` (nv, nv), full, by the composite-rigid-body algorithm."""
     nj = parent.shape[0]
     _place(parent, kind, axis, R_place, t_place, q, idx_q, R, p, A, Rj, t)
     for i in range(1, nj):
-        # body i at the world origin: mass, first moment, rotational inertia J
-        c = t  # work: the body's centre of mass in the world
-        for r in range(3):
-            c[r] = p[i, r] + R[i, r, 0] * lever[i, 0] + R[i, r, 1] * lever[i, 1] \
-                + R[i, r, 2] * lever[i, 2]
-        for r in range(3):
-            for k in range(3):
-                A[r, k] = R[i, r, 0] * inertia[i, 0, k] + R[i, r, 1] * inertia[i, 1, k] \
-                    + R[i, r, 2] * inertia[i, 2, k]
-        cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
-        for r in range(3):
-            for k in range(3):
-                Iw = A[r, 0] * R[i, k, 0] + A[r, 1] * R[i, k, 1] + A[r, 2] * R[i, k, 2]
-                J[i, r, k] = Iw + mass[i] * ((cc if r == k else 0.0) - c[r] * c[k])
-            h[i, r] = mass[i] * c[r]
-        m[i] = mass[i]
-        # the joint's unit twist at the world origin: S[i] = (angular, linear)
-        w0 = R[i, 0, 0] * axis[i, 0] + R[i, 0, 1] * axis[i, 1] + R[i, 0, 2] * axis[i, 2]
-        w1 = R[i, 1, 0] * axis[i, 0] + R[i, 1, 1] * axis[i, 1] + R[i, 1, 2] * axis[i, 2]
-        w2 = R[i, 2, 0] * axis[i, 0] + R[i, 2, 1] * axis[i, 1] + R[i, 2, 2] * axis[i, 2]
-        if kind[i] == REVOLUTE:
-            S[i, 0], S[i, 1], S[i, 2] = w0, w1, w2
-            S[i, 3] = p[i, 1] * w2 - p[i, 2] * w1
-            S[i, 4] = p[i, 2] * w0 - p[i, 0] * w2
-            S[i, 5] = p[i, 0] * w1 - p[i, 1] * w0
-        else:
-            S[i, 0], S[i, 1], S[i, 2] = 0.0, 0.0, 0.0
-            S[i, 3], S[i, 4], S[i, 5] = w0, w1, w2
+        body_at_origin(i, kind, axis, mass, lever, inertia, R, p, m, h, J, S, A, t)
     for i in range(nj - 1, 0, -1):  # subtree i is complete: its children come after it
         om0, om1, om2 = S[i, 0], S[i, 1], S[i, 2]
         v0, v1, v2 = S[i, 3], S[i, 4], S[i, 5]
