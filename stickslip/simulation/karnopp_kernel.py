@@ -27,7 +27,6 @@ from .jit import njit, njit_inline
 from .laws import control_at, friction_at
 from .step_rules import EV_SLIP, EV_STICK, FINE, diverged
 from .tree_bias import bias_forces, dynamics_work, forward_dynamics
-from .tree_kernel import gravity_one
 
 # IB: settings, then counters
 I_K, I_KEND, I_NSTEPS, I_EVERY, I_HOLD, I_SET_VALUED, I_GRAVITY, I_REF0, I_NREF, \
@@ -52,7 +51,7 @@ def karnopp_steps(parent, kind, axis, R_place, t_place, mass, lever, inertia, ar
     friction_eval = friction_at(laws[0], laws[1])
     control_eval = control_at(laws[2], laws[3])
     W = dynamics_work(parent.shape[0], nv)
-    G = np.zeros(nv)
+    G, zero = np.zeros(nv), np.zeros(nv)
     qs, vs, u, slip, f_slip, bound = (np.zeros(nv), np.zeros(nv), np.zeros(nv),
                                       np.zeros(nv), np.zeros(nv), np.zeros(nv))
     tau, f, band, acc, nle, rhs = (np.zeros(nv), np.zeros(nv), np.zeros(nv), np.zeros(nv),
@@ -76,7 +75,7 @@ def karnopp_steps(parent, kind, axis, R_place, t_place, mass, lever, inertia, ar
             control = s == 0 or IB[I_HOLD] == 0  # "hold": the first stage's torque
             _evaluate(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature,
                       idx_q, idx_v, gravity, friction_eval, control_eval, Pc, Pf, S, IB,
-                      xs, REF[j], control, W, G, qs, vs, u, slip, f_slip, bound, tau, f,
+                      xs, REF[j], control, W, G, zero, qs, vs, u, slip, f_slip, bound, tau, f,
                       band, acc, nle, rhs, K[s])
             if s == 0:
                 for i in range(nv):
@@ -110,7 +109,7 @@ def karnopp_steps(parent, kind, axis, R_place, t_place, mass, lever, inertia, ar
 @njit  # (not inlined: numba inlines no call that takes the laws' function values)
 def _evaluate(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature, idx_q,
               idx_v, gravity, friction_eval, control_eval, Pc, Pf, S, IB, xs, ref, control,
-              W, G, qs, vs, u, slip, f_slip, bound, tau, f, band, acc, nle, rhs, xdot) -> None:
+              W, G, zero, qs, vs, u, slip, f_slip, bound, tau, f, band, acc, nle, rhs, xdot) -> None:
     """The state derivative ``xdot = (v, a)`` at the stage state ``xs``, with the stage's
     ``tau``, ``f`` and band flags (``control``: evaluate the controller, else keep
     ``tau``), as :meth:`~.karnopp.KarnoppSimulator.evaluate`."""
@@ -122,8 +121,8 @@ def _evaluate(parent, kind, axis, R_place, t_place, mass, lever, inertia, armatu
     if control:
         control_eval(Pc, qs, vs, ref[0], ref[1], u)
         if IB[I_GRAVITY]:  # the controller's G(q) is the plant's own
-            gravity_one(parent, kind, axis, R_place, t_place, mass, lever, idx_q, idx_v,
-                        gravity, qs, G, W[0], W[1], W[2], W[3], W[4], W[6], W[5])
+            bias_forces(parent, kind, axis, R_place, t_place, mass, lever, inertia, idx_q,
+                        idx_v, gravity, qs, zero, G, W)  # nle at v = 0: G
         for i in range(nv):
             tau[i] = u[i] + G[i] if IB[I_GRAVITY] else u[i]
     friction_eval(Pf, qs, vs, slip, f_slip, bound)

@@ -39,7 +39,7 @@ def dynamics_work(nj: int, nv: int):
             np.zeros((nv, nv)), np.zeros(nv), np.zeros(nv))
 
 
-@njit_inline
+@njit
 def bias_forces(parent, kind, axis, R_place, t_place, mass, lever, inertia, idx_q, idx_v,
                 gravity, q, v, out, W) -> None:
     """``out = nle(q, v)`` (nv,) under the gravity vector ``gravity`` (3,) (``W``:
@@ -101,7 +101,7 @@ def _inertia_times(m, h, J, X, F, mode) -> None:
     F[5] += w0 * f1 - w1 * f0
 
 
-@njit_inline
+@njit
 def forward_dynamics(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature,
                      idx_q, idx_v, q, tau_minus_nle, a, W) -> bool:
     """``a = M(q)^-1 tau_minus_nle`` (nv,); False if ``M`` is not positive definite."""
