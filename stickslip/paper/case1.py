@@ -40,7 +40,7 @@ PAPER_WINDOW = (4.5, 4.9)
 RUN_KEYS = ("success", "message", "method", "control", "final_error", "max_abs_final_error",
             "stuck_at_end", "stick_time", "events", "rms_error", "max_torque_rate",
             "torque_total_variation", "chattering_count", "control_effort", "regulator",
-            "steps", "wall_time_s")
+            "steps", "wall_time_s", "loop", "loop_note")
 
 
 def variants(karnopp_dt: float = KARNOPP_DT) -> list[Variant]:

@@ -29,10 +29,11 @@ from .options import SimulationOptions
 
 # [s] per step on the two-link arm (2 joints), measured with the shipped example
 # (examples/two_link_pd_gravity.toml, 2 s runs): the compiled timestep loop, the numpy
-# one, Karnopp's RK4, one step of the event method's solver, one control period of
+# one, Karnopp's RK4 (numpy; compiled: the numpy rate / 94, their ratio measured in one
+# run of the same example), one step of the event method's solver, one control period of
 # the event method with control_dt (a solver restart).
 SECONDS_PER_STEP = {"timestep_compiled": 3.4e-6, "timestep": 8.2e-5, "karnopp": 2.8e-4,
-                    "event": 6.2e-4, "event_control": 2.2e-4}
+                    "karnopp_compiled": 3.0e-6, "event": 6.2e-4, "event_control": 2.2e-4}
 WARN_SECONDS = 60.0  # expected wall time that warns [s]
 WARN_BYTES = 500e6  # expected memory of the recorded samples that warns [bytes]
 _SAMPLE_OVERHEAD = 8 * 112  # [bytes] the numpy loops keep each sample as 8 small arrays
@@ -64,8 +65,7 @@ def estimate(options: SimulationOptions, nv: int, arrays: bool = False) -> Budge
                    + control * SECONDS_PER_STEP["event_control"]) * scale
     else:
         steps = T / options.dt
-        rate = options.method if options.loop == "general" or options.method == "karnopp" \
-            else "timestep_compiled"
+        rate = options.method if options.loop == "general" else f"{options.method}_compiled"
         seconds = steps * SECONDS_PER_STEP[rate] * scale
     samples = _samples(options, T, steps)
     per_sample = 8.0 * (6 * nv + 1)  # t, and q, v, tau, tau_f, q_ref, v_ref (stuck: bytes)

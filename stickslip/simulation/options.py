@@ -38,10 +38,12 @@ class SimulationOptions:
         control_dt: ``event`` only: sample the controller with this period (zero-order
             hold, a digital controller) instead of evaluating it continuously.
         max_velocity: a joint faster than this [rad/s or m/s] counts as diverged.
-        loop: ``timestep`` only: ``"auto"`` (the compiled loop when numba is installed
-            and the friction model and controller have kernels, else the general
-            one), ``"fast"`` (the compiled loop, or an error saying why not) or
-            ``"general"`` (the numpy loop). ``stats["loop"]`` says which one ran.
+        loop: ``timestep`` and ``karnopp``: ``"auto"`` (the compiled loop when numba is
+            installed and the friction model and controller have kernels, else the
+            general one; :mod:`.plan` says what else each needs), ``"fast"`` (the
+            compiled loop, or an error saying why not) or ``"general"`` (the numpy
+            loop). ``stats["loop"]`` says which one ran, ``stats["loop_note"]`` why not
+            the compiled one.
         friction_solver: ``timestep`` only: the box-constrained friction solve,
             ``"exact"`` (block principal pivoting, held joints at ``v = 0`` exactly)
             or Pinocchio's iterative ``"pgs"`` / ``"admm"`` constraint solvers
