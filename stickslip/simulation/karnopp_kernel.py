@@ -51,7 +51,7 @@ def karnopp_steps(parent, kind, axis, R_place, t_place, mass, lever, inertia, ar
     friction_eval = friction_at(laws[0], laws[1])
     control_eval = control_at(laws[2], laws[3])
     W = dynamics_work(parent.shape[0], nv)
-    G, zero = np.zeros(nv), np.zeros(nv)
+    G = np.zeros(nv)
     qs, vs, u, slip, f_slip, bound = (np.zeros(nv), np.zeros(nv), np.zeros(nv),
                                       np.zeros(nv), np.zeros(nv), np.zeros(nv))
     tau, f, band, acc, nle, rhs = (np.zeros(nv), np.zeros(nv), np.zeros(nv), np.zeros(nv),
@@ -75,7 +75,7 @@ def karnopp_steps(parent, kind, axis, R_place, t_place, mass, lever, inertia, ar
             control = s == 0 or IB[I_HOLD] == 0  # "hold": the first stage's torque
             _evaluate(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature,
                       idx_q, idx_v, gravity, friction_eval, control_eval, Pc, Pf, S, IB,
-                      xs, REF[j], control, W, G, zero, qs, vs, u, slip, f_slip, bound, tau, f,
+                      xs, REF[j], control, W, G, qs, vs, u, slip, f_slip, bound, tau, f,
                       band, acc, nle, rhs, K[s])
             if s == 0:
                 for i in range(nv):
@@ -109,20 +109,18 @@ def karnopp_steps(parent, kind, axis, R_place, t_place, mass, lever, inertia, ar
 @njit  # (not inlined: numba inlines no call that takes the laws' function values)
 def _evaluate(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature, idx_q,
               idx_v, gravity, friction_eval, control_eval, Pc, Pf, S, IB, xs, ref, control,
-              W, G, zero, qs, vs, u, slip, f_slip, bound, tau, f, band, acc, nle, rhs, xdot) -> None:
+              W, G, qs, vs, u, slip, f_slip, bound, tau, f, band, acc, nle, rhs, xdot) -> None:
     """The state derivative ``xdot = (v, a)`` at the stage state ``xs``, with the stage's
     ``tau``, ``f`` and band flags (``control``: evaluate the controller, else keep
     ``tau``), as :meth:`~.karnopp.KarnoppSimulator.evaluate`."""
     nv = qs.shape[0]
     for i in range(nv):
         qs[i], vs[i] = xs[i], xs[nv + i]
+    # nle, and G when the controller's G(q) is the plant's own
     bias_forces(parent, kind, axis, R_place, t_place, mass, lever, inertia, idx_q, idx_v,
-                gravity, qs, vs, nle, W)
+                gravity, qs, vs, nle, G, control and IB[I_GRAVITY] != 0, W)
     if control:
         control_eval(Pc, qs, vs, ref[0], ref[1], u)
-        if IB[I_GRAVITY]:  # the controller's G(q) is the plant's own
-            bias_forces(parent, kind, axis, R_place, t_place, mass, lever, inertia, idx_q,
-                        idx_v, gravity, qs, zero, G, W)  # nle at v = 0: G
         for i in range(nv):
             tau[i] = u[i] + G[i] if IB[I_GRAVITY] else u[i]
     friction_eval(Pf, qs, vs, slip, f_slip, bound)

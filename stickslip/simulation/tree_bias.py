@@ -36,16 +36,17 @@ def dynamics_work(nj: int, nv: int):
     return (R, np.zeros((nj, 3)), np.zeros((3, 3)), np.zeros((3, 3)), np.zeros(3),
             np.zeros(nj), np.zeros((nj, 3)), np.zeros((nj, 3, 3)), np.zeros((nj, 6)),
             np.zeros((nj, 6)), np.zeros((nj, 6)), np.zeros((nj, 6)), np.zeros((nv, nv)),
-            np.zeros((nv, nv)), np.zeros(nv), np.zeros(nv))
+            np.zeros((nv, nv)), np.zeros(nv), np.zeros((nj, 6)))
 
 
 @njit
 def bias_forces(parent, kind, axis, R_place, t_place, mass, lever, inertia, idx_q, idx_v,
-                gravity, q, v, out, W) -> None:
-    """``out = nle(q, v)`` (nv,) under the gravity vector ``gravity`` (3,) (``W``:
-    :func:`dynamics_work`)."""
-    R, p, A, Rj, t, m, h, J, S, V, Acc, F = W[0], W[1], W[2], W[3], W[4], W[5], W[6], \
-        W[7], W[8], W[9], W[10], W[11]
+                gravity, q, v, out, G, with_gravity, W) -> None:
+    """``out = nle(q, v)`` (nv,) under the gravity vector ``gravity`` (3,), and with
+    ``with_gravity`` also ``G = G(q)`` (nv,) in the same pass (the wrenches of ``A_0``
+    alone) (``W``: :func:`dynamics_work`)."""
+    R, p, A, Rj, t, m, h, J, S, V, Acc, F, Fg = W[0], W[1], W[2], W[3], W[4], W[5], W[6], \
+        W[7], W[8], W[9], W[10], W[11], W[15]
     nj = parent.shape[0]
     _place(parent, kind, axis, R_place, t_place, q, idx_q, R, p, A, Rj, t)
     for r in range(6):
@@ -67,14 +68,21 @@ def bias_forces(parent, kind, axis, R_place, t_place, mass, lever, inertia, idx_
         Acc[i, 5] = Acc[lam, 5] + qd * (w0 * z1 - w1 * z0 + u0 * s1 - u1 * s0)
         _inertia_times(m[i], h[i], J[i], Acc[i], F[i], 0)  # I A
         _inertia_times(m[i], h[i], J[i], V[i], F[i], 6)  # + V x* (I V)
+        if with_gravity:
+            _inertia_times(m[i], h[i], J[i], Acc[0], Fg[i], 0)  # I A_0
     for i in range(nj - 1, 0, -1):
         j = idx_v[i]
         out[j] = (S[i, 0] * F[i, 0] + S[i, 1] * F[i, 1] + S[i, 2] * F[i, 2]
                   + S[i, 3] * F[i, 3] + S[i, 4] * F[i, 4] + S[i, 5] * F[i, 5])
+        if with_gravity:
+            G[j] = (S[i, 0] * Fg[i, 0] + S[i, 1] * Fg[i, 1] + S[i, 2] * Fg[i, 2]
+                    + S[i, 3] * Fg[i, 3] + S[i, 4] * Fg[i, 4] + S[i, 5] * Fg[i, 5])
         lam = parent[i]
         if lam > 0:
             for r in range(6):
                 F[lam, r] += F[i, r]
+                if with_gravity:
+                    Fg[lam, r] += Fg[i, r]
 
 
 @njit_inline
@@ -114,12 +122,13 @@ def forward_dynamics(parent, kind, axis, R_place, t_place, mass, lever, inertia,
 
 @njit
 def nle_many(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature, idx_q,
-             idx_v, gravity, Q, Vel, out) -> None:
-    """``out[n] = nle(Q[n], Vel[n])`` for every row (N, nv) (what the tests check)."""
+             idx_v, gravity, Q, Vel, out, G_out) -> None:
+    """``out[n] = nle(Q[n], Vel[n])`` and ``G_out[n] = G(Q[n])`` for every row (N, nv)
+    (what the tests check)."""
     W = dynamics_work(parent.shape[0], out.shape[1])
     for n in range(Q.shape[0]):
         bias_forces(parent, kind, axis, R_place, t_place, mass, lever, inertia, idx_q, idx_v,
-                    gravity, Q[n], Vel[n], out[n], W)
+                    gravity, Q[n], Vel[n], out[n], G_out[n], True, W)
 
 
 @njit
@@ -131,7 +140,7 @@ def aba_many(parent, kind, axis, R_place, t_place, mass, lever, inertia, armatur
     rhs = np.zeros(out.shape[1])
     for n in range(Q.shape[0]):
         bias_forces(parent, kind, axis, R_place, t_place, mass, lever, inertia, idx_q, idx_v,
-                    gravity, Q[n], Vel[n], rhs, W)
+                    gravity, Q[n], Vel[n], rhs, rhs, False, W)
         for j in range(rhs.shape[0]):
             rhs[j] = Tau[n, j] - rhs[j]
         if not forward_dynamics(parent, kind, axis, R_place, t_place, mass, lever, inertia,
