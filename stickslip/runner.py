@@ -18,7 +18,7 @@ from .exceptions import OutputError, StickslipWarning
 from .out_dir import Claim, check_out, temp_patterns
 from .results import Trajectory
 from .results.io import write_json, write_text
-from .results.metrics import limit_message
+from .results.metrics import limit_message, saturation_message
 from .results.summary import summarize
 from .scenario import Scenario
 
@@ -50,6 +50,9 @@ def run_to_dir(scenario: Scenario, out_dir: str | os.PathLike,
         claim.release()
     message = limit_message(summary.get("limits", {}), scenario.robot.name)
     if message:  # once, after the run: the limits are recorded, not enforced
+        warnings.warn(message, StickslipWarning, stacklevel=2)
+    message = saturation_message(summary.get("saturation"), scenario.robot.name)
+    if message:  # once, after the run: the torque was cut at the effort limits
         warnings.warn(message, StickslipWarning, stacklevel=2)
     return traj, summary
 

@@ -3,6 +3,7 @@
     [robot]       urdf = "arm.urdf" | name = "ur5" | mjcf = "arm.xml";  gravity = [0, 0, -9.81]
                   package_dirs = ["../src"]   (folders of package:// meshes, docs/viewer.md)
                   fixed_base = false;  lock = ["finger_joint"] | { finger_joint = 0.01 }
+                  effort_limits = "urdf" | [87, 87, 12] | { joint1 = 87, default = 12 }
     [friction]    model = "coulomb_viscous";  a = 0.5;  b = [0.1, 0.2]; ...
     [controller]  type = "pd_gravity";  kp = 40;  kv = 30;  nominal_masses = [...]
                   gravity = "estimated";  gravity_estimation = { resolution = 1e-4 }
@@ -37,6 +38,7 @@ from .results import Trajectory
 from .results.io import tomllib
 from .robot import Robot
 from .robot.catalog import with_package_dirs
+from .robot.limits import effort_limit
 from .simulation import ClosedLoop, SimulationOptions, simulate
 
 if TYPE_CHECKING:
@@ -44,7 +46,8 @@ if TYPE_CHECKING:
 
 TOP_LEVEL_KEYS = {"title": str, "description": str}
 FIXED_TABLES = {
-    "robot": ("urdf", "name", "mjcf", "gravity", "package_dirs", "fixed_base", "lock"),
+    "robot": ("urdf", "name", "mjcf", "gravity", "package_dirs", "fixed_base", "lock",
+              "effort_limits"),
     "initial": ("q", "v"),
     "simulation": tuple(f.name for f in fields(SimulationOptions)),
 }
@@ -66,6 +69,8 @@ class Scenario:
         options: simulation options.
         source: the file it was read from, if any (relative paths are taken from its folder).
         text: the file's text, while the scenario is unchanged from it.
+        effort_limit: the actuators' effort limits ``[robot] effort_limits``, (nv,), inf
+            where none; None: the torque does not saturate.
     """
 
     data: dict
@@ -79,6 +84,7 @@ class Scenario:
     source: Path | None = None
     text: str | None = None
     estimates: dict = field(default_factory=dict, repr=False)
+    effort_limit: np.ndarray | None = None
 
     # ------------------------------------------------------------ loading
     @classmethod
@@ -124,6 +130,7 @@ class Scenario:
         section = "robot"
         try:
             robot = _build_robot(data.get("robot", {}), base, where)
+            effort = _effort_limit(data.get("robot", {}), robot)
             section = "friction"
             friction = _build_friction(data.get("friction", {}), robot, batched)
             section = "controller"
@@ -145,13 +152,14 @@ class Scenario:
         except TypeError as exc:  # e.g. a table where a number was expected
             raise ScenarioError(f"{where}: [{section}]: {exc}") from None
         scenario = cls(data, robot, friction, controller, reference, q0, v0, options, source)
-        scenario.estimates = estimates
+        scenario.estimates, scenario.effort_limit = estimates, effort
         return scenario
 
     # ------------------------------------------------------------ running
     @property
     def loop(self) -> ClosedLoop:
-        return ClosedLoop(self.robot, self.friction, self.controller, self.reference)
+        return ClosedLoop(self.robot, self.friction, self.controller, self.reference,
+                          self.effort_limit)
 
     def run(self, observers: Sequence = (), **overrides: Any) -> Trajectory:
         """Simulate; keyword arguments override ``[simulation]`` options (``method="timestep"``)."""
@@ -308,6 +316,16 @@ def _build_robot(table: dict, base: Path, where: str) -> Robot:
     if dirs:  # relative to the scenario's folder, searched before the URDF's own
         robot.source = with_package_dirs(robot.source, dirs, base)
     return robot
+
+
+def _effort_limit(table: dict, robot: Robot) -> np.ndarray | None:
+    """``effort_limits`` (:func:`~stickslip.robot.limits.effort_limit`), None if not given."""
+    if "effort_limits" not in table:
+        return None
+    try:
+        return effort_limit(robot, table["effort_limits"])
+    except (ParameterError, UnknownNameError) as exc:
+        raise ScenarioError(str(exc)) from None  # (the message names the key)
 
 
 def _build_friction(table: dict, robot: Robot, batched: bool = False) -> Friction:

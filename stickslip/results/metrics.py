@@ -187,21 +187,55 @@ def limit_violations(traj: Trajectory, limits: Any) -> dict[str, dict[str, float
         traj: the run.
         limits: a :class:`~stickslip.robot.limits.JointLimits` (``robot.limits``).
     """
-    dt = np.diff(traj.t)
-
-    def seconds(mask: np.ndarray) -> np.ndarray:
-        return (mask[:-1] * dt[:, None]).sum(axis=0) if len(dt) else np.zeros(mask.shape[1])
-
     with np.errstate(invalid="ignore"):  # tau is NaN when torques were not recorded
-        outside = seconds((traj.q < limits.lower) | (traj.q > limits.upper))
-        fast = seconds(np.abs(traj.v) > limits.velocity)
-        strong = seconds(np.abs(traj.tau) > limits.effort)
+        outside = _seconds(traj, (traj.q < limits.lower) | (traj.q > limits.upper))
+        fast = _seconds(traj, np.abs(traj.v) > limits.velocity)
+        strong = _seconds(traj, np.abs(traj.tau) > limits.effort)
     peak_v, peak_tau = np.abs(traj.v).max(axis=0), np.nanmax(np.abs(traj.tau), axis=0,
                                                             initial=0.0)
     return {name: {"outside_position_s": float(outside[i]), "above_velocity_s": float(fast[i]),
                    "above_effort_s": float(strong[i]), "max_abs_v": float(peak_v[i]),
                    "max_abs_tau": float(peak_tau[i])}
             for i, name in enumerate(traj.joint_names)}
+
+
+def _seconds(traj: Trajectory, mask: np.ndarray) -> np.ndarray:
+    """Per joint, the summed sample intervals of the samples where ``mask`` (N, nv) holds
+    (left rule: sample ``k`` stands for ``[t_k, t_{k+1})``) [s], shape (nv,)."""
+    dt = np.diff(traj.t)
+    return (mask[:-1] * dt[:, None]).sum(axis=0) if len(dt) else np.zeros(mask.shape[1])
+
+
+def saturation(traj: Trajectory) -> dict[str, dict[str, float | None]] | None:
+    """Per joint, how long the applied torque sat at the actuators' effort limit.
+
+    ``effort_limit`` [N·m or N] (None: the joint has none), ``saturated_s``: the time
+    with ``|tau| >= effort_limit`` on the recorded samples (left rule, resolved at the
+    recording interval ``output_dt``; the saturated torque is exactly the limit), and
+    ``fraction`` of the run's duration. None if the run applied no effort limits
+    (``traj.stats["effort_limit"]``, :meth:`~stickslip.simulation.ClosedLoop.limit_stats`).
+    """
+    given = traj.stats.get("effort_limit")
+    if not given:
+        return None
+    limit = np.array([np.inf if given.get(j) is None else given[j] for j in traj.joint_names])
+    with np.errstate(invalid="ignore"):  # tau is NaN when torques were not recorded
+        at_limit = _seconds(traj, np.abs(traj.tau) >= limit)
+    duration = float(traj.t[-1] - traj.t[0]) if len(traj.t) else 0.0
+    return {name: {"effort_limit": given.get(name), "saturated_s": float(at_limit[i]),
+                   "fraction": float(at_limit[i] / duration) if duration > 0 else 0.0}
+            for i, name in enumerate(traj.joint_names)}
+
+
+def saturation_message(report: dict[str, dict[str, float | None]] | None,
+                       robot_name: str) -> str | None:
+    """One line naming the joints whose actuators saturated, or None if none did."""
+    parts = [f"{name} for {row['saturated_s']:.3g} s ({100 * row['fraction']:.3g} % of the "
+             "run)" for name, row in (report or {}).items() if row["saturated_s"] > 0]
+    if not parts:
+        return None
+    return (f"{robot_name}: the actuators saturated at their effort limits: "
+            + "; ".join(parts) + " (Cai & Song's bounds assume they do not)")
 
 
 def limit_message(report: dict[str, dict[str, float]], robot_name: str) -> str | None:

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .metrics import controller_metrics, limit_violations, run_metrics
+from .metrics import controller_metrics, limit_violations, run_metrics, saturation
 from .trajectory import Trajectory
 
 
@@ -28,7 +28,9 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None,
     ``sliding``); given the ``robot``, ``limits``: per joint the time beyond the file's
     position, velocity and effort limits (:func:`~stickslip.results.metrics.limit_violations`;
     :func:`~stickslip.runner.run_to_dir` warns about them, sweeps keep them in the table);
-    with the run's ``reference``, Theorem 2's ``theorem2``.
+    with the run's ``reference``, Theorem 2's ``theorem2``; for a run with effort limits,
+    ``saturation``: per joint the limit applied and how long the torque sat at it
+    (:func:`~stickslip.results.metrics.saturation`).
     """
     last = -1
     summary: dict[str, Any] = {
@@ -52,8 +54,12 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None,
         summary.update(controller_metrics(traj, controller, robot, reference))
     if robot is not None and hasattr(robot, "limits"):
         summary["limits"] = limit_violations(traj, robot.limits)
+    saturated = saturation(traj)
+    if saturated is not None:
+        summary["saturation"] = saturated  # (holds the stats' effort_limit)
     # the method's counters, without shadowing a key above (a stat named "events")
-    summary.update({k: v for k, v in traj.stats.items() if k not in summary})
+    summary.update({k: v for k, v in traj.stats.items()
+                    if k not in summary and not (saturated and k == "effort_limit")})
     return summary
 
 

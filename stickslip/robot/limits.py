@@ -8,22 +8,28 @@ joints, and what files use for "none"), and a velocity or effort limit of 0 (URD
 write 0 when they do not know).
 
 They are recorded and warned about after a run
-(:func:`~stickslip.results.metrics.limit_violations`);
-the simulation does not saturate or stop at them.
+(:func:`~stickslip.results.metrics.limit_violations`); the simulation does not stop at
+them. The actuators' torque saturates at effort limits only when a run asks for it
+(:func:`effort_limit`: ``[robot] effort_limits = "urdf"`` or per-joint values; the rule
+is :func:`~stickslip.simulation.step_rules.saturate`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import math
+import warnings
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ParameterError
+from ..exceptions import ParameterError, StickslipWarning
 
 UNBOUNDED = 1e6
+FROM_FILE = "urdf"  # effort_limits = "urdf": the robot file's (URDF <limit effort>, MJCF
+# actuatorfrcrange)
 
 
 @dataclass(frozen=True)
@@ -77,6 +83,69 @@ def _bound(value: float, zero_is_none: bool = False) -> float:
     if not np.isfinite(value) or value >= UNBOUNDED or (zero_is_none and value == 0.0):
         return np.inf
     return value
+
+
+def effort_limit(robot: Any, spec: Any, name: str = "effort_limits") -> np.ndarray:
+    """The actuators' effort limits a run saturates the applied torque at, (nv,) [N·m or N].
+
+    Args:
+        robot: the plant (a :class:`~stickslip.robot.Robot`).
+        spec: ``"urdf"`` (the robot file's effort limits, :attr:`JointLimits.effort`), one
+            number for every joint, a list of ``nv``, a table by joint name
+            (``{panda_joint1 = 87, default = 12}``, :func:`~stickslip.params.joint_vector`),
+            or an array. A value of ``inf`` or ``>= 1e6`` (:data:`UNBOUNDED`) is no limit.
+        name: the key, for messages.
+
+    Returns:
+        Read-only float array, shape (nv,), ``inf`` where a joint has no limit.
+
+    Raises:
+        ParameterError: a value that is not a number, NaN, zero or negative, or the wrong
+            number of values; UnknownNameError: a table names a joint the robot lacks.
+
+    Warns:
+        StickslipWarning: with ``"urdf"``, once, naming the joints the file gives no
+        effort limit (none, or 0): they do not saturate.
+    """
+    from ..params import joint_vector
+
+    if isinstance(spec, str):
+        if spec != FROM_FILE:
+            raise ParameterError(f"'{name}' must be \"{FROM_FILE}\" (the robot file's "
+                                 "limits), a number, a list of one per joint or a table by "
+                                 f"joint name, got {spec!r}")
+        limit = np.array(robot.limits.effort, dtype=float)
+        free = [j for j, lim in zip(robot.joint_names, limit, strict=True) if np.isinf(lim)]
+        if free:
+            warnings.warn(f"{robot.name}: {name} = \"{FROM_FILE}\": the file gives no effort "
+                          f"limit (none, or 0) for {', '.join(free)}; "
+                          f"{'they do' if len(free) > 1 else 'it does'} not saturate",
+                          StickslipWarning, stacklevel=3)
+    else:
+        limit = joint_vector(robot.name, name, _inf_as_unbounded(spec), robot.nv,
+                             robot.joint_names)
+        bad = np.flatnonzero(~(limit > 0.0))
+        if bad.size:
+            i = int(bad[0])
+            raise ParameterError(f"{robot.name}: '{name}' must be > 0 (inf: no limit), got "
+                                 f"{limit[i]:g} for joint '{robot.joint_names[i]}'")
+        limit = np.where(limit >= UNBOUNDED, np.inf, limit)
+    limit.setflags(write=False)
+    return limit
+
+
+def _inf_as_unbounded(raw: Any) -> Any:
+    """``raw`` with every ``+inf`` written as :data:`UNBOUNDED` (which also means none), so
+    that the finite-number check of :func:`~stickslip.params.joint_vector` admits it."""
+    if isinstance(raw, Mapping):
+        return {k: _inf_as_unbounded(v) for k, v in raw.items()}
+    if isinstance(raw, (list, tuple)):
+        return [_inf_as_unbounded(v) for v in raw]
+    if isinstance(raw, np.ndarray) and raw.dtype.kind == "f":
+        return np.where(np.isposinf(raw), UNBOUNDED, raw)
+    if isinstance(raw, float) and math.isinf(raw) and raw > 0:
+        return UNBOUNDED
+    return raw
 
 
 def sample_configurations(robot: Any, n: int, rng: np.random.Generator) -> np.ndarray:

@@ -98,7 +98,8 @@ class _Collector:
         stats = {"steps": opts.n_steps, "friction_solves": C[K.C_SOLVES].tolist(),
                  "loop": "batch", "compiled": chosen.laws is not None,
                  "threads": core.pools.threads, "batch": B,
-                 "record_torques": core.record_torques, "failed_at": failed_at}
+                 "record_torques": core.record_torques, "failed_at": failed_at,
+                 **loop.limit_stats()}
         if chosen.note:
             stats["loop_note"] = chosen.note
         # (B, N, nv) views of the sample-major buffers (no copy)

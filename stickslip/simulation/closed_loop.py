@@ -2,12 +2,15 @@
 
 The three integration methods share this object: it knows the state layout and
 evaluates the controller once per call, on a shared per-step cache of the plant's
-dynamics terms.
+dynamics terms. The torque it returns is the one the actuators apply: saturated at their
+effort limits when the loop has any (:func:`~.step_rules.saturate`, the rule the compiled
+loop applies too).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -16,6 +19,11 @@ from ..exceptions import SimulationError
 from ..friction.friction import Friction, StatefulFriction
 from ..reference import Reference, RefSample
 from ..robot import Robot, Terms
+from ..robot.limits import effort_limit
+from .jit import python_version
+from .step_rules import saturate
+
+_saturate = python_version(saturate)  # on arrays: (nv,) or (B, nv) against (nv,)
 
 
 @dataclass
@@ -27,17 +35,37 @@ class ClosedLoop:
         friction: the plant's joint friction (bound to the robot).
         controller: the controller (bound to the robot).
         reference: the desired motion.
+        effort_limit: the actuators' effort limits [N·m or N]: None (no saturation),
+            ``"urdf"``, a number or one per joint (:func:`~stickslip.robot.limits.effort_limit`);
+            after construction, shape (nv,), ``inf`` where a joint has none.
     """
 
     robot: Robot
     friction: Friction
     controller: Controller
     reference: Reference
+    effort_limit: Any = None
 
     def __post_init__(self) -> None:
         self.nv = self.robot.nv
         self.nz = self.friction.n_state * self.nv
         self.nc = self.controller.n_state * self.nv
+        self.effort_limit = (np.full(self.nv, np.inf) if self.effort_limit is None
+                             else effort_limit(self.robot, self.effort_limit))
+
+    @property
+    def saturates(self) -> bool:
+        """Some joint has a finite effort limit: the applied torque saturates there."""
+        return bool(np.isfinite(self.effort_limit).any())
+
+    def limit_stats(self) -> dict:
+        """``{"effort_limit": {joint: limit or None}}`` for a run's stats when the loop
+        saturates (``summary.json``'s ``saturation``), else empty."""
+        if not self.saturates:
+            return {}
+        return {"effort_limit": {name: float(lim) if np.isfinite(lim) else None
+                                 for name, lim in zip(self.robot.joint_names,
+                                                      self.effort_limit, strict=True)}}
 
     @property
     def stateful(self) -> bool:
@@ -57,7 +85,8 @@ class ClosedLoop:
 
     def control(self, t: float, q: np.ndarray, v: np.ndarray, terms: Terms,
                 xc: np.ndarray) -> tuple[np.ndarray, RefSample]:
-        """Controller torque [N·m] and the reference at ``t``."""
+        """Applied torque [N·m] (the controller's, within the effort limits) and the
+        reference at ``t``."""
         ref = self.reference.sample(t)
         tau = np.asarray(self.controller.compute(t, q, v, ref, terms, xc if self.nc else None),
                          dtype=float)
@@ -65,6 +94,8 @@ class ClosedLoop:
             raise SimulationError(
                 f"controller '{self.controller.name}' returned torques of shape {tau.shape}, "
                 f"expected {np.shape(v)} (batched parameters need a batch run: run_batch)")
+        if self.saturates:
+            tau = _saturate(tau, self.effort_limit)
         return tau, ref
 
     def controller_rate(self, t: float, q: np.ndarray, v: np.ndarray, ref: RefSample,

@@ -21,14 +21,15 @@ from .step_rules import (
     diverged,
     hold_all,
     needs_box,
+    saturate,
     step_events,
 )
 
 # rows of X, per copy
 R_Q, R_V, R_U, R_TAU, R_SLIP, R_FSLIP, R_BOUND, R_TAU_IN, R_VFREE, R_VNEXT, R_F, R_HELD, \
     R_HELD_PREV, R_GHOLD, R_GNOM, R_QSTEP, R_QREF, R_VREF, R_TAU_LAST, R_F_LAST, \
-    R_HELD_LAST, R_CODES, R_TIMES, R_CHECK = range(24)
-N_X = 24
+    R_HELD_LAST, R_CODES, R_TIMES, R_CHECK, R_LIM = range(25)  # R_LIM: effort limits (inf: none)
+N_X = 25
 # recorded quantities, per copy and sample
 REC_Q, REC_V, REC_TAU, REC_F, REC_STUCK, REC_QSTEP = range(6)
 N_REC = 6
@@ -75,7 +76,8 @@ def copy_needs(X, c, nv, gmode, set_valued, direct) -> int:
     o = c * N_X
     n_rest = 0
     for i in range(nv):
-        X[o + R_TAU, i] = X[o + R_U, i] + (X[o + R_GNOM, i] if gmode == G_NOMINAL else 0.0)
+        X[o + R_TAU, i] = saturate(X[o + R_U, i] + (X[o + R_GNOM, i] if gmode == G_NOMINAL
+                                                    else 0.0), X[o + R_LIM, i])
         X[o + R_TAU_IN, i] = X[o + R_TAU, i] + X[o + R_FSLIP, i]
         if X[o + R_V, i] == 0.0:
             n_rest += 1

@@ -73,7 +73,7 @@ def simulate(loop: ClosedLoop, q0: Sequence[float] | np.ndarray, v0: Sequence[fl
         detail = _library_message(exc)
         success = False
         message = f"numerical failure {where}: {type(exc).__name__}: {detail}"
-    stats = dict(sim.stats, wall_time_s=time.perf_counter() - start)
+    stats = dict(sim.stats, wall_time_s=time.perf_counter() - start, **loop.limit_stats())
     if not success:
         stats["failed_at"] = failed_at if failed_at is not None else recorder.last_time
     if (opts.method == "timestep" or opts.control_dt is not None

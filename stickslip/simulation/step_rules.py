@@ -10,7 +10,10 @@ with numba when it is installed (:mod:`.jit`) and run as plain Python otherwise.
 - :func:`step_events`: stick, slip and reversal events of the step (codes of
   :class:`~stickslip.results.trajectory.EventKind`);
 - :func:`diverged`: the divergence check;
-- :func:`advance_state`: the semi-implicit Euler update ``q += dt v_next``.
+- :func:`advance_state`: the semi-implicit Euler update ``q += dt v_next``;
+- :func:`saturate`: the actuators' effort limit on the applied torque (every method's
+  torque passes through it, :meth:`~.closed_loop.ClosedLoop.control` and
+  :func:`~.copy_step.copy_needs`).
 """
 
 from __future__ import annotations
@@ -105,3 +108,14 @@ def advance_state(q, v, v_next, dt) -> None:
     for i in range(q.shape[0]):
         q[i] = q[i] + dt * v_next[i]
         v[i] = v_next[i]
+
+
+@njit
+def saturate(tau, limit):
+    """The applied torque [N·m] within the actuators' effort limit ``|tau| <= limit``.
+
+    Elementwise: scalars in the compiled loops, arrays (``(nv,)`` or ``(B, nv)`` against
+    ``(nv,)``) when the numpy side calls the plain function
+    (:func:`~.jit.python_version`). ``limit = inf`` leaves ``tau`` unchanged; a NaN
+    torque stays NaN (the divergence check sees it)."""
+    return np.minimum(np.maximum(tau, -limit), limit)

@@ -116,6 +116,7 @@ from .copy_step import (  # noqa: F401  (the layout, for the driver)
     R_HELD,
     R_HELD_LAST,
     R_HELD_PREV,
+    R_LIM,
     R_Q,
     R_QREF,
     R_QSTEP,

@@ -72,16 +72,18 @@ class CompiledTimestep:
         self.B, self.nv = B, nv
         self.pools = Pools(threads)
         ctrl = loop.controller
-        self.cancel = cancels_gravity(ctrl)
+        # saturation needs the whole torque: sat(u + G) - G does not cancel like u does
+        self.cancel = cancels_gravity(ctrl) and not loop.saturates
         if self.cancel:
             gmode = K.G_CANCEL
-        elif laws is not None and laws[1].gravity == "nominal":
+        elif laws is not None and laws[1].gravity != "none":
             gmode = K.G_NOMINAL  # the compiled law leaves out G: the nominal model's, here
         else:
             gmode = K.G_NONE
         self.model = without_gravity(loop.robot.model) if self.cancel else loop.robot.model
         self.data = self.model.createData()
-        self.g_model = ctrl.model.model if gmode == K.G_NOMINAL else None
+        self.g_model = (ctrl.model if ctrl.model is not None else loop.robot).model \
+            if gmode == K.G_NOMINAL else None
         self.g_data = self.g_model.createData() if self.g_model is not None else None
         self.tree = self.pools.tree(self.model) if batch else None
         n_steps, every = options.n_steps, options.record_every
@@ -105,6 +107,7 @@ class CompiledTimestep:
         self.C[K.C_ALIVE] = 1
         self.X = _block(F, IB[K.O_X], B, K.N_X)[:, :, :nv].transpose(1, 0, 2)
         self.X[K.R_Q], self.X[K.R_V] = q0, v0
+        self.X[K.R_LIM] = loop.effort_limit  # (inf: no saturation)
         F[IB[K.O_SCAL], :2] = options.dt, options.max_velocity
         if laws is None:
             IB[K.I_LAWS] = K.LAWS_GIVEN
