@@ -2,9 +2,10 @@
 
 Files are written atomically and ``summary.json`` last, so its presence means the
 folder is complete. A run that went beyond the robot file's joint limits is warned about
-once, after the run (``summary.json`` has the times under ``limits``). A run that stopped
-early still writes its partial trajectory and
-a summary with ``success = false``.
+once, after the run (``summary.json`` has the times under ``limits``), and so is a run
+whose actuators saturated at ``[robot] effort_limits`` (under ``saturation``). A run
+that stopped early still writes its partial trajectory and a summary with
+``success = false``.
 """
 
 from __future__ import annotations

@@ -15,6 +15,7 @@ import pytest
 from stickslip import ClosedLoop, Scenario, StickslipWarning
 from stickslip.exceptions import ScenarioError
 from stickslip.results.summary import summarize
+from stickslip.scenario import loads_toml
 from stickslip.simulation.jit import HAVE_NUMBA, python_version
 from stickslip.simulation.step_rules import saturate
 
@@ -85,6 +86,9 @@ def test_urdf_limits_and_named_per_joint_values():
     np.testing.assert_array_equal(_panda().effort_limit, [87] * 4 + [12] * 3)
     named = _panda({"panda_joint1": 50, "panda_joint7": math.inf, "default": 12}).effort_limit
     np.testing.assert_array_equal(named, [50] + [12] * 5 + [np.inf])
+    written = _panda({"panda_joint1": 50, "panda_joint7": math.inf, "default": 12}).to_toml()
+    again = Scenario.from_dict(loads_toml(written, "written"))  # inf survives the TOML
+    np.testing.assert_array_equal(again.effort_limit, named)
     np.testing.assert_array_equal(_panda([30, 30, 30, 30, 5, 5, 1e6]).effort_limit,
                                   [30] * 4 + [5] * 2 + [np.inf])  # >= 1e6: none, as in files
     np.testing.assert_array_equal(_panda(40).effort_limit, [40] * 7)

@@ -12,7 +12,9 @@ no compiled version, evaluated by the Python classes on ``(B, nv)`` arrays
 
 When the controller compensates gravity with the plant's own model, ``G`` cancels: the
 copies run on a gravity-free copy of the model, and ``G`` is added to the recorded
-torques at each flush, in one call (:meth:`~.batch_terms.Pools.gravity`).
+torques at each flush, in one call (:meth:`~.batch_terms.Pools.gravity`). Not with
+effort limits (``loop.saturates``): the whole torque ``u + G`` is saturated
+(:func:`~.step_rules.saturate`, row ``R_LIM``), so ``G`` is computed each step.
 """
 
 from __future__ import annotations
