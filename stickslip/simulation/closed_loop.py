@@ -52,11 +52,8 @@ class ClosedLoop:
         self.nc = self.controller.n_state * self.nv
         self.effort_limit = (np.full(self.nv, np.inf) if self.effort_limit is None
                              else effort_limit(self.robot, self.effort_limit))
-
-    @property
-    def saturates(self) -> bool:
-        """Some joint has a finite effort limit: the applied torque saturates there."""
-        return bool(np.isfinite(self.effort_limit).any())
+        #: some joint has a finite effort limit: the applied torque saturates there
+        self.saturates = bool(np.isfinite(self.effort_limit).any())
 
     def limit_stats(self) -> dict:
         """``{"effort_limit": {joint: limit or None}}`` for a run's stats when the loop
