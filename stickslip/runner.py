@@ -2,9 +2,10 @@
 
 Files are written atomically and ``summary.json`` last, so its presence means the
 folder is complete. A run that went beyond the robot file's joint limits is warned about
-once, after the run (``summary.json`` has the times under ``limits``). A run that stopped
-early still writes its partial trajectory and
-a summary with ``success = false``.
+once, after the run (``summary.json`` has the times under ``limits``), and so is a run
+whose actuators saturated at ``[robot] effort_limits`` (under ``saturation``). A run
+that stopped early still writes its partial trajectory and a summary with
+``success = false``.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from .exceptions import OutputError, StickslipWarning
 from .out_dir import Claim, check_out, temp_patterns
 from .results import Trajectory
 from .results.io import write_json, write_text
-from .results.metrics import limit_message
+from .results.metrics import limit_message, saturation_message
 from .results.summary import summarize
 from .scenario import Scenario
 
@@ -50,6 +51,9 @@ def run_to_dir(scenario: Scenario, out_dir: str | os.PathLike,
         claim.release()
     message = limit_message(summary.get("limits", {}), scenario.robot.name)
     if message:  # once, after the run: the limits are recorded, not enforced
+        warnings.warn(message, StickslipWarning, stacklevel=2)
+    message = saturation_message(summary.get("saturation"), scenario.robot.name)
+    if message:  # once, after the run: the torque was cut at the effort limits
         warnings.warn(message, StickslipWarning, stacklevel=2)
     return traj, summary
 
