@@ -41,7 +41,8 @@ METHODS = {  # every path that computes the applied torque
     "event": dict(method="event"),
     "timestep_compiled": dict(method="timestep", loop="fast"),
     "timestep_numpy": dict(method="timestep", loop="general"),
-    "karnopp": dict(method="karnopp", dt=1e-4),
+    "karnopp": dict(method="karnopp", dt=1e-4),  # the compiled loop where it runs
+    "karnopp_numpy": dict(method="karnopp", dt=1e-4, loop="general"),
 }
 
 
@@ -134,7 +135,7 @@ def test_missing_or_zero_file_limits_mean_none_with_one_warning(tmp_path):
 
 # ---------------------------------------------------------------- every method
 @pytest.mark.parametrize("kind", [
-    "event", pytest.param("timestep_compiled", marks=needs_numba), "timestep_numpy", "karnopp",
+    "event", pytest.param("timestep_compiled", marks=needs_numba), "timestep_numpy", "karnopp", "karnopp_numpy",
     pytest.param("batch_compiled", marks=needs_numba), "batch_python"])
 def test_panda_torques_never_exceed_the_urdf_limits(kind):
     s = _panda()
@@ -168,7 +169,7 @@ def test_compiled_and_numpy_timestep_saturate_alike():
 
 
 @pytest.mark.parametrize("kind", [
-    "event", pytest.param("timestep_compiled", marks=needs_numba), "timestep_numpy", "karnopp",
+    "event", pytest.param("timestep_compiled", marks=needs_numba), "timestep_numpy", "karnopp", "karnopp_numpy",
     pytest.param("batch_compiled", marks=needs_numba)])
 def test_limits_that_never_bind_change_nothing_and_report_zero(kind):
     gentle = {"controller": {"kp": 30, "kv": 6},
@@ -183,7 +184,7 @@ def test_limits_that_never_bind_change_nothing_and_report_zero(kind):
 
 # ---------------------------------------------------------------- how long
 @pytest.mark.parametrize("kind", [
-    "event", pytest.param("timestep_compiled", marks=needs_numba), "timestep_numpy", "karnopp"])
+    "event", pytest.param("timestep_compiled", marks=needs_numba), "timestep_numpy", "karnopp", "karnopp_numpy"])
 def test_saturation_time_is_the_analytic_exit_time(kind):
     """A 1 kg block pulled by ``pd`` from rest at ``e0``: saturated at ``-L``, it moves as
     ``e = e0 - L t^2 / 2m``, ``v = -L t / m`` until ``kp e + kv |v| = L``, and (damped)

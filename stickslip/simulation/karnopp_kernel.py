@@ -25,7 +25,7 @@ import numpy as np
 
 from .jit import njit, njit_inline
 from .laws import control_at, friction_at
-from .step_rules import EV_SLIP, EV_STICK, FINE, diverged
+from .step_rules import EV_SLIP, EV_STICK, FINE, diverged, saturate
 from .tree_bias import bias_forces, dynamics_work, forward_dynamics
 
 # IB: settings, then counters
@@ -40,11 +40,12 @@ N_REC = 7
 
 @njit
 def karnopp_steps(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature,
-                  idx_q, idx_v, gravity, laws, Pc, Pf, S, IB, x, stuck_prev, REF, REC, TREC,
-                  EV) -> None:
+                  idx_q, idx_v, gravity, laws, Pc, Pf, S, IB, lim, x, stuck_prev, REF, REC,
+                  TREC, EV) -> None:
     """Run steps of the Karnopp scheme (see the module docstring): the tree (its pack,
     ``gravity`` (3,)), ``laws`` = friction's then controller's addresses (4,) and
-    parameter rows, ``S`` and ``IB`` as above, the state ``x = (q, v)`` (2 nv,) and the
+    parameter rows, ``S`` and ``IB`` as above, the actuators' effort limits ``lim``
+    (nv,) (``inf``: none; :func:`~.step_rules.saturate`), the state ``x = (q, v)`` (2 nv,) and the
     previous step's stuck flags (updated in place)."""
     nv = x.shape[0] // 2
     dt, vmax = S[S_DT], S[S_VMAX]
@@ -75,7 +76,7 @@ def karnopp_steps(parent, kind, axis, R_place, t_place, mass, lever, inertia, ar
             control = s == 0 or IB[I_HOLD] == 0  # "hold": the first stage's torque
             _evaluate(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature,
                       idx_q, idx_v, gravity, friction_eval, control_eval, Pc, Pf, S, IB,
-                      xs, REF[j], control, W, G, qs, vs, u, slip, f_slip, bound, tau, f,
+                      lim, xs, REF[j], control, W, G, qs, vs, u, slip, f_slip, bound, tau, f,
                       band, acc, nle, rhs, K[s])
             if s == 0:
                 for i in range(nv):
@@ -108,7 +109,7 @@ def karnopp_steps(parent, kind, axis, R_place, t_place, mass, lever, inertia, ar
 
 @njit  # (not inlined: numba inlines no call that takes the laws' function values)
 def _evaluate(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature, idx_q,
-              idx_v, gravity, friction_eval, control_eval, Pc, Pf, S, IB, xs, ref, control,
+              idx_v, gravity, friction_eval, control_eval, Pc, Pf, S, IB, lim, xs, ref, control,
               W, G, qs, vs, u, slip, f_slip, bound, tau, f, band, acc, nle, rhs, xdot) -> None:
     """The state derivative ``xdot = (v, a)`` at the stage state ``xs``, with the stage's
     ``tau``, ``f`` and band flags (``control``: evaluate the controller, else keep
@@ -122,7 +123,7 @@ def _evaluate(parent, kind, axis, R_place, t_place, mass, lever, inertia, armatu
     if control:
         control_eval(Pc, qs, vs, ref[0], ref[1], u)
         for i in range(nv):
-            tau[i] = u[i] + G[i] if IB[I_GRAVITY] else u[i]
+            tau[i] = saturate(u[i] + G[i] if IB[I_GRAVITY] else u[i], lim[i])
     friction_eval(Pf, qs, vs, slip, f_slip, bound)
     set_valued = IB[I_SET_VALUED] != 0
     for i in range(nv):

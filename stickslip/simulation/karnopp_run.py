@@ -64,14 +64,15 @@ class CompiledKarnopp:
         TREC = np.zeros(REC.shape[0])
         EV = np.zeros((max(EVENT_CAPACITY, 2 * nv), 3))
         gravity = np.array(model.gravity.linear, dtype=float)
+        lim = np.ascontiguousarray(loop.effort_limit, dtype=float)  # (nv,), inf: none
         try:
             while IB[K.I_STATUS] == K.RUNNING:
                 k = int(IB[K.I_K])
                 self._fill_reference(REF, 2 * k, constant)
                 IB[K.I_REF0] = 0 if constant else 2 * k
                 IB[K.I_KEND] = min(k + chunk, n_steps + 1)
-                K.karnopp_steps(*tree, gravity, addresses, ctrl.P, fric.P, S, IB, x, stuck_prev,
-                                REF, REC, TREC, EV)
+                K.karnopp_steps(*tree, gravity, addresses, ctrl.P, fric.P, S, IB, lim, x,
+                                stuck_prev, REF, REC, TREC, EV)
                 self._flush(IB, REC, TREC, EV)
         finally:
             self.stats.update(steps=int(IB[K.I_STEPS]), rhs_evaluations=int(IB[K.I_RHS]),
