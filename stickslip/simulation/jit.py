@@ -7,10 +7,17 @@ Python (correct, slower): the batch path still uses them, while the single-robot
 
 Setting the environment variable ``STICKSLIP_NO_NUMBA=1`` disables numba even where
 it is installed (to check the fallback).
+
+numba's disk cache checks a kernel against its own file only, while the kernels here
+inline helpers from their neighbours (:mod:`.copy_step`, :mod:`.step_rules`, ...): a
+cached kernel would outlive an edit of a helper. So the cache of every function defined
+in this folder is stamped with a digest of the whole folder's sources
+(:func:`_folder_digest`): any edit here recompiles every kernel once.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -29,6 +36,53 @@ try:  # pragma: no cover - depends on the environment
 except ImportError:  # pragma: no cover - depends on the environment
     _numba = None
     HAVE_NUMBA = False
+
+_FOLDER = os.path.dirname(os.path.abspath(__file__))
+_DIGEST: list[str] = []
+
+
+def _folder_digest() -> str:
+    """SHA-256 of every ``.py`` file in this folder (read once per process)."""
+    if not _DIGEST:
+        h = hashlib.sha256()
+        for name in sorted(os.listdir(_FOLDER)):
+            if name.endswith(".py"):
+                h.update(name.encode())
+                with open(os.path.join(_FOLDER, name), "rb") as f:
+                    h.update(f.read())
+        _DIGEST.append(h.hexdigest())
+    return _DIGEST[0]
+
+
+def _stamp_caches_with_the_folder() -> None:
+    """Put, in front of numba's cache locators, the same locators whose source stamp
+    also holds :func:`_folder_digest`, for functions defined in this folder only."""
+    from numba.core import caching
+
+    def stamped(base: type) -> type:
+        class Stamped(base):  # type: ignore[misc, valid-type]
+            def get_source_stamp(self):
+                return (super().get_source_stamp(), _folder_digest())
+
+            @classmethod
+            def from_function(cls, py_func, py_file):
+                if os.path.dirname(os.path.abspath(py_file)) != _FOLDER:
+                    return None
+                return super().from_function(py_func, py_file)
+
+        Stamped.__name__ = f"Stickslip{base.__name__}"
+        return Stamped
+
+    bases = (caching.UserProvidedCacheLocator, caching.InTreeCacheLocator,
+             caching.UserWideCacheLocator)
+    caching.CacheImpl._locator_classes[:0] = [stamped(b) for b in bases]
+
+
+if _numba is not None:  # pragma: no branch
+    try:
+        _stamp_caches_with_the_folder()
+    except (ImportError, AttributeError):  # pragma: no cover - another numba's internals
+        pass  # numba's own stamp: an edited helper needs its caller's file touched
 
 
 def njit(func: F) -> F:
