@@ -143,3 +143,46 @@ class WebSocketListener:
         if ws is not None:
             self._loop.call_soon_threadsafe(ws.close)
         self._thread.join(5)
+
+
+# ------------------------------------------------------------ pages of a robot
+def still(robot, q, stuck=None, duration: float = 1.0):
+    """A trajectory that holds one pose ``q`` (with the given stuck flags throughout)."""
+    from stickslip import Trajectory
+
+    t = np.linspace(0.0, duration, 11)
+    qs = np.tile(np.asarray(q, dtype=float), (11, 1))
+    z = np.zeros_like(qs)
+    flags = np.zeros(qs.shape[1], dtype=bool) if stuck is None else np.asarray(stuck, bool)
+    return Trajectory(t=t, q=qs, v=z, tau=z, tau_friction=z, stuck=np.tile(flags, (11, 1)),
+                      q_ref=qs, v_ref=z, joint_names=robot.joint_names)
+
+
+def without_robot(recording):
+    """The same recording, then the whole robot made invisible (markers included)."""
+    import meshcat
+    from meshcat.commands import SetProperty
+
+    vis = meshcat.Visualizer(window=recording)
+    recording.send(SetProperty("visible", False, vis["stickslip/robot"].path))
+    return recording
+
+
+def write_page(folder: Path, recording) -> Path:
+    """``recording`` as ``folder/run.html`` (a folder of its own: nothing beside it)."""
+    from stickslip.visualization import html_document
+
+    folder.mkdir(parents=True)
+    page = folder / "run.html"
+    page.write_text(html_document(recording), encoding="utf-8")
+    return page
+
+
+def robot_pixels(shot: np.ndarray, reference: np.ndarray) -> tuple[int, tuple[int, ...]]:
+    """How many pixels differ from the robot-less reference, and their bounding box
+    ``(top, bottom, left, right)`` (empty when none differ)."""
+    mask = differing_pixels(shot, reference)
+    if not mask.any():
+        return 0, ()
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    return int(mask.sum()), (int(rows[0]), int(rows[-1]), int(cols[0]), int(cols[-1]))

@@ -13,22 +13,23 @@ import re
 import shutil
 from pathlib import Path
 
-import meshcat
 import numpy as np
 import pytest
 from _viewer_support import (
     CONSOLE_ERROR,
-    differing_pixels,
+    robot_pixels,
     screenshot,
     screenshots,
     shot_and_console,
+    still,
+    without_robot,
+    write_page,
 )
-from meshcat.commands import SetProperty
 
-from stickslip import Robot, Trajectory
+from stickslip import Robot
 from stickslip.cli import main
 from stickslip.run_dir import read_run
-from stickslip.visualization import export_html, html_document, record_playback
+from stickslip.visualization import export_html, record_playback
 
 pytestmark = pytest.mark.browser
 
@@ -37,15 +38,6 @@ SHARED = Path(__file__).resolve().parents[2] / "shared"
 SIZE = (800, 600)
 MIN_ROBOT_FRACTION = 0.005  # of the picture: the UR5 covers about 2 % of it
 MAX_NOISE_FRACTION = 0.001
-
-
-def robot_pixels(shot: np.ndarray, reference: np.ndarray) -> tuple[int, tuple[int, ...]]:
-    """How many pixels differ from the robot-less reference, and their bounding box."""
-    mask = differing_pixels(shot, reference)
-    if not mask.any():
-        return 0, ()
-    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
-    return int(mask.sum()), (rows[0], rows[-1], cols[0], cols[-1])
 
 
 def assert_robot_drawn(shot: np.ndarray, reference: np.ndarray) -> None:
@@ -77,34 +69,10 @@ def shots(run_dir, tmp_path_factory) -> dict[str, np.ndarray]:
         pages[name] = work / name / "run.html"
         assert main(["view", str(run_dir), "--html", str(pages[name]), *extra]) == 0
     record = read_run(run_dir)
-    hidden = _hidden(record_playback(record.robot, record.trajectory))
+    hidden = without_robot(record_playback(record.robot, record.trajectory))
     for name in ("hidden", "hidden_again"):
-        pages[name] = _page(work / name, hidden)
+        pages[name] = write_page(work / name, hidden)
     return screenshots(pages, SIZE)
-
-
-def _hidden(recording):
-    """The same recording, then the whole robot made invisible (markers included)."""
-    vis = meshcat.Visualizer(window=recording)
-    recording.send(SetProperty("visible", False, vis["stickslip/robot"].path))
-    return recording
-
-
-def _page(folder: Path, recording) -> Path:
-    folder.mkdir(parents=True)
-    page = folder / "run.html"
-    page.write_text(html_document(recording), encoding="utf-8")
-    return page
-
-
-def _still(robot: Robot, q, stuck, duration: float = 1.0) -> Trajectory:
-    """A trajectory that holds one pose, with the given stuck flags throughout."""
-    t = np.linspace(0.0, duration, 11)
-    qs = np.tile(np.asarray(q, dtype=float), (11, 1))
-    z = np.zeros_like(qs)
-    return Trajectory(t=t, q=qs, v=z, tau=z, tau_friction=z,
-                      stuck=np.tile(np.asarray(stuck, dtype=bool), (11, 1)), q_ref=qs,
-                      v_ref=z, joint_names=robot.joint_names)
 
 
 @pytest.fixture(scope="module")
@@ -114,20 +82,21 @@ def other_shots(tmp_path_factory) -> dict[str, np.ndarray]:
     pages: dict[str, Path] = {}
     panda = Robot.load("panda")
     q = [0.0, -0.5, 0.0, -2.0, 0.0, 1.5, 0.8, 0.02]  # the second finger mimics the first
-    pages["panda"] = _page(work / "panda", record_playback(panda, _still(panda, q, [0] * 8),
-                                                           markers=False))
-    pages["panda_hidden"] = _page(work / "panda_hidden", _hidden(
-        record_playback(panda, _still(panda, q, [0] * 8), markers=False)))
+    pages["panda"] = write_page(work / "panda", record_playback(panda, still(panda, q, [0] * 8),
+                                                                markers=False))
+    pages["panda_hidden"] = write_page(work / "panda_hidden", without_robot(
+        record_playback(panda, still(panda, q, [0] * 8), markers=False)))
     urdf = work / "bare_2link.urdf"
     text = (Path(__file__).resolve().parent.parent / "robots" / "cai_song_2link.urdf")
     urdf.write_text(re.sub(r"<visual>.*?</visual>", "", text.read_text(), flags=re.S))
     bare = Robot.load(urdf)
-    pages["bare"] = _page(work / "bare", record_playback(bare, _still(bare, [0.6, 0.4], [0, 0])))
-    pages["bare_hidden"] = _page(work / "bare_hidden", _hidden(
-        record_playback(bare, _still(bare, [0.6, 0.4], [0, 0]))))
+    pages["bare"] = write_page(work / "bare",
+                               record_playback(bare, still(bare, [0.6, 0.4], [0, 0])))
+    pages["bare_hidden"] = write_page(work / "bare_hidden", without_robot(
+        record_playback(bare, still(bare, [0.6, 0.4], [0, 0]))))
     arm = Robot.load("cai_song_2link")
     for name, stuck in (("stuck", [1, 1]), ("sliding", [0, 0])):
-        pages[name] = _page(work / name, record_playback(arm, _still(arm, [0.6, 0.4], stuck)))
+        pages[name] = write_page(work / name, record_playback(arm, still(arm, [0.6, 0.4], stuck)))
     return screenshots(pages, SIZE)
 
 
@@ -182,8 +151,8 @@ def bullet3_panda(tmp_path_factory) -> dict:
     panda = Robot.load(SHARED / "robots" / "bullet3_franka_panda" / "panda.urdf")
     q = [0.0, -0.5, 0.0, -2.0, 0.0, 1.5, 0.8] + [0.02] * (panda.nv - 7)
     page = work / "page" / "panda.html"
-    export_html(panda, _still(panda, q, [0] * panda.nv), page, markers=False)
-    hidden = _page(work / "hidden", _hidden(record_playback(panda, _still(panda, q,
+    export_html(panda, still(panda, q, [0] * panda.nv), page, markers=False)
+    hidden = write_page(work / "hidden", without_robot(record_playback(panda, still(panda, q,
                                                                           [0] * panda.nv),
                                                             markers=False)))
     shot, console = shot_and_console(page, SIZE)

@@ -77,20 +77,29 @@ def test_streamed_frames_reach_the_browser(ur5_scenario):
 
 
 def test_pacing_holds_the_stream_to_the_given_rate():
-    scenario = Scenario.from_toml(TWO_LINK).with_values({"simulation.duration": 0.4})
+    """Samples handed over as fast as they come are held back to the given rate.
+
+    The samples (0.4 s of them, one per millisecond) are handed to the observer directly,
+    so that the check does not depend on how fast a simulation runs on a loaded machine.
+    """
+    robot = Scenario.from_toml(TWO_LINK).robot
+    q, stuck = np.zeros(robot.nq), np.zeros(robot.nv, dtype=bool)
+
+    def stream(viewer) -> float:
+        viewer.on_start(robot, None)
+        start = time.perf_counter()
+        for t in np.arange(401) * 1e-3:
+            viewer.on_sample(float(t), q, q, stuck)
+        return time.perf_counter() - start
+
     with MeshcatViewer(fps=25, rate=1.0, replay=False, timeout=30) as viewer:
-        viewer.show(scenario.robot, scenario.q0)
-        start = time.perf_counter()
-        scenario.run(observers=[viewer])
-        real_time = time.perf_counter() - start
-        assert viewer.stats["sleep_time_s"] > 0
+        real_time = stream(viewer)
+        assert viewer.stats["sleep_time_s"] > 0 and viewer.stats["frames"] == 11
         viewer.rate = 4.0
-        start = time.perf_counter()
-        scenario.run(observers=[viewer])
-        fast = time.perf_counter() - start
+        fast = stream(viewer)
         viewer.rate = 0.0
-        scenario.run(observers=[viewer])
-        assert viewer.stats["sleep_time_s"] == 0
+        stream(viewer)
+        assert viewer.stats["sleep_time_s"] == 0 and viewer.error is None
     assert real_time >= 0.4 * 0.95  # simulated 0.4 s shown over at least 0.4 s of wall time
     assert fast >= 0.1 * 0.95
 
@@ -139,6 +148,37 @@ def test_commands_sent_just_before_closing_still_reach_the_browser():
             assert listener.wait_for(lambda ls: len(ls.of_type("set_property")) == 1000)
         finally:
             listener.close()
+
+
+def test_the_live_viewer_frames_the_robot_as_the_export_does():
+    """`view` and `run --meshcat` aim the camera as `view --html` does: at the middle of
+    the raised UR5, the scene moved by minus that point, the camera at the same offset."""
+    import umsgpack
+    from _viewer_support import still
+
+    from stickslip import Robot
+    from stickslip.visualization import record_playback
+    from stickslip.visualization.scene import CAMERA_NODE, SHIFTED_NODES
+
+    def framing_commands(messages):
+        return [m for m in messages if m["path"] in SHIFTED_NODES
+                or (m["path"] == CAMERA_NODE and m["property"] == "position")]
+
+    ur5 = Robot.load("ur5")
+    traj = still(ur5, [0.0, -np.pi / 2, 0.0, -np.pi / 2, 0.0, 0.0])
+    exported = framing_commands(umsgpack.unpackb(m) for m in
+                                record_playback(ur5, traj).messages)
+    assert exported[-1]["path"] == CAMERA_NODE and exported[0]["matrix"][14] < -0.4  # ~0.5 m down
+    with MeshcatViewer(timeout=30) as viewer:
+        listener = WebSocketListener(viewer.url)
+        try:
+            viewer.play(traj, ur5)
+            assert listener.wait_for(lambda ls: ls.of_type("set_animation"), timeout=60)
+            live = framing_commands(m for m in listener.messages
+                                    if m["type"] in ("set_transform", "set_property"))
+        finally:
+            listener.close()
+    assert live == exported  # drawn at the first pose, then framed over the motion
 
 
 def test_no_server_at_the_address_fails_within_the_timeout():

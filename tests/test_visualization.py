@@ -371,17 +371,31 @@ def test_scenario_run_api_takes_a_viewer_like_observer():
 
 
 # ------------------------------------------------------------ framing, report
+def _camera(commands: list[dict]) -> tuple[np.ndarray, np.ndarray]:
+    """The camera's last position (world frame, from the point it orbits) and the shift
+    of the scene (minus the point it orbits) [m]."""
+    from stickslip.visualization.scene import CAMERA_NODE, SHIFTED_NODES
+
+    (x, z, minus_y) = [c["value"] for c in commands if c["type"] == "set_property"
+                       and c["path"] == CAMERA_NODE and c["property"] == "position"][-1]
+    shifts = {c["path"]: np.array(c["matrix"]).reshape(4, 4).T for c in commands
+              if c["type"] == "set_transform" and c["path"] in SHIFTED_NODES}
+    assert set(shifts) == set(SHIFTED_NODES)
+    (shift,) = {tuple(T[:3, 3]) for T in shifts.values()}  # all moved alike
+    return np.array([x, -minus_y, z]), np.array(shift)
+
+
 def _camera_distance(commands: list[dict]) -> float:
-    (position,) = [c["value"] for c in commands if c["type"] == "set_property"
-                   and c["path"].endswith("/Cameras/default/rotated/<object>")
-                   and c["property"] == "position"][-1:]
-    return float(np.linalg.norm(position))
+    return float(np.linalg.norm(_camera(commands)[0]))
 
 
 def test_the_camera_frames_a_tall_mesh_and_the_whole_motion(tmp_path):
     """A 3 m tall mesh on a 0.5 m pendulum: the camera backs off to frame the mesh."""
     import trimesh
 
+    from stickslip.visualization.framing import FIELD_OF_VIEW, MARGIN
+
+    per_radius = MARGIN / np.sin(np.radians(FIELD_OF_VIEW) / 2)  # distance per radius framed
     trimesh.creation.box(extents=(0.2, 0.2, 3.0)).export(tmp_path / "tower.stl")
     text = (ROBOTS_DIR / "pendulum_1dof.urdf").read_text().replace(
         '<box size="0.06 0.06 0.06"/>', '<mesh filename="tower.stl"/>', 1)
@@ -389,13 +403,13 @@ def test_the_camera_frames_a_tall_mesh_and_the_whole_motion(tmp_path):
     tall = Robot.load(tmp_path / "arm.urdf")
     still = _traj([0, 1], [[0.0], [0.0]], np.zeros((2, 1)), names=tall.joint_names)
     page = viz.export_html(tall, still, tmp_path / "tall.html")
-    corner = float(np.linalg.norm([0.1, 0.1, 1.5]))  # the box is centred on the base
-    assert _camera_distance(_decoded(page.read_text())) >= 1.6 * corner - 1e-6
+    far = _camera_distance(_decoded(page.read_text()))
+    assert far >= per_radius * float(np.linalg.norm([0.1, 0.1, 1.5])) - 1e-6  # the box's half
     # the plain pendulum: framed by its 0.5 m rod and 4 cm ball, nearer
     plain = load_robot("pendulum_1dof")
     near = _camera_distance(_decoded(viz.export_html(plain, still, tmp_path / "p.html")
                                      .read_text()))
-    assert 1.6 * 0.54 - 1e-6 <= near < 1.6 * corner
+    assert per_radius * 0.25 - 1e-6 <= near < far / 2
     # the two-link arm folded, then unfolding: the camera frames the unfolded arm too
     arm = load_robot("cai_song_2link")
     folded = _traj([0, 1], [[0.0, 3.0], [0.0, 3.0]], np.zeros((2, 2)), names=arm.joint_names)
@@ -404,6 +418,29 @@ def test_the_camera_frames_a_tall_mesh_and_the_whole_motion(tmp_path):
         arm, traj, tmp_path / f"{k}.html").read_text())) for k, traj in enumerate((folded,
                                                                                     unfolds)))
     assert d_unfolds > 1.3 * d_folded
+
+
+def test_the_camera_aims_at_the_middle_of_a_raised_arm():
+    """The UR5 stretched up: the camera orbits a point about 0.5 m above the base, the
+    centre of the box of its meshes (not the base), at a distance that frames them."""
+    from stickslip.visualization.framing import FIELD_OF_VIEW, MARGIN, framing, robot_points
+
+    ur5 = load_robot("ur5")
+    q = np.array([0.0, -np.pi / 2, 0.0, -np.pi / 2, 0.0, 0.0])
+    recording = viz.record_playback(ur5, _traj([0, 1], [q, q], np.zeros((2, 6)),
+                                               names=ur5.joint_names))
+    camera, shift = _camera(_decoded(viz.html_document(recording)))
+    scene = recording.scene
+    assert len(scene.mesh_bounds) == 7  # every mesh's own box, read as it was drawn
+    box = framing(robot_points(ur5.model, scene.visual_model, scene.mesh_bounds, [q])).bounds
+    assert box[1, 2] - box[0, 2] > 0.95  # the raised arm is about 1 m tall
+    np.testing.assert_allclose(-shift, box.mean(axis=0), atol=1e-9)
+    assert 0.4 < -shift[2] < 0.6
+    radius = 0.5 * np.linalg.norm(box[1] - box[0])  # the box's half diagonal bounds it
+    distance = float(np.linalg.norm(camera))
+    assert MARGIN * (box[1, 2] - box[0, 2]) / 2 <= distance * np.sin(np.radians(FIELD_OF_VIEW)
+                                                                     / 2) <= MARGIN * radius
+    assert camera[2] > 0  # seen from above
 
 
 def test_cli_view_reports_size_and_links_with_meshes(ur5_run, tmp_path, capsys):

@@ -1,21 +1,54 @@
-"""How far the robot extends: its visuals' bounding boxes, for the camera to frame them.
+"""Where the robot is: its visuals' bounding box over a motion, and a camera that frames it.
 
-MeshCat's camera orbits the world origin (the robot's base). The scene's extent is the
-largest distance from that origin of any corner of any visual's bounding box (meshes
-as read, shapes from their dimensions, scaled and placed) or of any joint, frame or
-centre of mass, over the configurations shown; the camera is put far enough for a
-sphere of that radius to fit its view.
+The box holds every corner of every visual's bounding box (meshes as read, shapes from
+their dimensions, scaled and placed) and every joint, frame and centre of mass, over
+the configurations shown (forward kinematics at each). The camera looks at the centre
+of the points from :data:`VIEW_DIRECTION`, far enough for the smallest sphere about
+that centre holding them all to fit MeshCat's 75-degree view, with a margin.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-#: the most configurations of an animation that are sampled for its extent
+#: the most configurations of an animation that are sampled for the box
 MAX_POSES = 32
+#: from the centre towards the camera (world frame): in front, to the side, above
+VIEW_DIRECTION = np.array([1.0, -1.6, 0.8])
+#: MeshCat's camera: vertical field of view [deg] (three.js PerspectiveCamera(75, ...))
+FIELD_OF_VIEW = 75.0
+#: the sphere is framed with this much room around it (1 = touching the frame)
+MARGIN = 1.1
+#: the smallest radius framed [m], so that a robot of one point still gets a view
+MIN_RADIUS = 0.1
+
+
+@dataclass(frozen=True)
+class Framing:
+    """What the camera frames.
+
+    Attributes:
+        bounds: world bounding box (min, max) [m], shape (2, 3).
+        center: the camera's target [m], shape (3,): the centre of ``bounds``.
+        radius: largest distance of a point from ``center`` [m] (>= :data:`MIN_RADIUS`).
+    """
+
+    bounds: np.ndarray
+    center: np.ndarray
+    radius: float
+
+    def camera_offset(self) -> np.ndarray:
+        """Camera position relative to :attr:`center` [m], shape (3,), world frame.
+
+        At ``MARGIN * radius / sin(fov / 2)`` the sphere fits the vertical field of view
+        (and the horizontal one of any window wider than tall).
+        """
+        distance = MARGIN * self.radius / np.sin(np.radians(FIELD_OF_VIEW) / 2)
+        return VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION) * distance
 
 
 def key_points(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
@@ -27,15 +60,21 @@ def key_points(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
 
 
 def shape_bounds(geometry: object) -> np.ndarray | None:
-    """Local bounding box (2, 3) [m] of a Coal box, cylinder or sphere; None otherwise."""
+    """Local bounding box (2, 3) [m] of a Coal primitive (box, capsule, cone, cylinder,
+    ellipsoid, sphere); None for anything else."""
     import coal
 
     if isinstance(geometry, coal.Box):
         half = np.asarray(geometry.halfSide, dtype=float)
-    elif isinstance(geometry, coal.Cylinder):
+    elif isinstance(geometry, coal.Capsule):
+        r = float(geometry.radius)
+        half = np.array([r, r, geometry.halfLength + r])
+    elif isinstance(geometry, (coal.Cylinder, coal.Cone)):
         half = np.array([geometry.radius, geometry.radius, geometry.halfLength])
     elif isinstance(geometry, coal.Sphere):
         half = np.full(3, float(geometry.radius))
+    elif isinstance(geometry, coal.Ellipsoid):
+        half = np.asarray(geometry.radii, dtype=float)
     else:
         return None
     return np.stack([-half, half])
@@ -48,9 +87,10 @@ def corners(bounds: np.ndarray) -> np.ndarray:
                      for z in (lo[2], hi[2])])
 
 
-def extent(model: pin.Model, visual_model: pin.GeometryModel,
-           mesh_bounds: Mapping[str, np.ndarray], configurations: Iterable[np.ndarray]) -> float:
-    """Largest distance [m] from the world origin of the robot at ``configurations``.
+def robot_points(model: pin.Model, visual_model: pin.GeometryModel,
+                 mesh_bounds: Mapping[str, np.ndarray],
+                 configurations: Iterable[np.ndarray]) -> np.ndarray:
+    """World points (P, 3) [m] the robot reaches at ``configurations``.
 
     Args:
         model: the kinematic model.
@@ -70,11 +110,19 @@ def extent(model: pin.Model, visual_model: pin.GeometryModel,
         box = np.zeros((2, 3)) if box is None else box * np.asarray(geom.meshScale, dtype=float)
         local.append((geom.parentJoint, geom.placement, corners(np.sort(box, axis=0))))
     data = model.createData()
-    far = 0.0
+    points = []
     for q in qs:
-        points = list(key_points(model, data, q))
+        points.append(key_points(model, data, q))
         for joint, placement, pts in local:
             world = data.oMi[joint] * placement
-            points += list(pts @ world.rotation.T + world.translation)
-        far = max(far, float(np.max(np.linalg.norm(np.array(points), axis=1))))
-    return far
+            points.append(pts @ world.rotation.T + world.translation)
+    return np.concatenate(points)
+
+
+def framing(points: np.ndarray) -> Framing:
+    """The box of ``points`` (P, 3) [m], its centre, and the radius about it."""
+    points = np.asarray(points, dtype=float)
+    bounds = np.stack([points.min(axis=0), points.max(axis=0)])
+    center = bounds.mean(axis=0)
+    radius = float(np.max(np.linalg.norm(points - center, axis=1)))
+    return Framing(bounds, center, max(MIN_RADIUS, radius))

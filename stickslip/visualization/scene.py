@@ -28,7 +28,7 @@ from ..exceptions import MeshWarning
 from ..robot import Robot
 from ..robot.packages import PackageResolver
 from .connection import require_meshcat
-from .framing import extent, key_points
+from .framing import Framing, framing, key_points, robot_points
 from .meshes import collada_mesh, mesh_bounds, placeholder_object, triangle_mesh
 from .shapes import add_link_shapes
 from .visuals import PLACEHOLDER_SUFFIX, resolver_of, visual_model
@@ -36,8 +36,8 @@ from .visuals import PLACEHOLDER_SUFFIX, resolver_of, visual_model
 ROOT = "stickslip"
 STUCK_COLOR = 0xD62728
 STUCK_OPACITY = 0.6
-VIEW_DIRECTION = np.array([1.0, -1.6, 0.8])  # from the base towards the camera, world frame
-CAMERA_DISTANCE = 1.6  # [reaches]
+CAMERA_NODE = "/Cameras/default/rotated/<object>"  # MeshCat's camera (y-up)
+SHIFTED_NODES = ("/meshcat", "/Grid", "/Axes")  # moved so that the robot's box is centred
 PLACEHOLDER_SIZE = 0.06  # side of the cube drawn for a visual that cannot be [reaches]
 
 
@@ -135,20 +135,27 @@ class RobotScene:
             vis[path].set_transform(T)
 
     def set_camera(self, vis: Any, q: np.ndarray | None = None,
-                   poses: Sequence[np.ndarray] = ()) -> None:
-        """Put MeshCat's camera in front of the robot, above it, all of it in view.
+                   poses: Sequence[np.ndarray] = ()) -> Framing:
+        """Aim MeshCat's camera at the robot's bounding box at ``q`` and ``poses``; return it.
 
-        MeshCat's camera orbits the world origin (the robot's base); it is placed at 1.6
-        times the robot's extent (:func:`.framing.extent`, its visuals' bounding boxes
-        included) at ``q`` and ``poses``, so that a sphere of that radius fits the
-        75-degree view.
+        The box and the camera's distance are :mod:`.framing`'s. MeshCat's page orbits
+        its camera about the world origin and has no command to move that target, so
+        the scene is moved instead: ``/meshcat`` (the robot, and anything drawn beside
+        it), the grid and the axes are translated by minus the box's centre, and the
+        camera is put at :meth:`.Framing.camera_offset` from the origin. What the page
+        shows is the scene seen from that offset around the centre, orbiting it.
         """
         qs = [self.robot.neutral() if q is None else np.asarray(q, dtype=float), *poses]
-        radius = max(0.2, extent(self.model, self.visual_model, self.mesh_bounds, qs))
-        offset = VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION) * CAMERA_DISTANCE * radius
+        frame = framing(robot_points(self.model, self.visual_model, self.mesh_bounds, qs))
+        shift = np.eye(4)
+        shift[:3, 3] = -frame.center
+        for node in SHIFTED_NODES:
+            vis[node].set_transform(shift)
+        offset = frame.camera_offset()
         # The camera's own node is y-up: world (x, y, z) is (x, z, -y) there.
-        vis["/Cameras/default/rotated/<object>"].set_property(
+        vis[CAMERA_NODE].set_property(
             "position", [float(offset[0]), float(offset[2]), float(-offset[1])])
+        return frame
 
     def drawn(self) -> dict[str, int]:
         """What the last :meth:`load` drew: ``links`` (bodies of the model),
@@ -156,7 +163,7 @@ class RobotScene:
         ``placeholders`` (visuals drawn as cubes because their file could not be)."""
         frames = self.model.frames
         meshed = {frames[g.parentFrame].name for g in self.visual_model.geometryObjects
-                  if g.meshPath not in SHAPE_PATHS and g.name not in self.failed
+                  if not is_shape(g) and g.name not in self.failed
                   and g.parentFrame < len(frames)}
         placeholders = sum(g.name.endswith(PLACEHOLDER_SUFFIX)
                            for g in self.visual_model.geometryObjects) + len(self.failed)
@@ -188,7 +195,7 @@ def _loader(model: pin.Model, visual_model: pin.GeometryModel, vis: Any,
 
         def loadViewerGeometryObject(self, geometry_object, geometry_type, color=None):  # noqa: N802
             path = geometry_object.meshPath
-            if path not in SHAPE_PATHS and Path(path).suffix.lower() not in PINOCCHIO_READS:
+            if not is_shape(geometry_object) and Path(path).suffix.lower() not in PINOCCHIO_READS:
                 # Pinocchio reads only these from a file, and would draw the empty BVH;
                 # a copy whose path it takes for an STL comes back to loadMeshFromFile.
                 geometry_object = geometry_object.copy()
@@ -211,7 +218,13 @@ def _loader(model: pin.Model, visual_model: pin.GeometryModel, vis: Any,
     return loader
 
 
-SHAPE_PATHS = ("", "BOX", "CYLINDER", "SPHERE")  # Pinocchio's mesh path of a primitive
+def is_shape(geometry_object: pin.GeometryObject) -> bool:
+    """Whether a visual is a primitive shape (box, capsule, sphere, ...), not a mesh file."""
+    import coal
+
+    return isinstance(geometry_object.geometry, coal.ShapeBase)
+
+
 PINOCCHIO_READS = (".dae", ".obj", ".stl")  # the files Pinocchio's visualizer takes
 AS_FILE = "#as-file.stl"
 
