@@ -1,4 +1,5 @@
-"""A robot's URDF ``<visual>`` elements as a Pinocchio ``GeometryModel``, meshes unread.
+"""A robot's URDF ``<visual>`` elements as a Pinocchio ``GeometryModel``, meshes unread
+(an MJCF file's geoms: :mod:`.mjcf_visuals`).
 
 yourdfpy parses the visuals (origin, box / cylinder / sphere / mesh, scale, material)
 without loading any mesh, which takes milliseconds where Pinocchio's own URDF geometry
@@ -13,6 +14,7 @@ placeholder cube, with a warning naming it.
 
 from __future__ import annotations
 
+import functools
 import warnings
 
 import numpy as np
@@ -31,7 +33,7 @@ PLACEHOLDER_SUFFIX = "_placeholder"  # ends the name of such a visual
 
 def visual_model(robot: Robot, *, resolver: PackageResolver | None = None,
                  placeholder_size: float = 0.05) -> pin.GeometryModel:
-    """The visuals of ``robot``'s URDF, attached to its joints.
+    """The visuals of ``robot``'s URDF (or the geoms of its MJCF file), attached to its joints.
 
     A mesh that cannot be used (not found, outside the robot's folders, unreadable) is
     replaced by a magenta cube of side ``placeholder_size`` [m] at its place, with a
@@ -51,9 +53,15 @@ def visual_model(robot: Robot, *, resolver: PackageResolver | None = None,
 
     source = robot.source
     if source is None:
-        raise ViewerError(f"{robot.name}: no URDF file is known for this robot, so its visuals "
-                          "cannot be read; load it with Robot.load or Robot.from_urdf")
+        raise ViewerError(f"{robot.name}: no URDF or MJCF file is known for this robot, so its "
+                          "visuals cannot be read; load it with Robot.load, Robot.from_urdf "
+                          "or Robot.from_mjcf")
     resolver = resolver or resolver_of(robot)
+    if source.origin == "mjcf":
+        from .mjcf_visuals import mjcf_visual_model
+
+        return mjcf_visual_model(robot, resolver, functools.partial(placeholder_geometry,
+                                                                    size=placeholder_size))
     try:
         urdf = yourdfpy.URDF.load(str(source.urdf), load_meshes=False, build_scene_graph=False)
     except Exception as exc:  # yourdfpy raises several kinds on malformed files
@@ -97,6 +105,16 @@ def resolver_of(robot: Robot) -> PackageResolver:
     if source is None:
         raise ViewerError(f"{robot.name}: no URDF file is known for this robot")
     return PackageResolver(source.urdf, source.package_dirs)
+
+
+def placeholder_geometry(name: str, joint: int, placement: pin.SE3,
+                         size: float) -> pin.GeometryObject:
+    """A magenta cube of side ``size`` [m] named ``name`` + :data:`PLACEHOLDER_SUFFIX`."""
+    shape, mesh_path, scale = _placeholder(size)
+    obj = pin.GeometryObject(name + PLACEHOLDER_SUFFIX, joint, placement, shape)
+    obj.meshPath, obj.meshScale = mesh_path, scale
+    obj.meshColor, obj.overrideMaterial = np.array(PLACEHOLDER_COLOR), True
+    return obj
 
 
 def _placeholder(size: float):
