@@ -248,6 +248,9 @@ def _add_view(sub) -> None:
     p.add_argument("--html", metavar="FILE",
                    help="write one HTML file (viewer and meshes embedded; opens offline) "
                         "instead of serving")
+    p.add_argument("--plots", action="store_true",
+                   help="with --html: show the run's plots (those of `stickslip plot DIR`) "
+                        "under the 3D playback (needs stickslip[plot])")
     p.add_argument("--fps", type=float, default=30.0,
                    help="animation frames per simulated second (default 30)")
     p.add_argument("--once", action="store_true", help="play once instead of looping")
@@ -262,25 +265,34 @@ def _add_view(sub) -> None:
 
 
 def _cmd_view(args) -> int:
+    from .exceptions import ParameterError
     from .run_dir import read_run
 
     if args.zmq_url is not None:
         from .visualization.connection import check_zmq_url
 
         check_zmq_url(args.zmq_url)
+    if args.plots and not args.html:
+        raise ParameterError("--plots goes with --html FILE (plots are drawn under the "
+                             "playback in the page); `stickslip plot DIR` draws them alone")
     if args.html:
         from .visualization.html import check_output
 
         check_output(args.html)
+    if args.plots:  # before the run is read: a missing matplotlib is said at once
+        from .results.plot import pyplot
+
+        pyplot("stickslip view --plots")
     record = read_run(args.run_dir, package_dirs=args.package_dir)
     traj = record.trajectory
     _check_viewer_args(args, float(traj.t[-1] - traj.t[0]))
     what = f"{record.title}: {len(traj)} samples, t = {traj.t[0]:g}..{traj.t[-1]:g} s"
     if args.html:
-        from .visualization.html import write_html
+        from .visualization.html import run_plots, write_html
 
         page = write_html(record.robot, traj, args.html, fps=args.fps, loop=not args.once,
-                          markers=not args.no_markers, title=record.title)
+                          markers=not args.no_markers, title=record.title,
+                          figures=run_plots(record) if args.plots else ())
         print(f"{page.path} ({page.describe()}; {what})")
         return 0
     from .visualization import MeshcatViewer
