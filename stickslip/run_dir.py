@@ -239,10 +239,13 @@ def _robot(summary: dict, scenario: dict, path: Path, summary_file: Path) -> Rob
     if name is not None and not isinstance(name, str):
         raise RunNotFoundError(f"{summary_file}: robot.name must be a string, got {name!r:.60}")
     if urdf and _exists(Path(urdf)):
+        built = _as_built(info, summary_file)
+        if _is_mjcf(Path(urdf)):  # [robot] mjcf: the file recorded as robot.urdf
+            return Robot.from_mjcf(urdf, name=name or Path(urdf).stem, **built)
         source = RobotSource(name or Path(urdf).stem, Path(urdf).resolve(), (), "path")
         source = replace(source, package_dirs=tuple(Path(d) for d in dirs if _exists(Path(d),
                                                                                   dir=True)))
-        return Robot.from_urdf(urdf, name=source.name, source=source)
+        return Robot.from_urdf(urdf, name=source.name, source=source, **built)
     table = scenario.get("robot")
     by_name = table.get("name") if isinstance(table, dict) else None
     if isinstance(by_name, str):  # a name when the run was made: looked up as a name only
@@ -254,6 +257,29 @@ def _robot(summary: dict, scenario: dict, path: Path, summary_file: Path) -> Rob
     raise URDFNotFoundError(f"{path}: the run's URDF {_clip(str(urdf))!r} (summary.json "
                             "robot.urdf) no longer exists and the scenario names no robot "
                             "to load instead")
+
+
+def _as_built(info: dict, summary_file: Path) -> dict[str, Any]:
+    """The run's locked joints and fixed base (``summary.json`` robot), to load it alike."""
+    lock = info.get("locked_joints") or None
+    if lock is not None and not (isinstance(lock, dict) and all(
+            isinstance(k, str) and isinstance(v, (int, float)) and not isinstance(v, bool)
+            for k, v in lock.items())):
+        raise RunNotFoundError(f"{summary_file}: robot.locked_joints must map joint names to "
+                               f"positions, got {lock!r:.60}")
+    return {"lock": lock, "fixed_base": info.get("fixed_base") is not None}
+
+
+def _is_mjcf(path: Path) -> bool:
+    """Whether ``path`` is an XML file whose root element is ``<mujoco>``."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        for _, element in ET.iterparse(path, events=("start",)):
+            return element.tag == "mujoco"
+    except (ET.ParseError, OSError):
+        pass
+    return False
 
 
 def _exists(path: Path, dir: bool = False) -> bool:

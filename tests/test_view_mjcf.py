@@ -143,3 +143,19 @@ def test_a_missing_or_outside_mesh_is_a_placeholder(tmp_path):
     said = " | ".join(str(w.message) for w in caught)
     assert "'forearm.stl' not found" in said and "outside the robot's folders" in said, said
     assert (page.links_with_meshes, page.placeholders) == (5, 2)
+
+
+def test_view_replays_an_mjcf_run_with_locked_joints(tmp_path, capsys):
+    """`stickslip view DIR --html` of a `[robot] mjcf` run loads the MJCF again, locked alike."""
+    from stickslip.cli import main
+
+    mjcf_by_mujoco("ur5", tmp_path / "ur5")
+    scenario = tmp_path / "arm.toml"
+    scenario.write_text('[robot]\nmjcf = "ur5/ur5.xml"\nlock = { wrist_3_joint = 0.3 }\n'
+                        '[controller]\ntype = "pd"\nkp = 100\nkv = 20\n'
+                        '[simulation]\nduration = 0.05\n')
+    out = tmp_path / "run"
+    assert main(["run", str(scenario), "--out", str(out), "--quiet"]) == 0
+    assert main(["view", str(out), "--html", str(tmp_path / "run.html")]) == 0
+    said = capsys.readouterr().out
+    assert "7 of 10 links drawn from meshes" in said, said
