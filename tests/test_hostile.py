@@ -388,14 +388,70 @@ def test_a_million_point_grid_validates_each_axis_value_once():
     assert len(built) <= 5
 
 
+class _Stop(KeyboardInterrupt):
+    """Ctrl-C after the first records of a sweep that would run for days."""
+
+
+def _stop_after(monkeypatch, n: int) -> list[int]:
+    """Make the sweep's store raise (as Ctrl-C does) once ``n`` records are saved;
+    return the indices saved, in order."""
+    from stickslip.sweeps.store import SweepStore
+
+    saved: list[int] = []
+    add = SweepStore.add
+
+    def counting(self, record):
+        add(self, record)
+        saved.append(record["index"])
+        if len(saved) >= n:
+            raise _Stop
+
+    monkeypatch.setattr(SweepStore, "add", counting)
+    return saved
+
+
+@pytest.mark.parametrize("engine, axes", [
+    ("process", ["controller.kp=linspace(1, 2, 1000)", "controller.kv=linspace(0.5, 1, 1000)"]),
+    ("batch", ["controller.kp=linspace(1, 2, 1000)", "controller.kv=linspace(0.5, 1, 1000)"]),
+    ("process", ["controller.kp=linspace(1, 2, 1000000)"]),
+])
+def test_a_million_point_grid_starts_at_once_in_bounded_memory(engine, axes, slider, tmp_path,
+                                                               monkeypatch, capsys):
+    """No point is made before it is handed to the engine: the first record comes after
+    the validation's few builds, the memory is the axes' values (not 10^6 dictionaries),
+    sweep.json holds the axes (not every point), and a second run resumes."""
+    from stickslip.sweeps.grid import parse_axes
+
+    out = tmp_path / "sweep"
+    argv = ["sweep", str(slider), "--out", str(out), "--engine", engine, "--workers", "1",
+            "--quiet"] + [arg for axis in axes for arg in ("--grid", axis)]
+    n_values = 1000 * len(axes) if len(axes) == 2 else 10**6
+    bound = PEAK_BYTES + 200 * n_values  # the axes' values (~100 bytes each), never the points
+    saved = _stop_after(monkeypatch, 1)
+    code, err, peak = cli(argv, capsys)
+    assert code == 130 and "1 points saved" in err and saved == [0]
+    assert peak < bound, f"{peak / 1e6:.0f} MB"
+    manifest = json.loads((out / "sweep.json").read_text())
+    assert manifest["n_points"] == 10**6 and "points" not in manifest
+    assert (out / "sweep.json").stat().st_size < 30 * n_values  # ~20 characters a value
+    saved.clear()
+    code, err, peak = cli(argv, capsys)  # resumes: point 0 is not run again
+    assert code == 130 and saved == [1] and peak < bound
+    record = json.loads((out / "points" / "000001.json").read_text())
+    grid = parse_axes([("grid", axis) for axis in axes])
+    second = (np.linspace(0.5, 1, 1000)[1] if len(axes) == 2 else np.linspace(1, 2, 10**6)[1])
+    assert record["values"] == grid.point(1)
+    assert record["values"][grid.keys[-1]] == second and record["status"] == "ok"
+
+
 def test_table_rewrites_take_a_bounded_share_of_the_sweep(tmp_path, monkeypatch):
+    from stickslip.sweeps.grid import Grid
     from stickslip.sweeps.store import TABLE_INTERVAL, TABLE_SHARE, SweepStore
 
-    points = [{"controller.kp": float(i)} for i in range(20000)]
-    store = SweepStore(tmp_path, {"scenario": {}, "scenario_file": None, "axes": ["kp"],
-                                  "keys": ["controller.kp"], "points": points,
-                                  "joint_names": ["j"]})
-    for i, values in enumerate(points):
+    grid = Grid.build({"controller.kp": [float(i) for i in range(20000)]})
+    store = SweepStore(tmp_path, grid, {"scenario": {}, "scenario_file": None, "axes": ["kp"],
+                                        "keys": ["controller.kp"], "joint_names": ["j"]})
+    for i, values in enumerate(grid.points()):
         store.records[i] = {"index": i, "values": values, "status": "ok", "message": "",
                             "failed_at": None, "wall_time_s": 0.1, "engine": "process",
                             "warnings": [], "metrics": {"max_abs_final_error": 0.1},

@@ -81,6 +81,19 @@ def test_grid_is_the_product_with_the_last_axis_fastest_and_zip_groups_keys():
     assert grid.describe()[1] == "zip(controller.kp, initial.v)=(10,0),(20,1),(30,2)"
 
 
+def test_a_point_is_made_from_its_index_as_the_product_orders_it():
+    grid = parse_axes([("grid", "controller.kv=1,2"), ("zip", "controller.kp=10,20,30"),
+                       ("grid", "friction.b=0.1,0.2,0.3,0.4"), ("zip", "initial.v=0,1,2"),
+                       ("grid", "initial.q=[0.1,0.2],[0.3,0.4]")])
+    points = list(grid.points())
+    assert [grid.point(i) for i in range(len(grid))] == points and len(points) == 48
+    for bad in (-1, len(grid)):
+        with pytest.raises(IndexError):
+            grid.point(bad)
+    long = Grid.build({"controller.kp": [float(i) for i in range(25)]})
+    assert long.describe() == ["controller.kp=0.0,1.0,2.0,...,24.0 (25 values)"]
+
+
 def test_grid_errors():
     with pytest.raises(SweepError, match="same number of values.*controller.kp: 2.*kv: 3"):
         parse_axes([("zip", "controller.kp=1,2"), ("zip", "controller.kv=1,2,3")])
@@ -239,9 +252,7 @@ def test_auto_falls_back_to_process_and_says_why(two_link, changes, grid, reason
             "model": "lugre", "a": 0.3, "tau_max": 0.5}))
     else:
         scenario = two_link.with_values(changes)
-    keys = list(grid)
-    points = [dict(zip(keys, v, strict=True)) for v in zip(*grid.values(), strict=True)]
-    assert reason in batch_reason(scenario, keys, points)
+    assert reason in batch_reason(scenario, grid)
     for engine in ("auto", "batch"):
         result = sweep(scenario, grid, engine=engine, workers=1)
         assert result.engine == "process" and reason in result.note
@@ -332,6 +343,22 @@ def test_resume_refuses_another_sweep(two_link, tmp_path):
     (other / "points" / "000000.json").write_text("{}")
     with pytest.raises(SweepError, match="no sweep.json"):
         sweep(two_link, {"controller.kp": [10.0]}, out=other)
+
+
+def test_a_folder_of_the_first_format_resumes(two_link, tmp_path):
+    """sweep.json format 1 listed every point; such a folder resumes by its points."""
+    out = tmp_path / "out"
+    grid = {"controller.kp": [10.0, 20.0]}
+    sweep(two_link, grid, out=out, workers=1)
+    manifest = json.loads((out / "sweep.json").read_text())
+    assert manifest["format"] == 2 and manifest["grid"] == [
+        {"keys": ["controller.kp"], "values": [10.0, 20.0]}]
+    del manifest["grid"], manifest["n_points"]
+    manifest.update(format=1, points=[{"controller.kp": 10.0}, {"controller.kp": 20.0}])
+    (out / "sweep.json").write_text(json.dumps(manifest))
+    assert sweep(two_link, grid, out=out).skipped == 2
+    with pytest.raises(SweepError, match=r"grid differs \(2 points: .*now 2 points"):
+        sweep(two_link, {"controller.kp": [10.0, 30.0]}, out=out)
 
 
 def test_retry_failed_runs_the_failed_points_again(two_link, tmp_path):

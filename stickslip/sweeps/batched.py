@@ -50,11 +50,12 @@ class BatchEngine(Engine):
 
     def run(self, tasks: Sequence[PointTask], emit: Emit) -> None:
         size = max(1, min(self.chunk, math.ceil(len(tasks) / self.workers)))
-        chunks = [list(tasks[i:i + size]) for i in range(0, len(tasks), size)]
-        workers = min(self.workers, len(chunks))
+        n_chunks = math.ceil(len(tasks) / size)
+        chunks = (list(tasks[i:i + size]) for i in range(0, len(tasks), size))  # made lazily
+        workers = min(self.workers, n_chunks)
         where = (f"{workers} worker processes" if workers > 1
                  else f"in this process, {self.threads} threads")
-        self.note = f"{len(chunks)} run_batch calls of up to {size} points, {where}"
+        self.note = f"{n_chunks} run_batch calls of up to {size} points, {where}"
         notes: list[str] = []
 
         def handle(args: tuple, result: Any, exc: BaseException | None) -> None:
@@ -75,7 +76,7 @@ class BatchEngine(Engine):
             else:
                 from .pool import run_pool
 
-                run_pool(run_chunk, [(part, 1) for part in chunks], workers, handle)
+                run_pool(run_chunk, ((part, 1) for part in chunks), workers, handle)
         finally:
             if notes:
                 self.note += "; " + "; ".join(notes)

@@ -11,12 +11,13 @@ task lost with its worker is recorded as failed. Ctrl-C cancels what is queued.
 
 from __future__ import annotations
 
+import itertools
 import uuid
 from collections.abc import Sequence
 from typing import Any
 
 from ..exceptions import OptionalDependencyError, SweepError
-from .engine import Emit, Engine
+from .engine import WINDOW, Emit, Engine
 from .point import PointTask, failed_record, run_point
 
 CONNECT_TIMEOUT = 10.0  # [s] to reach a scheduler given by address
@@ -58,27 +59,39 @@ class DaskEngine(Engine):
         return dist.Client(cluster), cluster
 
     def run(self, tasks: Sequence[PointTask], emit: Emit) -> None:
-        if not tasks:
+        """Submit at most :data:`~.engine.WINDOW` tasks per worker ahead (a grid of any
+        size is never a million futures), one more as each one finishes."""
+        if not len(tasks):
             return
         client, cluster = self._connect()
-        futures: list = []
+        in_flight: dict[str, tuple[Any, PointTask]] = {}
         run_id = uuid.uuid4().hex[:12]  # fresh keys: a cluster may remember an earlier run
+
+        def submit(task: PointTask) -> Any:
+            future = client.submit(run_point, task, self.name, pure=False,
+                                   key=f"stickslip-point-{task.index}-{run_id}")
+            in_flight[future.key] = (future, task)
+            return future
+
         try:
-            futures = [client.submit(run_point, task, self.name, pure=False,
-                                     key=f"stickslip-point-{task.index}-{run_id}")
-                       for task in tasks]
-            by_key = {f.key: t for f, t in zip(futures, tasks, strict=True)}
-            for future in self.distributed.as_completed(futures):
-                task = by_key[future.key]
+            queued = iter(tasks)
+            threads = sum(client.nthreads().values()) if self.scheduler else 0
+            window = WINDOW * max(1, self.workers, threads)
+            finished = self.distributed.as_completed(
+                [submit(task) for task in itertools.islice(queued, window)])
+            for future in finished:
+                _, task = in_flight.pop(future.key)
                 try:
                     record = future.result()
                 except Exception as exc:  # the worker died, or the task was lost
                     record = failed_record(task, exc, self.name, 0.0)
                 emit(record)
                 future.release()
+                for task in itertools.islice(queued, 1):
+                    finished.add(submit(task))
         finally:
-            if futures:
-                client.cancel(futures)
+            if in_flight:
+                client.cancel([future for future, _ in in_flight.values()])
             client.close()
             if cluster is not None:
                 cluster.close()

@@ -15,6 +15,7 @@ from .point import PointTask
 
 BATCH_TABLES = ("friction", "controller")
 BATCH_STATES = ("initial.q", "initial.v")
+WINDOW = 4  # tasks in flight per worker (process and dask engines): memory bounded by it
 
 Emit = Callable[[dict[str, Any]], None]
 

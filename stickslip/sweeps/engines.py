@@ -12,36 +12,41 @@ The base class is in :mod:`.engine`, which imports no engine back.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 from ..exceptions import UnknownNameError
 from .batched import BatchEngine
 from .cluster import DaskEngine
 from .engine import BATCH_STATES, BATCH_TABLES, Engine, default_workers
+from .grid import Grid
 from .pool import ProcessEngine
 
 ENGINES = ("auto", "batch", "process", "dask")
 
 
-def batch_reason(scenario: Any, keys: Sequence[str], points: Sequence[dict]) -> str | None:
-    """Why the batch path cannot run these points (None if it can).
+def batch_reason(scenario: Any, grid: Any) -> str | None:
+    """Why the batch path cannot run the points of ``grid`` (None if it can).
 
     It can when :func:`stickslip.simulation.plan.plan` has no objection
     (method ``timestep``, exact solve, no internal state, a controller that batches)
     and every grid key
     is a per-joint numeric parameter of ``[friction]`` / ``[controller]`` or
-    ``initial.q`` / ``initial.v``.
+    ``initial.q`` / ``initial.v``, with numeric values on every axis.
+
+    Args:
+        scenario: the sweep's base scenario.
+        grid: a :class:`~.grid.Grid` or anything :meth:`~.grid.Grid.build` takes.
     """
+    grid = Grid.build(grid)
     from ..scenario import CONTROLLER_MODEL_KEYS
     from ..simulation.plan import plan
 
-    reason = plan(scenario.loop, scenario.options, batch=max(1, len(points))).refusal
+    reason = plan(scenario.loop, scenario.options, batch=max(1, len(grid))).refusal
     if reason is not None:
         return f"batch runs: {reason}"  # e.g. "batch runs: they need method = 'timestep', ..."
     specs = {"friction": type(scenario.friction).params,
              "controller": type(scenario.controller).params}
-    for key in keys:
+    for key in grid.keys:
         table, _, name = key.partition(".")
         if key in BATCH_STATES:
             continue
@@ -50,10 +55,11 @@ def batch_reason(scenario: Any, keys: Sequence[str], points: Sequence[dict]) -> 
                 or kinds.get(name) != "joint"):
             return (f"'{key}' is not a per-copy parameter of run_batch (numeric per-joint "
                     "[friction]/[controller] parameters and initial.q/initial.v are)")
-    for point in points:
-        for key, value in point.items():
-            if not _numeric(value):
-                return f"'{key}' = {value!r} is not numeric"
+    for axis in grid.axes:  # a grid's points hold its axes' values, and only those
+        for entry in axis.values:
+            for key, value in zip(axis.keys, entry, strict=True):
+                if not _numeric(value):
+                    return f"'{key}' = {value!r} is not numeric"
     return None
 
 
@@ -65,7 +71,7 @@ def _numeric(value: Any) -> bool:
     return isinstance(value, list) and bool(value) and all(_numeric(v) for v in value)
 
 
-def make_engine(name: str, scenario: Any, keys: Sequence[str], points: Sequence[dict], *,
+def make_engine(name: str, scenario: Any, grid: Any, *,
                 workers: int | None = None, chunk: int | None = None, threads: int = 1,
                 scheduler: str | None = None, processes: bool = True) -> Engine:
     """The engine ``name`` (``auto`` resolved), configured; see :data:`ENGINES`.
@@ -77,7 +83,7 @@ def make_engine(name: str, scenario: Any, keys: Sequence[str], points: Sequence[
         raise UnknownNameError("sweep engine", name, ENGINES)
     workers = workers or default_workers()
     if name in ("auto", "batch"):
-        reason = batch_reason(scenario, keys, points)
+        reason = batch_reason(scenario, grid)
         if reason is None:
             return BatchEngine(scenario, workers=workers, chunk=chunk, threads=threads)
         engine: Engine = _process(workers)

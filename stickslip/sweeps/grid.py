@@ -4,7 +4,9 @@ An :class:`Axis` gives one or more dotted scenario keys (``controller.alpha``) a
 of values for them; an axis of several keys is *zipped*: its keys change together, entry
 by entry. A :class:`Grid` is the cartesian product of its axes, the last axis varying
 fastest (as :func:`itertools.product`); each point is a ``{key: value}`` dictionary for
-:meth:`~stickslip.scenario.Scenario.with_values`.
+:meth:`~stickslip.scenario.Scenario.with_values`. A grid is lazy: a point is made from
+its index when it is needed (:meth:`Grid.point`), so a grid of 10^6 points costs its
+axes' values, not 10^6 dictionaries.
 
 Command-line syntax of one axis, ``KEY=VALUES`` (:func:`parse_axis`):
 
@@ -33,6 +35,7 @@ from ..exceptions import BudgetError, SweepError
 from ..results.io import to_jsonable
 
 MAX_POINTS = 10_000_000  # points of a grid at most (sweep(max_points=...), --max-points)
+DESCRIBE_MAX = 20  # entries an axis's description lists in full
 
 SPACINGS: dict[str, Callable[..., np.ndarray]] = {"linspace": np.linspace,
                                                   "geomspace": np.geomspace}
@@ -56,18 +59,17 @@ class Axis:
             check_key(key)
         if not self.values:
             raise SweepError(f"axis {', '.join(self.keys)}: no values")
-        for entry in self.values:
-            if len(entry) != len(self.keys):
-                raise SweepError(f"axis {', '.join(self.keys)}: an entry has {len(entry)} "
-                                 f"values for {len(self.keys)} keys")
-            for key, value in zip(self.keys, entry, strict=True):
-                if not _finite(value):
-                    raise SweepError(f"grid key '{key}': {value!r} is not a finite number (a "
-                                     "grid value must be a number, a string, a boolean or a "
-                                     "list of them)")
-        # JSON-ready once per entry here, so that the grid's points need no conversion
-        object.__setattr__(self, "values", tuple(tuple(to_jsonable(v) for v in entry)
-                                                 for entry in self.values))
+        width = len(self.keys)
+        if not all(len(entry) == width for entry in self.values):
+            entry = next(e for e in self.values if len(e) != width)
+            raise SweepError(f"axis {', '.join(self.keys)}: an entry has {len(entry)} "
+                             f"values for {width} keys")
+        plain = True  # every value a Python scalar: already JSON-ready
+        for i, key in enumerate(self.keys):
+            plain = _check_finite(key, [entry[i] for entry in self.values]) and plain
+        if not plain:  # JSON-ready once per entry here, so that points need no conversion
+            object.__setattr__(self, "values", tuple(tuple(to_jsonable(v) for v in entry)
+                                                     for entry in self.values))
 
     @classmethod
     def of(cls, key: str, values: Sequence[Any]) -> Axis:
@@ -89,14 +91,19 @@ class Axis:
         return len(self.values)
 
     def describe(self) -> str:
-        """``controller.kp=10,20`` or ``zip(controller.kp, controller.kv)=(10,1),(20,2)``."""
-        def text(value: Any) -> str:
-            return json.dumps(to_jsonable(value))
+        """``controller.kp=10,20`` or ``zip(controller.kp, controller.kv)=(10,1),(20,2)``;
+        a long axis shows its first and last entries and its length
+        (``controller.kp=1,2,3,...,1000000 (1000000 values)``)."""
+        def text(entry: tuple[Any, ...]) -> str:
+            items = ",".join(json.dumps(to_jsonable(v)) for v in entry)
+            return items if len(self.keys) == 1 else f"({items})"
 
-        if len(self.keys) == 1:
-            return f"{self.keys[0]}=" + ",".join(text(e[0]) for e in self.values)
-        return (f"zip({', '.join(self.keys)})="
-                + ",".join("(" + ",".join(text(v) for v in e) + ")" for e in self.values))
+        entries = self.values
+        shown = ([text(e) for e in entries] if len(entries) <= DESCRIBE_MAX else
+                 [text(e) for e in entries[:3]] + ["...", text(entries[-1])])
+        head = self.keys[0] if len(self.keys) == 1 else f"zip({', '.join(self.keys)})"
+        more = f" ({len(entries)} values)" if len(entries) > DESCRIBE_MAX else ""
+        return f"{head}=" + ",".join(shown) + more
 
 
 @dataclass(frozen=True)
@@ -152,6 +159,29 @@ class Grid:
                               f"= {max_points:g}; raise it with --max-points (sweep(..., "
                               "max_points=...)) or use fewer values")
         return n
+
+    def point(self, index: int) -> dict[str, Any]:
+        """The point at position ``index`` in grid order, made from the axes (mixed radix,
+        the last axis the fastest digit)."""
+        n = len(self)
+        if not 0 <= index < n:
+            raise IndexError(f"point {index} of a grid of {n} points")
+        entries = []
+        for axis in reversed(self.axes):
+            index, k = divmod(index, len(axis))
+            entries.append((axis.keys, axis.values[k]))
+        point: dict[str, Any] = {}
+        for keys, entry in reversed(entries):
+            point.update(zip(keys, entry, strict=True))
+        return point
+
+    def spec(self) -> list[dict[str, Any]]:
+        """The axes as JSON data, ``[{"keys": [...], "values": [...]}]`` (a zipped axis's
+        values a list per entry): what identifies the grid in a sweep folder; equal specs
+        give equal points."""
+        return [{"keys": list(axis.keys),
+                 "values": [e[0] for e in axis.values] if len(axis.keys) == 1
+                 else [list(e) for e in axis.values]} for axis in self.axes]
 
     def points(self) -> Iterator[dict[str, Any]]:
         """Each point as ``{key: value}`` (JSON-ready values), in grid order."""
@@ -237,7 +267,7 @@ def _spacing(key: str, name: str, args: str, max_points: int) -> list[float]:
     if name == "geomspace" and (start == 0 or stop == 0 or (start < 0) != (stop < 0)):
         raise SweepError(f"--grid {key}=geomspace({args}): START and STOP must be non-zero "
                          "and of one sign")
-    return [float(x) for x in SPACINGS[name](start, stop, n)]
+    return SPACINGS[name](start, stop, n).tolist()
 
 
 def _literals(key: str, text: str) -> list[Any]:
@@ -287,6 +317,25 @@ def _as_list(key: str, values: Any) -> list[Any]:
     if not out:
         raise SweepError(f"grid key '{key}': no values")
     return out
+
+
+_PLAIN = (int, float, str, bool)
+
+
+def _check_finite(key: str, column: Sequence[Any]) -> bool:
+    """:class:`SweepError` naming ``key`` and the value if one of ``column`` is NaN or
+    infinite; return whether they are all plain Python scalars (no conversion needed).
+    Plain floats are checked at once (a 10^6-value axis in milliseconds)."""
+    plain = all(type(v) in _PLAIN for v in column)
+    if plain:
+        floats = np.fromiter((v for v in column if type(v) is float), dtype=float)
+        if np.isfinite(floats).all():
+            return True
+    for value in column:
+        if not _finite(value):
+            raise SweepError(f"grid key '{key}': {value!r} is not a finite number (a grid "
+                             "value must be a number, a string, a boolean or a list of them)")
+    return plain
 
 
 def _finite(value: Any) -> bool:

@@ -16,7 +16,7 @@ import json
 import time
 import traceback
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -74,6 +74,34 @@ class PointTask:
     index: int
     values: dict
     spec: ScenarioSpec
+
+
+class PointTasks(Sequence):
+    """The tasks of a grid's points at ``indices`` (ascending), each made from the grid
+    when asked for: a sweep of 10^6 pending points holds their indices, not 10^6 tasks.
+
+    Args:
+        grid: the :class:`~.grid.Grid`.
+        spec: the scenario every task runs.
+        indices: the pending points' positions in grid order, an integer array.
+    """
+
+    def __init__(self, grid: Any, spec: ScenarioSpec, indices: Any) -> None:
+        self.grid, self.spec, self.indices = grid, spec, indices
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+    def __getitem__(self, i: Any) -> Any:
+        if isinstance(i, slice):
+            return [self._task(int(k)) for k in self.indices[i]]
+        return self._task(int(self.indices[i]))
+
+    def __iter__(self) -> Iterator[PointTask]:
+        return (self._task(int(k)) for k in self.indices)
+
+    def _task(self, index: int) -> PointTask:
+        return PointTask(index, self.grid.point(index), self.spec)
 
 
 def run_point(task: PointTask, engine: str = "process") -> dict[str, Any]:

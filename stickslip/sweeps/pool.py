@@ -22,12 +22,12 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
-from .engine import Emit, Engine
+from .engine import WINDOW, Emit, Engine
 from .point import PointTask, failed_record, run_point
 
 
@@ -49,18 +49,18 @@ class ProcessEngine(Engine):
         def handle(args: tuple, record: Any, exc: BaseException | None) -> None:
             emit(record if exc is None else failed_record(args[0], exc, self.name, 0.0))
 
-        run_pool(run_point, [(task, self.name) for task in tasks], self.workers, handle)
+        run_pool(run_point, ((task, self.name) for task in tasks),
+                 min(self.workers, len(tasks)), handle)
 
 
-WINDOW = 4  # calls in flight per worker
-
-
-def run_pool(fn: Callable, calls: Sequence[tuple], workers: int,
+def run_pool(fn: Callable, calls: Iterable[tuple], workers: int,
              handle: Callable[[tuple, Any, BaseException | None], None]) -> None:
     """``fn(*args)`` for every ``args`` in ``calls`` on ``workers`` processes; as each one
     finishes, ``handle(args, result, None)`` or ``handle(args, None, exception)`` in the
-    calling thread. Any exception out of ``handle`` (or Ctrl-C) stops the pool at once."""
-    pool = ProcessPoolExecutor(max_workers=max(1, min(workers, len(calls))),
+    calling thread. Any exception out of ``handle`` (or Ctrl-C) stops the pool at once.
+    ``calls`` is consumed as the pool has room (at most :data:`~.engine.WINDOW` per worker in
+    flight), so it may be a generator of any length."""
+    pool = ProcessPoolExecutor(max_workers=max(1, workers),
                                initializer=_init_worker, initargs=(os.getpid(),))
     window = WINDOW * workers  # calls submitted ahead: memory bounded however many calls
     try:

@@ -2,8 +2,9 @@
 
 Layout of ``OUT``:
 
-- ``sweep.json``: the sweep's identity (the scenario's tables, the grid's axes and every
-  point's values), written once when the sweep starts;
+- ``sweep.json``: the sweep's identity (the scenario's tables and the grid's axes with
+  all their values, :meth:`~.grid.Grid.spec`: the points follow from them), written once
+  when the sweep starts;
 - ``points/NNNNNN.json``: one record per completed point (see :mod:`.point`), written
   atomically as soon as the point finishes; this is the journal a resumed sweep reads;
 - ``points.csv``, ``points.json``: the table of every completed point (see
@@ -32,7 +33,7 @@ from ..results.io import to_jsonable, write_json, write_text
 from .schema import record_problem
 from .table import columns_of, csv_text, row_of
 
-FORMAT = 1
+FORMAT = 2  # 1: the grid as a list of every point (still resumed)
 TABLES = ("sweep.json", "points.csv", "points.json")  # the files of OUT besides points/
 TABLE_INTERVAL = 5.0  # [s] between rewrites of points.csv / points.json during a sweep, at least
 TABLE_SHARE = 0.05  # and at most this share of the sweep's time spent rewriting them
@@ -41,12 +42,13 @@ TABLE_SHARE = 0.05  # and at most this share of the sweep's time spent rewriting
 class SweepStore:
     """The output folder of one sweep (see the module docstring)."""
 
-    def __init__(self, out: str | os.PathLike, identity: dict[str, Any]) -> None:
-        self.out = Path(out)
-        points = identity["points"]  # JSON-ready already (Grid.points), and the bulk
-        self.identity = dict(to_jsonable({k: v for k, v in identity.items() if k != "points"}),
-                             points=points)
-        self.records: dict[int, dict[str, Any]] = {}
+    def __init__(self, out: str | os.PathLike, grid: Any, identity: dict[str, Any]) -> None:
+        """``grid``: the sweep's :class:`~.grid.Grid`; ``identity``: its scenario, keys,
+        axes' descriptions and joint names (JSON-ready)."""
+        self.out, self.grid = Path(out), grid
+        self.identity = dict(to_jsonable(identity), grid=grid.spec(),  # JSON-ready already
+                             n_points=len(grid))
+        self.records: dict[int, dict[str, Any]] = {}  # without summaries (point_object)
         self._last_tables = 0.0
         self._interval = TABLE_INTERVAL  # grows with the cost of a rewrite
 
@@ -96,11 +98,11 @@ class SweepStore:
     def _read_records(self, retry_failed: bool) -> None:
         """Keep the records that pass :func:`.schema.record_problem`; warn, naming the
         others (their points run again)."""
-        points = self.identity["points"]
+        n_points = len(self.grid)
         bad: list[str] = []
         for path in sorted(self.points_dir.glob("[0-9]*.json")):
-            if not path.stem.isdigit() or not 0 <= int(path.stem) < len(points):
-                bad.append(f"{path}: not a point of this grid ({len(points)} points)")
+            if not path.stem.isdigit() or not 0 <= int(path.stem) < n_points:
+                bad.append(f"{path}: not a point of this grid ({n_points} points)")
                 continue
             index = int(path.stem)
             try:
@@ -108,13 +110,13 @@ class SweepStore:
             except (OSError, ValueError) as exc:
                 bad.append(f"{path}: unreadable ({' '.join(str(exc).split())})")
                 continue
-            problem = record_problem(record, index, points[index])
+            problem = record_problem(record, index, self.grid.point(index))
             if problem is not None:
                 bad.append(f"{path}: {problem}")
                 continue
             if retry_failed and record["status"] != "ok":
                 continue
-            self.records[index] = record
+            self.records[index] = point_object(record)
         if bad:
             more = f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""
             warnings.warn(f"sweep resume: {bad[0]}{more}; those points run again",
@@ -123,16 +125,21 @@ class SweepStore:
     def _check(self, old: dict[str, Any]) -> None:
         where = f"{self.out} holds another sweep"
         hint = "use another --out, or delete the folder to start again"
-        if old.get("format") != FORMAT:
+        if not isinstance(old, dict) or old.get("format") not in (1, FORMAT):
+            old = old if isinstance(old, dict) else {}
             raise SweepError(f"{where} (format {old.get('format')!r}); {hint}")
         if old.get("scenario") != self.identity["scenario"]:
             raise SweepError(f"{where}: its scenario differs from this one (the scenario file "
                              f"or a --set value changed); {hint}")
-        if old.get("points") != self.identity["points"]:
-            raise SweepError(
-                f"{where}: its grid differs ({len(old.get('points') or [])} points: "
-                f"{'; '.join(old.get('axes') or [])}; now {len(self.identity['points'])} "
-                f"points: {'; '.join(self.identity['axes'])}); {hint}")
+        same = (old.get("grid") == self.identity["grid"] if old["format"] == FORMAT
+                else old.get("points") == list(self.grid.points()))  # format 1
+        if not same:
+            axes = old.get("axes")
+            axes = "; ".join(map(str, axes)) if isinstance(axes, list) else "?"
+            n = old.get("n_points", len(old.get("points") or []))
+            raise SweepError(f"{where}: its grid differs ({n} points: {axes}; now "
+                             f"{len(self.grid)} points: {'; '.join(self.identity['axes'])}); "
+                             f"{hint}")
 
     def add(self, record: dict[str, Any]) -> None:
         """Save one point's record now; refresh the tables if they are a while old."""
@@ -142,7 +149,7 @@ class SweepStore:
         except OSError as exc:
             raise OutputError(f"cannot write to {self.points_dir}: {exc.strerror or exc}") \
                 from None
-        self.records[index] = record
+        self.records[index] = point_object(record)
         if time.monotonic() - self._last_tables > self._interval:
             self.write_tables()
 
@@ -157,12 +164,12 @@ class SweepStore:
         doc = {
             "scenario_file": self.identity.get("scenario_file"),
             "axes": self.identity["axes"], "keys": self.identity["keys"],
-            "n_points": len(self.identity["points"]), "completed": len(rows),
+            "n_points": len(self.grid), "completed": len(rows),
             "failed": sum(row["status"] != "ok" for row in rows),
             "joint_names": self.identity.get("joint_names"),
             "columns": columns,
             **(extra or {}),
-            "points": [_point_object(self.records[i]) for i in sorted(self.records)],
+            "points": [self.records[i] for i in sorted(self.records)],
         }
         try:
             write_text(self.out / "points.csv", csv_text(rows, columns))
@@ -180,6 +187,7 @@ def table_of(records: dict[int, dict[str, Any]], keys: list[str]) -> tuple[list,
     return rows, columns_of(rows, keys)
 
 
-def _point_object(record: dict[str, Any]) -> dict[str, Any]:
-    """A point in ``points.json``: the record without its (long) summary."""
+def point_object(record: dict[str, Any]) -> dict[str, Any]:
+    """A point in ``points.json`` and in memory: the record without its (long) summary
+    (which stays in the point's own file)."""
     return {k: v for k, v in record.items() if k not in ("summary", "traceback")}

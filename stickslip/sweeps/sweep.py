@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import itertools
 import json
 import math
 import os
@@ -12,14 +11,16 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..exceptions import StickslipError, SweepError
 from ..out_dir import check_out
 from ..progress import Progress
 from ..results.io import to_jsonable
 from .engines import make_engine
 from .grid import MAX_POINTS, Axis, Grid
-from .point import PointTask, ScenarioSpec
-from .store import SweepStore, table_of
+from .point import PointTasks, ScenarioSpec
+from .store import SweepStore, point_object, table_of
 from .table import SweepResult
 
 
@@ -74,41 +75,42 @@ def sweep(scenario: Any, grid: Grid | Mapping[str, Sequence[Any]] | Sequence[Axi
         scenario = Scenario.from_toml(scenario)
     grid = Grid.build(grid, zip)
     grid.check_size(max_points)
-    points = list(grid.points())
     validate(scenario, grid)
     spec = ScenarioSpec.of(scenario)
-    identity = {
-        "scenario": spec.data, "scenario_file": spec.source, "axes": grid.describe(),
-        "keys": list(grid.keys), "points": points,
-        "joint_names": list(scenario.robot.joint_names),
-    }
-    store = SweepStore(out, identity) if out is not None else None
+    identity = {"scenario": spec.data, "scenario_file": spec.source, "axes": grid.describe(),
+                "keys": list(grid.keys), "joint_names": list(scenario.robot.joint_names)}
+    store = SweepStore(out, grid, identity) if out is not None else None
     with store.owned() if store is not None else contextlib.nullcontext():
-        return _run(scenario, grid, points, spec, store, retry_failed, engine, bar, progress,
+        return _run(scenario, grid, spec, store, retry_failed, engine, bar, progress,
                     started, dict(workers=workers, chunk=chunk, threads=threads,
                                   scheduler=scheduler, processes=processes))
 
 
-def _run(scenario: Any, grid: Grid, points: list, spec: ScenarioSpec,
-         store: SweepStore | None, retry_failed: bool, engine: str, bar: str, progress: bool,
-         started: float, options: dict[str, Any]) -> SweepResult:
-    """The sweep once its folder (if any) is locked."""
+def _run(scenario: Any, grid: Grid, spec: ScenarioSpec, store: SweepStore | None,
+         retry_failed: bool, engine: str, bar: str, progress: bool, started: float,
+         options: dict[str, Any]) -> SweepResult:
+    """The sweep once its folder (if any) is locked. Points are made from the grid as
+    they are handed to the engine (:class:`~.point.PointTasks`) and each record is saved
+    as it arrives; the records kept in memory have no summary (it is in its file)."""
     out = store.out if store is not None else None
     records = store.open(retry_failed) if store is not None else {}
-    skipped = len(records)
-    tasks = [PointTask(i, p, spec) for i, p in enumerate(points) if i not in records]
-    runner = make_engine(engine, scenario, grid.keys, points, **options) if tasks else None
-    bar_ = Progress(len(points), done=skipped, enabled=progress and bool(tasks), bar=bar)
+    skipped, n_points = len(records), len(grid)
+    pending = np.ones(n_points, dtype=bool)
+    pending[list(records)] = False
+    tasks = PointTasks(grid, spec, np.flatnonzero(pending))
+    del pending
+    runner = make_engine(engine, scenario, grid, **options) if len(tasks) else None
+    bar_ = Progress(n_points, done=skipped, enabled=progress and bool(len(tasks)), bar=bar)
     used: dict[str, None] = {}
 
     def emit(record: dict[str, Any]) -> None:
         if store is not None:
             store.add(record)
-        records[int(record["index"])] = record
+        records[int(record["index"])] = point_object(record)
         used[record["engine"]] = None
         bar_.update(failed=record.get("status") != "ok")
 
-    note = runner.note if runner else f"nothing to run: all {len(points)} points were in {out}"
+    note = runner.note if runner else f"nothing to run: all {n_points} points were in {out}"
     try:
         if runner is not None:
             runner.run(tasks, emit)
@@ -118,7 +120,7 @@ def _run(scenario: Any, grid: Grid, points: list, spec: ScenarioSpec,
         if store is not None:
             store.write_tables({"engine": ",".join(used), "note": note})
     rows, columns = table_of(records, list(grid.keys))
-    return SweepResult(rows, columns, grid.keys, len(points), engine=",".join(used),
+    return SweepResult(rows, columns, grid.keys, n_points, engine=",".join(used),
                        note=note, out=Path(out) if out is not None else None,
                        joint_names=tuple(scenario.robot.joint_names),
                        wall_time_s=time.perf_counter() - started, skipped=skipped)
@@ -153,13 +155,14 @@ def _representatives(axis: Axis) -> list[int]:
     first, the smallest, the largest, the nearest to zero and the first whole and the
     first fractional one."""
     values = [entry[0] for entry in axis.values]
-    if len(axis.keys) != 1 or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                      for v in values):
+    if len(axis.keys) != 1 or not all(type(v) in (int, float) for v in values):
         return list(range(len(values)))
-    picks = {0, min(range(len(values)), key=values.__getitem__),
-             max(range(len(values)), key=values.__getitem__),
-             min(range(len(values)), key=lambda i: abs(values[i]))}
-    for whole in (True, False):
-        picks.update(itertools.islice((i for i, v in enumerate(values)
-                                       if (float(v) == int(v)) == whole), 1))
+    try:
+        x = np.array(values, dtype=float)
+    except OverflowError:  # an integer beyond float range: validate them all
+        return list(range(len(values)))
+    whole = np.flatnonzero(x == np.trunc(x))
+    fractional = np.flatnonzero(x != np.trunc(x))
+    picks = {0, int(np.argmin(x)), int(np.argmax(x)), int(np.argmin(np.abs(x))),
+             *whole[:1].tolist(), *fractional[:1].tolist()}
     return sorted(picks)
