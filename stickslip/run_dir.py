@@ -6,17 +6,24 @@ every file is checked before use and a damaged one raises
 ``trajectory.npz`` are sized from their headers before any is loaded (a few MB of
 compressed zeros could otherwise ask for gigabytes), and refused above ``max_bytes``.
 
-The robot is rebuilt from the absolute URDF path and package folders recorded in
+The robot is rebuilt as the run had it: from the absolute file path recorded in
 ``summary.json`` (the copy ``scenario.toml`` keeps relative paths relative to the
-original file, which may be elsewhere). If that file has gone and the scenario named
-its robot by name (``[robot] name``), the name is looked up again, as a name only:
-never as a path.
+original file, which may be elsewhere), parsed as MJCF if the scenario said ``[robot]
+mjcf``, with the locked joints and the fixed base ``summary.json`` records, and checked
+to have the run's joints. If that file has gone and the scenario named its robot by name
+(``[robot] name``), the name is looked up again, as a name only: never as a path.
+
+The package folders ``summary.json`` records are used only if they lie inside the run
+folder, the robot's own folder or example-robot-data's, or are given again
+(``package_dirs``, ``--package-dir``); any other is refused with a warning naming it,
+so that a received folder cannot make the viewer read files from elsewhere.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import warnings
 import zipfile
 import zlib
 from collections.abc import Sequence
@@ -26,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .exceptions import RunNotFoundError, StickslipError, URDFNotFoundError, clip
+from .exceptions import MeshWarning, RunNotFoundError, StickslipError, URDFNotFoundError, clip
 from .results import Trajectory
 from .results.io import tomllib
 from .results.trajectory import ARRAYS
@@ -77,15 +84,20 @@ def read_run(directory: str | os.PathLike, *, package_dirs: Sequence[str | os.Pa
     path = Path(directory)
     summary, traj = read_results(path, max_bytes=max_bytes)
     scenario = _scenario_tables(path / "scenario.toml")
-    robot = _robot(summary, scenario, path, path / "summary.json")
+    robot = _robot(summary, scenario, path, path / "summary.json", package_dirs)
     if package_dirs:
         from .robot.catalog import with_package_dirs
 
         robot.source = with_package_dirs(robot.source, package_dirs)
+    names = summary["robot"].get("joint_names") if isinstance(summary.get("robot"), dict) \
+        else None
+    where = f"the robot {robot.name} ({robot.source.urdf if robot.source else '?'})"
     if robot.nv != traj.nv:
-        raise RunNotFoundError(f"{path}: the trajectory has nv = {traj.nv} but the robot "
-                               f"{robot.name} ({robot.source.urdf if robot.source else '?'}) "
-                               f"has nv = {robot.nv}")
+        raise RunNotFoundError(f"{path}: the trajectory has nv = {traj.nv} but {where} has "
+                               f"nv = {robot.nv}")
+    if isinstance(names, list) and names and names != list(robot.joint_names):
+        raise RunNotFoundError(f"{path}: the run's joints {_clip(str(names))} are not those "
+                               f"of {where}: {_clip(str(list(robot.joint_names)))}")
     return RunRecord(path, robot, traj, summary, run_title(path, scenario))
 
 
@@ -223,7 +235,9 @@ def _scenario_tables(file: Path) -> dict[str, Any]:
     return data
 
 
-def _robot(summary: dict, scenario: dict, path: Path, summary_file: Path) -> Robot:
+def _robot(summary: dict, scenario: dict, path: Path, summary_file: Path,
+           given: Sequence[str | os.PathLike] = ()) -> Robot:
+    """The run's robot (see the module docstring); ``given``: the caller's package folders."""
     from .robot import Robot
     from .robot.catalog import RobotSource, locate_name
 
@@ -238,22 +252,87 @@ def _robot(summary: dict, scenario: dict, path: Path, summary_file: Path) -> Rob
                                f"got {dirs!r:.60}")
     if name is not None and not isinstance(name, str):
         raise RunNotFoundError(f"{summary_file}: robot.name must be a string, got {name!r:.60}")
+    options = _build_options(info, summary_file)
+    table = scenario.get("robot") if isinstance(scenario.get("robot"), dict) else {}
     if urdf and _exists(Path(urdf)):
-        source = RobotSource(name or Path(urdf).stem, Path(urdf).resolve(), (), "path")
-        source = replace(source, package_dirs=tuple(Path(d) for d in dirs if _exists(Path(d),
-                                                                                  dir=True)))
-        return Robot.from_urdf(urdf, name=source.name, source=source)
-    table = scenario.get("robot")
-    by_name = table.get("name") if isinstance(table, dict) else None
+        file = Path(urdf).resolve()
+        trusted = _trusted_dirs(dirs, file, path, given, summary_file)
+        if "mjcf" in table:  # the run parsed it as MJCF
+            robot = Robot.from_mjcf(file, name=name or file.stem, **options)
+            robot.source = replace(robot.source, package_dirs=trusted)
+            return robot
+        source = RobotSource(name or file.stem, file, trusted, "path")
+        return Robot.from_urdf(file, name=source.name, source=source, **options)
+    by_name = table.get("name")
     if isinstance(by_name, str):  # a name when the run was made: looked up as a name only
         try:
             source = locate_name(by_name)
-            return Robot.from_urdf(source.urdf, name=source.name, source=source)
         except StickslipError:
             pass
+        else:
+            return Robot.from_urdf(source.urdf, name=source.name, source=source, **options)
     raise URDFNotFoundError(f"{path}: the run's URDF {_clip(str(urdf))!r} (summary.json "
                             "robot.urdf) no longer exists and the scenario names no robot "
                             "to load instead")
+
+
+def _build_options(info: dict, summary_file: Path) -> dict[str, Any]:
+    """``fixed_base`` and ``lock`` as the run had them (``summary.json``'s robot)."""
+    locked = info.get("locked_joints") or {}
+    if not isinstance(locked, dict) or not all(
+            isinstance(k, str) and isinstance(v, (int, float)) and not isinstance(v, bool)
+            for k, v in locked.items()):
+        raise RunNotFoundError(f"{summary_file}: robot.locked_joints must be a table of joint "
+                               f"name -> position, got {locked!r:.60}")
+    fixed = info.get("fixed_base")
+    if fixed is not None and not isinstance(fixed, (str, bool)):
+        raise RunNotFoundError(f"{summary_file}: robot.fixed_base must be a string or null, "
+                               f"got {fixed!r:.60}")
+    return {"lock": dict(locked) or None, "fixed_base": bool(fixed)}
+
+
+def _trusted_dirs(dirs: Sequence[str], robot_file: Path, run: Path,
+                  given: Sequence[str | os.PathLike], summary_file: Path) -> tuple[Path, ...]:
+    """The recorded package folders ``view`` may read: given again by the caller, or
+    inside the run folder, the robot's folder or example-robot-data's; a warning names
+    the others. Folders that no longer exist are skipped."""
+    from .robot.packages import inside, real
+
+    again = {real(g) for g in given}
+    roots = [real(run), real(robot_file).parent]
+    kept, refused = [], []
+    for d in dirs:
+        folder = Path(d) if Path(d).is_absolute() else run / d
+        if not _exists(folder, dir=True):
+            continue
+        folder = real(folder)
+        if folder in again or any(inside(folder, r) for r in roots) or folder in _erd_dirs():
+            kept.append(folder)
+        else:
+            refused.append(_clip(d))
+    if refused:
+        warnings.warn(f"{summary_file}: robot.package_dirs {', '.join(refused)} not used: "
+                      f"outside the run folder, the robot's folder ({roots[1]}) and "
+                      "example-robot-data, so a received run folder cannot make the viewer "
+                      "read there; give a folder with --package-dir to use it",
+                      MeshWarning, stacklevel=4)
+    return tuple(kept)
+
+
+def _erd_dirs() -> set[Path]:
+    """example-robot-data's package folders, as its robots are given them (none if it is
+    not installed)."""
+    from .robot.catalog import erd_robots, locate_name
+    from .robot.packages import real
+
+    for name in erd_robots():
+        try:
+            source = locate_name(name)
+        except StickslipError:
+            continue
+        if source.origin == "example-robot-data":
+            return {real(d) for d in source.package_dirs}
+    return set()
 
 
 def _exists(path: Path, dir: bool = False) -> bool:
