@@ -112,6 +112,8 @@ def _add_run(sub) -> None:
 
 
 def _cmd_run(args) -> int:
+    if args.meshcat or args.zmq_url:
+        _check_frames_early(args)
     from .runner import run_to_dir
     from .scenario import Scenario
 
@@ -176,6 +178,28 @@ def _check_viewer_args(args, duration: float) -> None:
     if args.zmq_url is not None:
         check_zmq_url(args.zmq_url)
     check_frames(duration, check_fps(args.fps))
+
+
+def _check_frames_early(args) -> None:
+    """``--fps`` against the scenario file's own ``[simulation] duration``, before the
+    scenario (Pinocchio, SciPy, the kernels) loads: a frame budget overrun is refused in
+    a moment. A duration that is absent, set by ``--set`` or unreadable here is checked
+    by :func:`_check_viewer_args` once the scenario is built."""
+    from .results.io import tomllib
+
+    if any(item.partition("=")[0].strip() == "simulation.duration" for item in args.set):
+        return
+    try:
+        tables = tomllib.loads(Path(args.scenario).read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError):  # reported when the scenario loads
+        return
+    simulation = tables.get("simulation")
+    duration = simulation.get("duration") if isinstance(simulation, dict) else None
+    if isinstance(duration, (int, float)) and not isinstance(duration, bool) \
+            and 0 < duration < float("inf"):
+        from .visualization.animation import check_fps, check_frames
+
+        check_frames(float(duration), check_fps(args.fps))
 
 
 def _start_viewer(args, scenario):

@@ -570,3 +570,18 @@ def test_run_meshcat_fps_1e9_is_refused_before_the_viewer_starts(example, tmp_pa
     code, err, peak = cli(["run", str(example), "--out", str(tmp_path / "o"), "--meshcat",
                            "--fps", "1e9"], capsys)
     assert code == 2 and "--fps" in one_error(err) and "frames" in err and peak < PEAK_BYTES
+
+
+def test_run_meshcat_fps_is_checked_before_the_scenario_loads(tmp_path, capsys):
+    """The frame budget comes first: a scenario whose robot file is missing (found only
+    when the scenario loads) is refused for its --fps, before Pinocchio loads it."""
+    scenario = tmp_path / "scenario.toml"
+    scenario.write_text(SLIDER.replace('name = "slider_1dof"', 'urdf = "missing.urdf"')
+                        .replace("duration = 0.2", "duration = 5.0"))
+    code, err, _ = cli(["run", str(scenario), "--out", str(tmp_path / "o"), "--meshcat",
+                        "--fps", "1e9"], capsys)
+    assert code == 2 and "--fps" in one_error(err) and "missing.urdf" not in err
+    # a duration given by --set is checked once the scenario is built (the robot first)
+    code, err, _ = cli(["run", str(scenario), "--out", str(tmp_path / "o"), "--meshcat",
+                        "--fps", "1e9", "--set", "simulation.duration=6"], capsys)
+    assert code == 2 and "missing.urdf" in one_error(err)
