@@ -93,7 +93,7 @@ class SweepStore:
             raise OutputError(f"cannot write the sweep folder {self.out}: "
                               f"{exc.strerror or exc}") from None
         self._read_records(retry_failed)
-        return dict(self.records)
+        return self.records  # the same table: the sweep adds to it (no second copy)
 
     def _read_records(self, retry_failed: bool) -> None:
         """Keep the records that pass :func:`.schema.record_problem`; warn, naming the

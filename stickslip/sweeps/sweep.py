@@ -105,8 +105,9 @@ def _run(scenario: Any, grid: Grid, spec: ScenarioSpec, store: SweepStore | None
 
     def emit(record: dict[str, Any]) -> None:
         if store is not None:
-            store.add(record)
-        records[int(record["index"])] = point_object(record)
+            store.add(record)  # into its records, which are ``records``
+        else:
+            records[int(record["index"])] = point_object(record)
         used[record["engine"]] = None
         bar_.update(failed=record.get("status") != "ok")
 
