@@ -68,3 +68,34 @@ def test_unreachable_scheduler_is_bad_input(monkeypatch):
     scenario = Scenario.from_dict(TWO_LINK)
     with pytest.raises(SweepError, match="tcp://127.0.0.1:9: cannot connect"):
         sweep(scenario, {"controller.kp": [20.0]}, engine="dask", scheduler="tcp://127.0.0.1:9")
+
+
+def test_dask_submits_a_window_of_a_million_point_grid(cluster, tmp_path, monkeypatch):
+    """The engine holds a few futures per worker, not one per point: stopped after 12
+    records, it had made no more tasks than those plus its window."""
+    from stickslip.sweeps.engine import WINDOW, default_workers
+    from stickslip.sweeps.point import PointTasks
+    from stickslip.sweeps.store import SweepStore
+
+    made: list[int] = []
+    task = PointTasks._task
+    monkeypatch.setattr(PointTasks, "_task", lambda self, i: made.append(i) or task(self, i))
+    add, saved = SweepStore.add, []
+
+    def stop_after_12(self, record):
+        add(self, record)
+        saved.append(record["index"])
+        if len(saved) == 12:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(SweepStore, "add", stop_after_12)
+    scenario = Scenario.from_dict(dict(TWO_LINK, simulation=dict(TWO_LINK["simulation"],
+                                                                 duration=0.05)))
+    grid = {"controller.kp": [float(k) for k in range(1, 1001)],
+            "controller.kv": [float(k) for k in range(1, 1001)]}
+    with pytest.raises(KeyboardInterrupt):
+        sweep(scenario, grid, engine="dask", scheduler=cluster.scheduler_address,
+              out=tmp_path / "out")
+    window = WINDOW * max(default_workers(), 2)
+    assert len(saved) == 12 and len(made) <= 12 + window
+    assert len(list((tmp_path / "out" / "points").glob("*.json"))) == 12
