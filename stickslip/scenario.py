@@ -3,6 +3,7 @@
     [robot]       urdf = "arm.urdf" | name = "ur5" | mjcf = "arm.xml";  gravity = [0, 0, -9.81]
                   package_dirs = ["../src"]   (folders of package:// meshes, docs/viewer.md)
                   fixed_base = false;  lock = ["finger_joint"] | { finger_joint = 0.01 }
+                  position_limits = "warn" | "stop"   (hard stops, docs/robots.md)
     [friction]    model = "coulomb_viscous";  a = 0.5;  b = [0.1, 0.2]; ...
     [controller]  type = "pd_gravity";  kp = 40;  kv = 30;  nominal_masses = [...]
                   gravity = "estimated";  gravity_estimation = { resolution = 1e-4 }
@@ -38,13 +39,15 @@ from .results.io import tomllib
 from .robot import Robot
 from .robot.catalog import with_package_dirs
 from .simulation import ClosedLoop, SimulationOptions, simulate
+from .simulation.plan import check_stops
 
 if TYPE_CHECKING:
     from .results import BatchTrajectory
 
 TOP_LEVEL_KEYS = {"title": str, "description": str}
 FIXED_TABLES = {
-    "robot": ("urdf", "name", "mjcf", "gravity", "package_dirs", "fixed_base", "lock"),
+    "robot": ("urdf", "name", "mjcf", "gravity", "package_dirs", "fixed_base", "lock",
+              "position_limits"),
     "initial": ("q", "v"),
     "simulation": tuple(f.name for f in fields(SimulationOptions)),
 }
@@ -140,6 +143,8 @@ class Scenario:
             options = SimulationOptions(**data.get("simulation", {}))
             section = "initial"
             _check_state(q0, v0, options, robot)
+            section = "robot"
+            check_stops(ClosedLoop(robot, friction, controller, reference), q0, options)
         except StickslipError as exc:
             raise _with_context(exc, f"{where}: [{section}]") from None
         except TypeError as exc:  # e.g. a table where a number was expected
@@ -305,6 +310,7 @@ def _build_robot(table: dict, base: Path, where: str) -> Robot:
         robot = Robot.from_mjcf(spec, **options)
     else:
         robot = Robot.load(spec, **options)
+    robot.set_position_limits(table.get("position_limits", "warn"))
     if dirs:  # relative to the scenario's folder, searched before the URDF's own
         robot.source = with_package_dirs(robot.source, dirs, base)
     return robot

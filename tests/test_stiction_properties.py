@@ -104,6 +104,8 @@ def test_resolve_stuck_set_holds_within_bounds_and_releases_consistently(problem
 class _Plant:
     """A robot with a constant inertia matrix and bias force: enough for friction_step."""
 
+    stops = None  # no hard stops
+
     def __init__(self, M: np.ndarray, nle: np.ndarray) -> None:
         self.M_, self.nle_ = M, nle
 
@@ -138,7 +140,7 @@ def step_problem(draw):
 def test_friction_step_rest_box_dissipation_energy(problem):
     M, nle, tau, v, friction, dt = problem
     n = len(v)
-    loop = SimpleNamespace(robot=_Plant(M, nle), friction=friction, nv=n)
+    loop = SimpleNamespace(robot=_Plant(M, nle), friction=friction, nv=n, set_valued=True)
     sim = TimestepSimulator(loop, SimulationOptions(method="timestep", dt=dt, duration=1.0),
                             recorder=None)
     q = np.zeros(n)

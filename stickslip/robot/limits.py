@@ -24,6 +24,9 @@ import pinocchio as pin
 from ..exceptions import ParameterError
 
 UNBOUNDED = 1e6
+#: how close to a stop a joint counts as at it, relative to ``1 + |limit|``: a few units in
+#: the last place, the rounding of the step that lands on it, ``q + dt (limit - q) / dt``
+STOP_ULPS = 8.0 * float(np.finfo(float).eps)
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,10 @@ from .limits import JointLimits
 from .terms import Terms
 
 
+#: what ``[robot] position_limits`` may say (docs/robots.md)
+POSITION_LIMITS = ("warn", "stop")
+
+
 class Robot:
     """A fixed-base arm with 1-DOF joints, its Pinocchio model and dynamics terms.
 
@@ -82,6 +86,7 @@ class Robot:
         self.locked_joints: dict[str, float] = dict(locked or {})
         self.fixed_base = fixed_base
         self._continuous = frozenset(continuous)
+        self.position_limits = "warn"
         self._unconstrained = unconstrained if mimic else None
         if self._unconstrained is not None:
             self._Gm, self._b = mimic_map(model, self._unconstrained)
@@ -211,10 +216,12 @@ class Robot:
 
     def copy(self) -> Robot:
         """An independent robot (own model and data), e.g. to perturb as a nominal model."""
-        return Robot(self.model.copy(), self.name, self.source, locked=self.locked_joints,
-                     fixed_base=self.fixed_base, continuous=self._continuous,
-                     unconstrained=None if self._unconstrained is None
-                     else self._unconstrained.copy())
+        robot = Robot(self.model.copy(), self.name, self.source, locked=self.locked_joints,
+                      fixed_base=self.fixed_base, continuous=self._continuous,
+                      unconstrained=None if self._unconstrained is None
+                      else self._unconstrained.copy())
+        robot.position_limits = self.position_limits
+        return robot
 
     def with_joint_masses(self, masses: Sequence[float] | np.ndarray) -> Robot:
         """A copy whose body on joint ``i`` has mass ``masses[i]`` [kg].
@@ -272,6 +279,21 @@ class Robot:
         """Position, velocity and effort limits of the file, in velocity order (inf: none)."""
         return JointLimits.from_model(self.model, self._continuous)
 
+    def set_position_limits(self, mode: str) -> None:
+        """How the simulation treats the file's position limits: ``"warn"`` (recorded and
+        warned about after a run) or ``"stop"`` (hard stops, :attr:`stops`)."""
+        if mode not in POSITION_LIMITS:
+            raise UnknownNameError("position_limits", mode, POSITION_LIMITS)
+        self.position_limits = mode
+
+    @property
+    def stops(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The hard stops ``(lower, upper)`` [rad or m], (nv,) each (``±inf`` where a joint
+        has none: continuous joints), with ``position_limits = "stop"``; else None."""
+        if self.position_limits != "stop":
+            return None
+        return self.limits.lower, self.limits.upper
+
     def describe(self) -> dict[str, Any]:
         """What was done to the file's joints and its limits, JSON-ready (``summary.json``)."""
         return {"nv": self.nv, "joint_names": list(self.joint_names),
@@ -279,7 +301,8 @@ class Robot:
                                   "multiplier": m.multiplier, "offset": m.offset}
                                  for m in self.mimic_joints],
                 "locked_joints": dict(self.locked_joints), "fixed_base": self.fixed_base,
-                "limits": self.limits.as_dict(self.joint_names)}
+                "limits": self.limits.as_dict(self.joint_names),
+                "position_limits": self.position_limits}
 
     @property
     def gravity(self) -> np.ndarray:

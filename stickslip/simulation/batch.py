@@ -28,7 +28,7 @@ from .box_kernel import MESSAGES
 from .budget import check_budget
 from .closed_loop import ClosedLoop
 from .options import SimulationOptions
-from .plan import plan
+from .plan import check_stops, plan
 from .step_rules import divergence_error
 from .timestep_loop import CompiledTimestep
 
@@ -57,6 +57,7 @@ def simulate_batch(loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
         raise ParameterError(f"batch runs: {chosen.refusal}; run these one by one")
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
         raise ParameterError(f"batch: 'threads' must be a positive integer, got {threads!r}")
+    check_stops(loop, q0, options)
     check_budget(options, loop.nv, len(q0), arrays=True)  # counts vs limits, before allocating
     start = time.perf_counter()
     out = _Collector()

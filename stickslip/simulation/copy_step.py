@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .box_kernel import OK, box_friction, symmetrize_upper
+from .box_kernel import OK, box_friction, passes_stop, symmetrize_upper
 from .jit import njit_inline
 from .laws import control_at, friction_at
 from .step_rules import (
@@ -18,6 +18,7 @@ from .step_rules import (
     EV_REVERSE,
     FINE,
     advance_state,
+    clamp_to_stops,
     diverged,
     hold_all,
     needs_box,
@@ -27,8 +28,8 @@ from .step_rules import (
 # rows of X, per copy
 R_Q, R_V, R_U, R_TAU, R_SLIP, R_FSLIP, R_BOUND, R_TAU_IN, R_VFREE, R_VNEXT, R_F, R_HELD, \
     R_HELD_PREV, R_GHOLD, R_GNOM, R_QSTEP, R_QREF, R_VREF, R_TAU_LAST, R_F_LAST, \
-    R_HELD_LAST, R_CODES, R_TIMES, R_CHECK = range(24)
-N_X = 24
+    R_HELD_LAST, R_CODES, R_TIMES, R_CHECK, R_LOWER, R_UPPER, R_FSTOP = range(27)
+N_X = 27  # R_LOWER, R_UPPER: the hard stops (±inf: none); R_FSTOP: their torque
 # recorded quantities, per copy and sample
 REC_Q, REC_V, REC_TAU, REC_F, REC_STUCK, REC_QSTEP = range(6)
 N_REC = 6
@@ -105,7 +106,9 @@ def copy_free(X, c, nv, set_valued, acc, dt) -> int:
     o = c * N_X
     for i in range(nv):
         X[o + R_VFREE, i] = X[o + R_V, i] + dt * acc[c * nv + i]
-    if set_valued and needs_box(X[o + R_V, :nv], X[o + R_VFREE, :nv]):
+    if set_valued and (needs_box(X[o + R_V, :nv], X[o + R_VFREE, :nv]) or passes_stop(
+            X[o + R_Q, :nv], X[o + R_VFREE, :nv], X[o + R_LOWER, :nv], X[o + R_UPPER, :nv],
+            dt)):
         return PS_MINV
     for i in range(nv):
         X[o + R_VNEXT, i] = X[o + R_VFREE, i]
@@ -141,9 +144,11 @@ def copy_box(X, C, c, k, Minv, S, Z, dt, nv, from_minv) -> None:
                 s += Minv[i, j] * (X[o + R_TAU_IN, j] - X[o + R_GHOLD, j])
             X[o + R_VFREE, i] = X[o + R_V, i] + dt * s
     C[c * N_C + C_SOLVES] += 1
-    status = box_friction(Minv, X[o + R_V, :nv], X[o + R_VFREE, :nv], X[o + R_FSLIP, :nv],
-                          X[o + R_SLIP, :nv], X[o + R_BOUND, :nv], dt, X[o + R_VNEXT, :nv],
-                          X[o + R_F, :nv], X[o + R_HELD, :nv], S, Z, X[o + R_HELD_PREV, :nv])
+    status = box_friction(Minv, X[o + R_Q, :nv], X[o + R_V, :nv], X[o + R_VFREE, :nv],
+                          X[o + R_FSLIP, :nv], X[o + R_SLIP, :nv], X[o + R_BOUND, :nv],
+                          X[o + R_LOWER, :nv], X[o + R_UPPER, :nv], dt, X[o + R_VNEXT, :nv],
+                          X[o + R_F, :nv], X[o + R_FSTOP, :nv], X[o + R_HELD, :nv], S, Z,
+                          X[o + R_HELD_PREV, :nv])
     if status != OK:
         C[c * N_C + C_STATUS] = status
         C[c * N_C + C_ALIVE] = 0
@@ -181,6 +186,7 @@ def copy_finish(X, C, EV, IB, c, k, dt, nv, vlim) -> None:
         X[o + R_HELD_LAST, i] = X[o + R_HELD, i]
         X[o + R_QSTEP, i] = X[o + R_Q, i]
     advance_state(X[o + R_Q, :nv], X[o + R_V, :nv], X[o + R_VNEXT, :nv], dt)
+    clamp_to_stops(X[o + R_Q, :nv], X[o + R_LOWER, :nv], X[o + R_UPPER, :nv])
 
 
 @njit_inline

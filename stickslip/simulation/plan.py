@@ -17,6 +17,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..exceptions import ParameterError
 from .closed_loop import ClosedLoop
 from .compiled_run import CompiledRun
@@ -72,9 +74,50 @@ def plan(loop: ClosedLoop, options: SimulationOptions, batch: int | None = None)
     return Plan("general", note=f"general loop: {laws}")
 
 
+def stops_refusal(loop: ClosedLoop, options: SimulationOptions) -> str | None:
+    """Why the hard stops of ``[robot] position_limits = "stop"`` cannot be simulated with
+    ``options`` (None if they can, or there are none)."""
+    if loop.robot.stops is None:
+        return None
+    key = "[robot] position_limits = 'stop' (hard stops)"
+    if options.method != "timestep":
+        return (f"{key} is simulated by method 'timestep' only (its box solve holds "
+                f"friction and stops together); method {options.method!r} has no stops: "
+                "use method = 'timestep', or position_limits = 'warn'")
+    if loop.stateful:
+        return (f"{key} needs a friction model without internal state; "
+                f"'{loop.friction.name}' (LuGre) is integrated, not solved in a box")
+    if options.friction_solver != "exact":
+        return (f"{key} needs friction_solver = 'exact' (the stops are rows of the exact "
+                f"box solve), not {options.friction_solver!r}")
+    return None
+
+
+def check_stops(loop: ClosedLoop, q0: np.ndarray, options: SimulationOptions) -> None:
+    """Raise :class:`ParameterError` if the hard stops cannot run, or ``q0`` ((nv,) or
+    (B, nv)) is outside them."""
+    why = stops_refusal(loop, options)
+    if why is not None:
+        raise ParameterError(why)
+    if loop.robot.stops is None:
+        return
+    lower, upper = loop.robot.stops
+    outside = np.argwhere((q0 < lower) | (q0 > upper))  # q0: (nv,) or (B, nv)
+    if outside.size:
+        where = tuple(outside[0])
+        i = int(where[-1])
+        raise ParameterError(
+            f"initial q of joint '{loop.robot.joint_names[i]}' is {q0[where]:g}, outside its "
+            f"stops [{lower[i]:g}, {upper[i]:g}] ([robot] position_limits = 'stop')")
+
+
 #: why robots with mimic joints take the numpy loop (Robot.aba solves with CRBA's M instead)
 _MIMIC = ("the robot has mimic joints, which Pinocchio 4.1's aba, computeMinverse and "
           "abaInParallel refuse")
+
+#: why hard stops with smooth friction take the numpy loop
+_SMOOTH_STOPS = ("hard stops with smooth friction (no stiction) are solved by the numpy "
+                 "reference only")
 
 
 def _compiled(loop: ClosedLoop, options: SimulationOptions, batch: int | None) -> tuple | str:
@@ -85,6 +128,8 @@ def _compiled(loop: ClosedLoop, options: SimulationOptions, batch: int | None) -
         return f"friction_solver = {options.friction_solver!r} (the fast loop solves exactly)"
     if loop.robot.mimic_joints:
         return _MIMIC
+    if loop.robot.stops is not None and not loop.set_valued:
+        return _SMOOTH_STOPS
     return compiled_laws(loop, batch)
 
 
@@ -100,6 +145,8 @@ def _batch_refusal(loop: ClosedLoop, options: SimulationOptions) -> str | None:
         return "friction or controllers with internal state (LuGre, integrators) do not batch"
     if loop.robot.mimic_joints:
         return _MIMIC
+    if loop.robot.stops is not None and not loop.set_valued:
+        return _SMOOTH_STOPS
     ctrl = loop.controller
     if not ctrl.batches:  # its torque needs single-robot terms (M, C, RNEA)
         return (f"controller '{ctrl.name}' does not batch (Controller.batches: its torque "

@@ -15,6 +15,7 @@ from .budget import check_budget
 from .closed_loop import ClosedLoop
 from .guards import check_run
 from .method import METHODS
+from .plan import check_stops
 from .options import SimulationOptions
 from .recorder import Recorder
 
@@ -55,6 +56,7 @@ def simulate(loop: ClosedLoop, q0: Sequence[float] | np.ndarray, v0: Sequence[fl
     v0 = joint_vector("initial", "v", v0, robot.nv, robot.joint_names)
     check_budget(opts, robot.nv)  # counts against limits, before anything is allocated
     check_run(loop, q0, v0, opts)
+    check_stops(loop, q0, opts)
     recorder = Recorder(robot.joint_names, tuple(observers))
     sim = METHODS[opts.method](loop, opts, recorder)
     recorder.start(robot, opts)

@@ -10,7 +10,8 @@ with numba when it is installed (:mod:`.jit`) and run as plain Python otherwise.
 - :func:`step_events`: stick, slip and reversal events of the step (codes of
   :class:`~stickslip.results.trajectory.EventKind`);
 - :func:`diverged`: the divergence check;
-- :func:`advance_state`: the semi-implicit Euler update ``q += dt v_next``.
+- :func:`advance_state`: the semi-implicit Euler update ``q += dt v_next``;
+- :func:`clamp_to_stops`: a joint that landed on a hard stop is at it, not an ulp past.
 """
 
 from __future__ import annotations
@@ -105,3 +106,12 @@ def advance_state(q, v, v_next, dt) -> None:
     for i in range(q.shape[0]):
         q[i] = q[i] + dt * v_next[i]
         v[i] = v_next[i]
+
+
+@njit
+def clamp_to_stops(q, lower, upper) -> None:
+    """``q`` into ``[lower, upper]`` in place. The box solve bounds ``v_next`` so that
+    the step ends on a stop at most (:func:`~.box_kernel.box_friction`); this removes the
+    rounding of ``q + dt (upper - q) / dt`` (a few units in the last place)."""
+    for i in range(q.shape[0]):
+        q[i] = min(max(q[i], lower[i]), upper[i])

@@ -18,6 +18,12 @@ controller is sampled at ``dt``, as on a digital controller):
    (:mod:`.pin_friction`).
 4. ``q_{k+1} = q_k + dt v_{k+1}`` (semi-implicit Euler).
 
+With hard stops (``[robot] position_limits = "stop"``) a joint that is at a stop, or
+whose step would carry it past one, gets the stop's one-sided impulse in the same box
+solve as the friction (:func:`~.box_kernel.box_friction`): it lands on the stop (no
+rebound) and stays there while pushed into it. With smooth friction (no stiction) only
+the stops are boxed.
+
 This module is the numpy reference loop: it evaluates the friction model and the
 controller through their Python classes (any model, LuGre, controllers with state)
 and applies the step rules of :mod:`.step_rules`, the ones the compiled loop
@@ -30,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import SimulationError
-from .box_kernel import MESSAGES, OK, box_friction, boxed
+from .box_kernel import MESSAGES, OK, S_ROWS, Z_ROWS, box_friction, boxed, passes_stop
 from .closed_loop import ClosedLoop
 from .options import SimulationOptions
 from .recorder import Recorder
@@ -39,6 +45,7 @@ from .step_rules import (
     EV_REVERSE,
     FINE,
     advance_state,
+    clamp_to_stops,
     diverged,
     divergence_error,
     hold_all,
@@ -61,7 +68,12 @@ class TimestepSimulator:
                                                  options.dt, options.solver_tol,
                                                  options.solver_max_iter)
         nv = loop.nv
-        self._work = (np.zeros((8 + 3 * nv, max(nv, 1))), np.zeros((9, max(nv, 1)), np.int64))
+        self._work = (np.zeros((S_ROWS + 3 * nv, max(nv, 1))),
+                      np.zeros((Z_ROWS, max(nv, 1)), np.int64))
+        stops = loop.robot.stops
+        self.stops = None if stops is None else tuple(np.ascontiguousarray(s, float)
+                                                      for s in stops)
+        self.f_stop = np.zeros(nv)  # the stops' torque over the last step [N·m]
 
     def friction_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, terms,
                       guess: np.ndarray | None = None
@@ -72,22 +84,33 @@ class TimestepSimulator:
         robot, fr, dt = self.loop.robot, self.loop.friction, self.opts.dt
         nv = self.loop.nv
         moving = v != 0.0
-        slip = np.ascontiguousarray(fr.tau_slip(q, v), dtype=float)
-        f = np.where(moving, -np.sign(v) * slip, 0.0)
+        self.f_stop[:] = 0.0
+        if self.loop.set_valued:
+            slip = np.ascontiguousarray(fr.tau_slip(q, v), dtype=float)
+            f = np.where(moving, -np.sign(v) * slip, 0.0)
+        else:  # smooth friction with stops: no friction box (bound < 0), stops only
+            f = np.ascontiguousarray(fr.slip_torque(q, v), dtype=float)
+            slip = np.zeros(nv)
         v_free = v + dt * robot.aba(q, v, tau + f)
-        if not needs_box(v, v_free):
+        stops = self.stops
+        if not ((self.loop.set_valued and needs_box(v, v_free))
+                or (stops is not None and passes_stop(q, v_free, *stops, dt))):
             return v_free, f, np.zeros(nv, bool)
-        bound = np.ascontiguousarray(fr.tau_max(q), dtype=float)
+        bound = (np.ascontiguousarray(fr.tau_max(q), dtype=float) if self.loop.set_valued
+                 else np.full(nv, -1.0))
         v_next, f_step, held = np.zeros(nv), np.zeros(nv), np.zeros(nv, bool)
-        if not moving.any() and hold_all(np.asarray(terms.nle, dtype=float), tau, bound,
-                                         f_step, v_next, held):
+        if not moving.any() and self.loop.set_valued and hold_all(
+                np.asarray(terms.nle, dtype=float), tau, bound, f_step, v_next, held):
             return v_next, f_step, held
         self.stats["friction_solves"] += 1
         Minv = robot.Minv(q)
         if self.box_solver is not None:
             return self._iterative_box(Minv, v, v_free, f, slip, bound)
         guess = np.zeros(nv) if guess is None else np.asarray(guess, dtype=float)
-        status = box_friction(Minv, v, v_free, f, slip, bound, dt, v_next, f_step, held,
+        lower, upper = stops if stops is not None else (np.full(nv, -np.inf),
+                                                        np.full(nv, np.inf))
+        status = box_friction(Minv, np.ascontiguousarray(q, dtype=float), v, v_free, f, slip,
+                              bound, lower, upper, dt, v_next, f_step, self.f_stop, held,
                               *self._work, guess)
         if status != OK:
             raise SimulationError(MESSAGES[status])
@@ -153,7 +176,7 @@ class TimestepSimulator:
             if loop.stateful:
                 v_next, f, z_next = self.stateful_step(q, v, tau, z, terms)
                 held = np.abs(v_next) < opts.zero_velocity_band
-            elif loop.set_valued:
+            elif loop.set_valued or self.stops is not None:
                 v_next, f, held = self.friction_step(q, v, tau, terms, held_prev)
                 z_next = z
             else:
@@ -173,6 +196,8 @@ class TimestepSimulator:
                 raise divergence_error(t + dt, check, opts.max_velocity)
             xc = xc + dt * loop.controller_rate(t, q, v, ref, xc)
             advance_state(q, v, v_next, dt)
+            if self.stops is not None:
+                clamp_to_stops(q, *self.stops)
             z = z_next
             self.stats["steps"] += 1
             last_step = (tau, f, held)

@@ -111,11 +111,13 @@ from .copy_step import (  # noqa: F401  (the layout, for the driver)
     R_F,
     R_F_LAST,
     R_FSLIP,
+    R_FSTOP,
     R_GHOLD,
     R_GNOM,
     R_HELD,
     R_HELD_LAST,
     R_HELD_PREV,
+    R_LOWER,
     R_Q,
     R_QREF,
     R_QSTEP,
@@ -125,6 +127,7 @@ from .copy_step import (  # noqa: F401  (the layout, for the driver)
     R_TAU_LAST,
     R_TIMES,
     R_U,
+    R_UPPER,
     R_V,
     R_VFREE,
     R_VNEXT,
@@ -144,6 +147,7 @@ from .copy_step import (  # noqa: F401  (the layout, for the driver)
     load_reference,
     record_time,
 )
+from .box_kernel import S_ROWS, Z_ROWS
 from .jit import njit, njit_inline
 
 # global stages (where advance resumes)
@@ -164,8 +168,8 @@ def layout(B: int, nv: int, n_ctrl_rows: int, n_fric_rows: int, rec_cap: int, ev
     w = width(nv)
     rows = ((O_X, N_X * B), (O_PC, B * n_ctrl_rows), (O_PF, B * n_fric_rows),
             (O_REC, N_REC * rec_cap * B), (O_TREC, 3 * rec_cap), (O_EV, ev_cap),
-            (O_REF, 2 * n_ref), (O_S, 8 + 3 * w), (O_SCAL, 1), (O_ABA, 3 * B))
-    IB = np.zeros(N_I + N_C * B + 9 * w, np.int64)
+            (O_REF, 2 * n_ref), (O_S, S_ROWS + 3 * w), (O_SCAL, 1), (O_ABA, 3 * B))
+    IB = np.zeros(N_I + N_C * B + Z_ROWS * w, np.int64)
     end = 0
     for key, size in rows:
         IB[key], end = end, end + size
@@ -235,8 +239,8 @@ def advance(F, IB, acc, nle, mat) -> int:
                 if C[c * N_C + C_ALIVE] and ps != PS_DONE:
                     w = F.shape[1]
                     copy_box(X, C, c, IB[I_K], mat[c * nv:(c + 1) * nv],
-                         F[IB[O_S]:IB[O_S] + 8 + 3 * w],
-                         IB[IB[O_Z]:IB[O_Z] + 9 * w].reshape((9, w)), dt, nv,
+                         F[IB[O_S]:IB[O_S] + S_ROWS + 3 * w],
+                         IB[IB[O_Z]:IB[O_Z] + Z_ROWS * w].reshape((Z_ROWS, w)), dt, nv,
                          ps == PS_MINV_REST or ps == PS_BOX_MINV)
                     C[c * N_C + C_STAGE] = PS_DONE
                     if not C[c * N_C + C_ALIVE]:

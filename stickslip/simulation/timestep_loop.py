@@ -105,6 +105,8 @@ class CompiledTimestep:
         self.C[K.C_ALIVE] = 1
         self.X = _block(F, IB[K.O_X], B, K.N_X)[:, :, :nv].transpose(1, 0, 2)
         self.X[K.R_Q], self.X[K.R_V] = q0, v0
+        stops = loop.robot.stops  # the hard stops, else none
+        self.X[K.R_LOWER], self.X[K.R_UPPER] = stops if stops is not None else (-np.inf, np.inf)
         F[IB[K.O_SCAL], :2] = options.dt, options.max_velocity
         if laws is None:
             IB[K.I_LAWS] = K.LAWS_GIVEN
