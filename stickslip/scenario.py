@@ -144,7 +144,10 @@ class Scenario:
             section = "initial"
             _check_state(q0, v0, options, robot)
             section = "robot"
-            check_stops(ClosedLoop(robot, friction, controller, reference), q0, options)
+            try:
+                check_stops(ClosedLoop(robot, friction, controller, reference), q0, options)
+            except ParameterError as exc:
+                raise ScenarioError(str(exc)) from None
         except StickslipError as exc:
             raise _with_context(exc, f"{where}: [{section}]") from None
         except TypeError as exc:  # e.g. a table where a number was expected

@@ -181,7 +181,9 @@ def limit_violations(traj: Trajectory, limits: Any) -> dict[str, dict[str, float
     ``|v| > velocity``; ``above_effort_s``: ``|tau| > effort`` (the controller's torque).
     Each is the summed sample interval of the recorded samples in violation (left
     rule, at ``output_dt``), with the peak ``|v|`` and ``|tau|`` seen. Joints without a
-    limit never violate it; the run itself does not saturate or stop (recorded only).
+    limit never violate it; the run itself does not saturate (recorded only), and stops
+    at the position limits only with ``position_limits = "stop"``
+    (:func:`time_at_stops`).
 
     Args:
         traj: the run.
@@ -202,6 +204,17 @@ def limit_violations(traj: Trajectory, limits: Any) -> dict[str, dict[str, float
                    "above_effort_s": float(strong[i]), "max_abs_v": float(peak_v[i]),
                    "max_abs_tau": float(peak_tau[i])}
             for i, name in enumerate(traj.joint_names)}
+
+
+def time_at_stops(traj: Trajectory, limits: Any) -> dict[str, float]:
+    """Per joint, how long the run spent at one of its hard stops [s] (``q`` at a
+    position limit, :meth:`~stickslip.robot.limits.JointLimits.at_stop`; the summed
+    sample interval of the recorded samples there, left rule, as
+    :func:`limit_violations`)."""
+    dt = np.diff(traj.t)
+    at = limits.at_stop(traj.q)
+    seconds = (at[:-1] * dt[:, None]).sum(axis=0) if len(dt) else np.zeros(at.shape[1])
+    return {name: float(seconds[i]) for i, name in enumerate(traj.joint_names)}
 
 
 def limit_message(report: dict[str, dict[str, float]], robot_name: str) -> str | None:

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .metrics import controller_metrics, limit_violations, run_metrics
+from .metrics import controller_metrics, limit_violations, run_metrics, time_at_stops
 from .trajectory import Trajectory
 
 
@@ -28,6 +28,8 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None,
     ``sliding``); given the ``robot``, ``limits``: per joint the time beyond the file's
     position, velocity and effort limits (:func:`~stickslip.results.metrics.limit_violations`;
     :func:`~stickslip.runner.run_to_dir` warns about them, sweeps keep them in the table);
+    with hard stops (``[robot] position_limits = "stop"``), ``time_at_stop_s``: per joint
+    the time spent at a stop (:func:`~stickslip.results.metrics.time_at_stops`);
     with the run's ``reference``, Theorem 2's ``theorem2``.
     """
     last = -1
@@ -52,6 +54,8 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None,
         summary.update(controller_metrics(traj, controller, robot, reference))
     if robot is not None and hasattr(robot, "limits"):
         summary["limits"] = limit_violations(traj, robot.limits)
+        if getattr(robot, "stops", None) is not None:
+            summary["time_at_stop_s"] = time_at_stops(traj, robot.limits)
     # the method's counters, without shadowing a key above (a stat named "events")
     summary.update({k: v for k, v in traj.stats.items() if k not in summary})
     return summary

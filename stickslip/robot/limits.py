@@ -8,8 +8,9 @@ joints, and what files use for "none"), and a velocity or effort limit of 0 (URD
 write 0 when they do not know).
 
 They are recorded and warned about after a run
-(:func:`~stickslip.results.metrics.limit_violations`);
-the simulation does not saturate or stop at them.
+(:func:`~stickslip.results.metrics.limit_violations`); with ``[robot] position_limits =
+"stop"`` the ``timestep`` method enforces the position limits as hard stops
+(:attr:`~stickslip.robot.robot.Robot.stops`, :func:`~stickslip.simulation.box_kernel.box_friction`).
 """
 
 from __future__ import annotations
@@ -64,6 +65,16 @@ class JointLimits:
         for arr in (lower, upper, velocity, effort):
             arr.setflags(write=False)
         return cls(lower, upper, velocity, effort)
+
+    def at_stop(self, q: np.ndarray) -> np.ndarray:
+        """Where ``q`` ((..., nv)) is at its lower or upper limit, within :data:`STOP_ULPS`
+        (what the ``timestep`` method's box solve counts as at a hard stop)."""
+        q = np.asarray(q, dtype=float)
+        with np.errstate(invalid="ignore"):
+            return ((np.isfinite(self.lower)
+                     & (q - self.lower <= STOP_ULPS * (1.0 + np.abs(self.lower))))
+                    | (np.isfinite(self.upper)
+                       & (self.upper - q <= STOP_ULPS * (1.0 + np.abs(self.upper)))))
 
     def as_dict(self, joint_names: Iterable[str]) -> dict[str, dict[str, float | None]]:
         """name -> {lower, upper, velocity, effort} (None where there is no limit), for JSON."""

@@ -250,8 +250,8 @@ def stop_speeds(q_i, lower_i, upper_i, dt):
     (``±inf`` where there is no stop), and whether it is at its lower / upper stop: within
     :data:`~stickslip.robot.limits.STOP_ULPS` of it (the rounding of the landing step
     ``q + dt (upper - q) / dt``), where the bound is 0."""
-    at_lo = q_i - lower_i <= STOP_ULPS * (1.0 + abs(lower_i))
-    at_hi = upper_i - q_i <= STOP_ULPS * (1.0 + abs(upper_i))
+    at_lo = lower_i > -np.inf and q_i - lower_i <= STOP_ULPS * (1.0 + abs(lower_i))
+    at_hi = upper_i < np.inf and upper_i - q_i <= STOP_ULPS * (1.0 + abs(upper_i))
     vlo = 0.0 if at_lo else (lower_i - q_i) / dt
     vhi = 0.0 if at_hi else (upper_i - q_i) / dt
     return vlo, vhi, at_lo, at_hi

@@ -79,16 +79,16 @@ def stops_refusal(loop: ClosedLoop, options: SimulationOptions) -> str | None:
     ``options`` (None if they can, or there are none)."""
     if loop.robot.stops is None:
         return None
-    key = "[robot] position_limits = 'stop' (hard stops)"
+    key = "hard stops ([robot] position_limits = 'stop')"
     if options.method != "timestep":
-        return (f"{key} is simulated by method 'timestep' only (its box solve holds "
+        return (f"{key} are simulated by method 'timestep' only (its box solve holds "
                 f"friction and stops together); method {options.method!r} has no stops: "
                 "use method = 'timestep', or position_limits = 'warn'")
     if loop.stateful:
-        return (f"{key} needs a friction model without internal state; "
+        return (f"{key} need a friction model without internal state; "
                 f"'{loop.friction.name}' (LuGre) is integrated, not solved in a box")
     if options.friction_solver != "exact":
-        return (f"{key} needs friction_solver = 'exact' (the stops are rows of the exact "
+        return (f"{key} need friction_solver = 'exact' (the stops are rows of the exact "
                 f"box solve), not {options.friction_solver!r}")
     return None
 

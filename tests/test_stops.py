@@ -1,0 +1,182 @@
+"""Hard stops at the position limits (``[robot] position_limits = "stop"``).
+
+The answers come from statics and from the problem's conditions, not from the code: a
+pendulum at rest on its lower stop carries its weight ``m g l cos(q_min)`` through the
+friction (up to its bound) and the stop (the rest); a joint pressed into its stop never
+passes it; the box solve with one-sided bounds meets its complementarity conditions;
+the compiled loop gives the numpy reference's trajectory.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stickslip.exceptions import ScenarioError, UnknownNameError
+from stickslip.results.summary import summarize
+from stickslip.robot.limits import STOP_ULPS
+from stickslip.scenario import Scenario
+from stickslip.simulation import box_kernel
+from stickslip.simulation.jit import HAVE_NUMBA, python_version
+from stickslip.simulation.timestep import TimestepSimulator
+
+ROBOTS = Path(__file__).resolve().parents[1] / "robots"
+LOWER, UPPER = -0.3, 0.5  # the pendulum's stops [rad]
+MASS, LENGTH, G0 = 1.0, 0.5, 9.81  # pendulum_1dof.urdf: 1 kg at 0.5 m; gravity [m/s^2]
+
+
+def limited(tmp_path: Path, stem: str, lower: float, upper: float) -> Path:
+    """A copy of a shipped URDF whose joints have the position range [lower, upper]."""
+    text = (ROBOTS / f"{stem}.urdf").read_text()
+    assert 'lower="-6.2832" upper="6.2832"' in text
+    out = tmp_path / f"{stem}_limited.urdf"
+    out.write_text(text.replace('lower="-6.2832" upper="6.2832"',
+                                f'lower="{lower}" upper="{upper}"'))
+    return out
+
+
+def pendulum(tmp_path, q0=0.0, friction=None, kp=0.0, q_ref=0.0, method="timestep",
+             loop="general", duration=2.0, mode="stop", **sim):
+    return Scenario.from_dict({
+        "robot": {"urdf": str(limited(tmp_path, "pendulum_1dof", LOWER, UPPER)),
+                  "position_limits": mode},
+        "friction": friction or {"model": "coulomb", "a": 1.0, "tau_max": 1.0},
+        "controller": {"type": "pd", "kp": kp, "kv": 0.0},
+        "reference": {"type": "setpoint", "q": [q_ref]},
+        "initial": {"q": [q0]},
+        "simulation": {"method": method, "dt": 1e-3, "duration": duration, "loop": loop,
+                       **sim}})
+
+
+def test_a_pendulum_falls_onto_its_stop_and_rests_there_as_statics_says(tmp_path):
+    sc = pendulum(tmp_path)
+    traj = sc.run()
+    assert traj.success
+    q = traj.q[:, 0]
+    assert q.min() >= LOWER  # never past the stop, not even by rounding
+    assert q[-1] == LOWER and traj.v[-1, 0] == 0.0 and traj.stuck[-1, 0]
+    # statics at the stop: the joint carries G = m g l cos(q_min); friction takes its
+    # bound (1 N·m, pushing up), the stop the rest
+    sim = TimestepSimulator(sc.loop, sc.options, recorder=None)
+    tau = np.zeros(1)
+    v_next, f, held = sim.friction_step(traj.q[-1], traj.v[-1], tau,
+                                        sc.robot.terms(traj.q[-1], traj.v[-1]))
+    weight = MASS * G0 * LENGTH * np.cos(LOWER)
+    assert v_next[0] == 0.0 and held[0]
+    np.testing.assert_allclose(f[0], 1.0, rtol=1e-12)
+    np.testing.assert_allclose(sim.f_stop[0], weight - 1.0, rtol=1e-10)
+    # summary.json: the time at the stop is the time from the first sample there
+    summary = summarize(traj, sc.controller, sc.robot)
+    first = traj.t[np.argmax(q == LOWER)]
+    np.testing.assert_allclose(summary["time_at_stop_s"]["pivot"], traj.t[-1] - first,
+                               atol=1e-12)
+    assert summary["limits"]["pivot"]["outside_position_s"] == 0.0
+
+
+def test_without_stops_the_same_pendulum_falls_through_the_limit(tmp_path):
+    traj = pendulum(tmp_path, mode="warn").run()
+    assert traj.q[:, 0].min() < LOWER - 0.5  # the default records it, and does not stop
+
+
+def test_friction_that_holds_alone_leaves_the_stop_without_torque(tmp_path):
+    """A breakaway bound above the weight holds the joint wherever it rests: on the stop
+    the friction takes it all and the stop none (the split puts friction first)."""
+    sc = pendulum(tmp_path, q0=LOWER, friction={"model": "coulomb", "a": 5.0, "tau_max": 5.0})
+    sim = TimestepSimulator(sc.loop, sc.options, recorder=None)
+    q, v = np.array([LOWER]), np.zeros(1)
+    v_next, f, held = sim.friction_step(q, v, np.zeros(1), sc.robot.terms(q, v))
+    np.testing.assert_allclose(f[0], MASS * G0 * LENGTH * np.cos(LOWER), rtol=1e-12)
+    assert sim.f_stop[0] == 0.0 and v_next[0] == 0.0
+
+
+def test_a_torque_that_pulls_away_releases_the_joint_from_its_stop(tmp_path):
+    traj = pendulum(tmp_path, q0=UPPER, kp=50.0, q_ref=0.0, duration=0.2).run()
+    q = traj.q[:, 0]
+    assert q.max() <= UPPER and q[-1] < UPPER - 0.05
+
+
+def test_smooth_friction_stops_on_the_numpy_reference(tmp_path):
+    traj = pendulum(tmp_path, friction={"model": "none"}, loop="auto").run()
+    assert traj.stats["loop"] == "general" and "smooth friction" in traj.stats["loop_note"]
+    assert traj.q[:, 0].min() >= LOWER and traj.q[-1, 0] == LOWER
+    assert traj.v[-1, 0] == 0.0
+
+
+def two_link(tmp_path, loop, duration=20.0):
+    """The paper's arm, joint 1 limited to [-0.2, 0.4] and driven by a PD toward 0.8
+    (past its stop) against Coulomb friction; joint 2 is pulled to 0.5 inside its range."""
+    urdf = limited(tmp_path, "cai_song_2link", -0.2, 0.4)
+    return Scenario.from_dict({
+        "robot": {"urdf": str(urdf), "position_limits": "stop"},
+        "friction": {"model": "coulomb", "a": [2.0, 1.0], "tau_max": [3.0, 1.5]},
+        "controller": {"type": "pd_gravity", "kp": [80.0, 40.0], "kv": [20.0, 10.0]},
+        "reference": {"type": "setpoint", "q": [0.8, 0.3]},
+        "initial": {"q": [0.0, 0.0]},
+        "simulation": {"method": "timestep", "dt": 1e-3, "duration": duration,
+                       "loop": loop}})
+
+
+def test_a_two_link_arm_pressed_into_its_stop_never_drifts_past_it(tmp_path):
+    traj = two_link(tmp_path, "general").run()
+    assert traj.success
+    q1 = traj.q[:, 0]
+    assert q1.max() <= 0.4
+    at = q1 >= 0.4 - STOP_ULPS * 1.4
+    first = int(np.argmax(at))
+    assert at[first:].all()  # once there, it stays: no creep back or past
+    assert np.all(q1[first:] == q1[-1]) and np.all(traj.v[first + 1:, 0] == 0.0)
+    assert abs(traj.q[-1, 1] - 0.3) < 0.1  # the elbow settled near its set-point
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="the compiled loop needs numba")
+def test_the_compiled_loop_matches_the_numpy_reference(tmp_path):
+    general = two_link(tmp_path, "general", duration=3.0).run()
+    fast = two_link(tmp_path, "fast", duration=3.0).run()
+    assert fast.stats["loop"] == "fast" and general.stats["loop"] == "general"
+    for name in ("q", "v", "tau", "tau_friction"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(general, name), rtol=0,
+                                   atol=1e-9, err_msg=name)
+    np.testing.assert_array_equal(fast.stuck, general.stuck)
+    assert fast.q[:, 0].max() <= 0.4
+
+
+def test_box_with_one_sided_bounds_meets_its_conditions_in_both_builds(rng):
+    for _ in range(200):
+        n = int(rng.integers(1, 6))
+        A = rng.standard_normal((n, n))
+        W = A @ A.T + 0.1 * np.eye(n)
+        c = rng.standard_normal(n)
+        b = rng.uniform(0.0, 1.5, n)
+        side = rng.integers(-1, 2, n)  # -1: lower stop [-b, inf], +1: upper [-inf, b]
+        lo, hi = -b.copy(), b.copy()
+        lo[side > 0], hi[side < 0] = -np.inf, np.inf
+        free = lo < hi  # a row with b = 0 and no stop is fixed at 0: no condition
+        out = []
+        for kernel in (box_kernel.box_mlcp, python_version(box_kernel.box_mlcp)):
+            f, w, held = np.empty(n), np.empty(n), np.empty(n, bool)
+            assert kernel(W, c, lo, hi, f, w, held) == box_kernel.OK
+            r = W @ f + c
+            assert np.all(f >= lo) and np.all(f <= hi)
+            np.testing.assert_allclose(r[held], 0.0, atol=1e-9)
+            at_lo, at_hi = free & ~held & (f == lo), free & ~held & (f == hi)
+            assert np.all((at_lo | at_hi | held)[free])
+            assert np.all(r[at_lo] >= -1e-9) and np.all(r[at_hi] <= 1e-9)
+            out.append(f)
+        np.testing.assert_allclose(out[0], out[1], atol=1e-10)
+
+
+@pytest.mark.parametrize("method", ["event", "karnopp"])
+def test_other_methods_refuse_stops_naming_the_key(tmp_path, method):
+    with pytest.raises(ScenarioError, match=r"position_limits = 'stop'.*method 'timestep' only"):
+        pendulum(tmp_path, method=method)
+
+
+def test_bad_values_are_refused(tmp_path):
+    with pytest.raises(UnknownNameError, match=r"position_limits.*did you mean 'stop'"):
+        pendulum(tmp_path, mode="stops")
+    with pytest.raises(ScenarioError, match=r"outside its stops"):
+        pendulum(tmp_path, q0=0.6)
+    with pytest.raises(ScenarioError, match=r"friction_solver = 'exact'"):
+        pendulum(tmp_path, friction_solver="pgs")
