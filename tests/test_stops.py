@@ -180,3 +180,15 @@ def test_bad_values_are_refused(tmp_path):
         pendulum(tmp_path, q0=0.6)
     with pytest.raises(ScenarioError, match=r"friction_solver = 'exact'"):
         pendulum(tmp_path, friction_solver="pgs")
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="the compiled batch loop needs numba")
+def test_a_batch_stops_each_copy_as_its_single_run(tmp_path):
+    sc = two_link(tmp_path, "general", duration=1.0)
+    q0 = np.array([[0.0, 0.0], [0.3, -0.4]])
+    batch = sc.run_batch(q0=q0)
+    for b in range(2):
+        single = sc.run(loop="general") if b == 0 else Scenario.from_dict(
+            {**sc.data, "initial": {"q": q0[b].tolist()}}).run()
+        np.testing.assert_allclose(batch.copy(b).q, single.q, rtol=0, atol=1e-9)
+        assert batch.copy(b).q[:, 0].max() <= 0.4
