@@ -105,8 +105,8 @@ def test_smooth_friction_stops_on_the_numpy_reference(tmp_path):
 
 
 def two_link(tmp_path, loop, duration=20.0):
-    """The paper's arm, joint 1 limited to [-0.2, 0.4] and driven by a PD toward 0.8
-    (past its stop) against Coulomb friction; joint 2 is pulled to 0.5 inside its range."""
+    """The paper's arm, both joints limited to [-0.2, 0.4], joint 1 driven by a PD toward 0.8
+    (past its stop) against Coulomb friction; joint 2 is pulled to 0.3 inside its range."""
     urdf = limited(tmp_path, "cai_song_2link", -0.2, 0.4)
     return Scenario.from_dict({
         "robot": {"urdf": str(urdf), "position_limits": "stop"},
@@ -185,7 +185,7 @@ def test_bad_values_are_refused(tmp_path):
 @pytest.mark.skipif(not HAVE_NUMBA, reason="the compiled batch loop needs numba")
 def test_a_batch_stops_each_copy_as_its_single_run(tmp_path):
     sc = two_link(tmp_path, "general", duration=1.0)
-    q0 = np.array([[0.0, 0.0], [0.3, -0.4]])
+    q0 = np.array([[0.0, 0.0], [0.3, -0.1]])
     batch = sc.run_batch(q0=q0)
     for b in range(2):
         single = sc.run(loop="general") if b == 0 else Scenario.from_dict(

@@ -34,7 +34,6 @@ from .joints import Mimic, mimic_joints_of, mimic_map
 from .limits import JointLimits
 from .terms import Terms
 
-
 #: what ``[robot] position_limits`` may say (docs/robots.md)
 POSITION_LIMITS = ("warn", "stop")
 

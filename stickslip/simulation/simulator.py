@@ -15,8 +15,8 @@ from .budget import check_budget
 from .closed_loop import ClosedLoop
 from .guards import check_run
 from .method import METHODS
-from .plan import check_stops
 from .options import SimulationOptions
+from .plan import check_stops
 from .recorder import Recorder
 
 

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .box_kernel import S_ROWS, Z_ROWS
 from .copy_step import (  # noqa: F401  (the layout, for the driver)
     C_ALIVE,
     C_EVENTS,
@@ -147,7 +148,6 @@ from .copy_step import (  # noqa: F401  (the layout, for the driver)
     load_reference,
     record_time,
 )
-from .box_kernel import S_ROWS, Z_ROWS
 from .jit import njit, njit_inline
 
 # global stages (where advance resumes)
