@@ -167,10 +167,53 @@ def test_box_with_one_sided_bounds_meets_its_conditions_in_both_builds(rng):
         np.testing.assert_allclose(out[0], out[1], atol=1e-10)
 
 
-@pytest.mark.parametrize("method", ["event", "karnopp"])
-def test_other_methods_refuse_stops_naming_the_key(tmp_path, method):
-    with pytest.raises(ScenarioError, match=r"position_limits = 'stop'.*method 'timestep' only"):
-        pendulum(tmp_path, method=method)
+def test_karnopp_refuses_stops_naming_the_key(tmp_path):
+    with pytest.raises(ScenarioError, match=r"position_limits = 'stop'.*'timestep' and "
+                                            r"'event' only"):
+        pendulum(tmp_path, method="karnopp")
+    with pytest.raises(ScenarioError, match=r"position_limits = 'stop'.*stiction"):
+        pendulum(tmp_path, method="event", friction={"model": "none"})
+
+
+def test_event_pendulum_lands_on_its_stop_and_is_held_there(tmp_path):
+    traj = pendulum(tmp_path, method="event").run()
+    assert traj.success
+    q = traj.q[:, 0]
+    assert q.min() >= LOWER and q[-1] == LOWER and traj.v[-1, 0] == 0.0
+    assert traj.stuck[-1, 0] and traj.tau_friction[-1, 0] == pytest.approx(1.0, rel=1e-12)
+    assert [e.kind for e in traj.events] == ["stick"]  # the landing; held from then on
+    # the same fall as the timestep method, to within its step
+    steps = pendulum(tmp_path).run()
+    landing = [traj.t[np.argmax(t.q[:, 0] == LOWER)] for t in (traj, steps)]
+    assert abs(landing[0] - landing[1]) <= 2e-3
+
+
+def test_event_releases_a_joint_pulled_off_its_stop(tmp_path):
+    traj = pendulum(tmp_path, q0=UPPER, kp=50.0, q_ref=0.0, duration=0.2,
+                    method="event").run()
+    assert traj.q[:, 0].max() <= UPPER and traj.q[-1, 0] < UPPER - 0.05
+
+
+def test_event_impact_zeroes_the_stopped_joint_and_keeps_the_other_momentum(tmp_path, rng):
+    """An inelastic impact on joint 1's stop: the impulse acts on joint 1 only, so joint
+    2's generalized momentum ``(M v)_2`` is unchanged, joint 1 stops, energy is lost."""
+    from stickslip.simulation.event import EventSimulator
+
+    sc = two_link(tmp_path, "general", duration=1.0)
+    sc = Scenario.from_dict({**sc.data, "simulation": {"method": "event", "duration": 1.0}})
+    sim = EventSimulator(sc.loop, sc.options, recorder=None)
+    for _ in range(20):
+        q = np.array([0.4, rng.uniform(-0.2, 0.4)])
+        v = np.array([rng.uniform(0.1, 3.0), rng.uniform(-3.0, 3.0)])
+        x = np.concatenate([q, v])
+        sim.impact(0.0, x)
+        M = sc.robot.M(q)
+        assert x[2] == 0.0 and x[0] == 0.4
+        np.testing.assert_allclose((M @ x[2:])[1], (M @ v)[1], rtol=1e-12, atol=1e-12)
+        assert x[2:] @ M @ x[2:] < v @ M @ v
+        x = np.concatenate([q, [-v[0], v[1]]])  # moving away: no impact
+        sim.impact(0.0, x)
+        np.testing.assert_array_equal(x[2:], [-v[0], v[1]])
 
 
 def test_bad_values_are_refused(tmp_path):
@@ -192,3 +235,45 @@ def test_a_batch_stops_each_copy_as_its_single_run(tmp_path):
             {**sc.data, "initial": {"q": q0[b].tolist()}}).run()
         np.testing.assert_allclose(batch.copy(b).q, single.q, rtol=0, atol=1e-9)
         assert batch.copy(b).q[:, 0].max() <= 0.4
+
+
+def test_the_step_with_stops_meets_the_stop_conditions(rng):
+    """Random arms near their stops: the new velocity respects every stop, a stop pushes
+    only away from its limit and only where the joint ends on it, the friction stays in
+    its box, held joints are at rest; compiled and plain Python agree."""
+    for _ in range(300):
+        n = int(rng.integers(1, 5))
+        A = rng.standard_normal((n, n))
+        Minv = np.linalg.inv(A @ A.T + 0.2 * np.eye(n))
+        dt = 1e-3
+        lower, upper = -rng.uniform(0.0, 1.0, n), rng.uniform(0.0, 1.0, n)
+        place = rng.integers(0, 4, n)  # at lower, at upper, just inside upper, free
+        q = np.where(place == 0, lower, np.where(place == 1, upper, np.where(
+            place == 2, upper - rng.uniform(0.0, 2e-3, n), 0.5 * (lower + upper))))
+        v = np.where(rng.random(n) < 0.5, 0.0, rng.uniform(-3.0, 3.0, n))
+        slip = rng.uniform(0.0, 2.0, n)
+        bound = slip + rng.uniform(0.0, 1.0, n)
+        f_slip = np.where(v != 0.0, -np.sign(v) * slip, 0.0)
+        v_free = v + dt * Minv @ (rng.uniform(-50.0, 50.0, n) + f_slip)
+        outs = []
+        for kernel in (box_kernel.box_friction, python_version(box_kernel.box_friction)):
+            v_next, f, f_stop, held = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+            S = np.zeros((box_kernel.S_ROWS + 3 * n, n))
+            Z = np.zeros((box_kernel.Z_ROWS, n), np.int64)
+            status = kernel(Minv, q, v, v_free, f_slip, slip, bound, lower, upper, dt,
+                            v_next, f, f_stop, held, S, Z, np.zeros(n))
+            assert status == box_kernel.OK
+            q_next = q + dt * v_next
+            tol = 1e-9
+            assert np.all(q_next <= upper + tol * dt) and np.all(q_next >= lower - tol * dt)
+            assert np.all(np.abs(f) <= bound + 1e-12)
+            on_upper = np.abs(q_next - upper) <= 1e-9 * dt
+            on_lower = np.abs(q_next - lower) <= 1e-9 * dt
+            assert np.all((f_stop >= 0.0) | on_upper) and np.all((f_stop <= 0.0) | on_lower)
+            assert np.all(v_next[held != 0] == 0.0)
+            # the velocity is what the impulses make it
+            np.testing.assert_allclose(v_next, v_free + dt * Minv @ (f - f_slip + f_stop),
+                                       atol=1e-9)
+            outs.append((v_next, f, f_stop))
+        for a, b in zip(*outs, strict=True):
+            np.testing.assert_allclose(a, b, atol=1e-10)

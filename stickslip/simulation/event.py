@@ -9,6 +9,15 @@ joint's breakaway (``|hold| = tau_max``); there the mode is recomputed
 (:func:`~stickslip.simulation.stiction.resolve_stuck_set`) and integration restarts.
 The controller is evaluated continuously (an analog controller) unless
 ``control_dt`` asks for a zero-order hold.
+
+Hard stops (``[robot] position_limits = "stop"``): a moving joint reaching a stop is an
+event. There the impact is inelastic: the joints on their stops get the impulses
+``M^-1``-coupled that zero their velocity into the stops (the one box solve,
+:func:`~.box_kernel.box_mlcp`, with one-sided bounds; friction, a finite torque, gives
+no impulse), every other joint's velocity changes with them, and the joint is held on
+the stop (``qdd = 0``) while its holding torque stays in ``(-inf, tau_max]`` (upper
+stop; lower: ``[-tau_max, inf)``): it is released when the torque pulls it off harder
+than its friction holds (:func:`~.stiction.resolve_stuck_set` with ``hold_range``).
 """
 
 from __future__ import annotations
@@ -27,6 +36,7 @@ from .closed_loop import ClosedLoop
 from .method import register
 from .options import SimulationOptions
 from .recorder import Recorder
+from .box_kernel import OK, box_mlcp
 from .stiction import Mode, held_dynamics, resolve_stuck_set
 
 _ZENO_LIMIT = 200  # events in a row without time advancing
@@ -58,6 +68,7 @@ class EventSimulator:
         self.stats = {"steps": 0, "rhs_evaluations": 0, "segments": 0, "event_stops": 0}
         self.integrator = options.integrator
         self.last_step: float | None = None
+        self.stops = loop.robot.stops  # (lower, upper) or None
 
     # ------------------------------------------------------------- evaluation
     def split(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -109,8 +120,10 @@ class EventSimulator:
             t, q, v, terms, xc)
         f = np.where(mode.stuck, 0.0, -mode.direction * loop.friction.tau_slip(q, v))
         zero = np.zeros(self.nv)
+        bound = loop.friction.tau_max(q)
         new = resolve_stuck_set(terms.M, tau - terms.nle + f, loop.friction.tau_slip(q, zero),
-                                loop.friction.tau_max(q), mode, release, rtol=_HOLD_RTOL)
+                                bound, mode, release, rtol=_HOLD_RTOL,
+                                hold_range=self.hold_range(q, bound))
         self.mode_id += 1
         return new
 
@@ -127,10 +140,11 @@ class EventSimulator:
         for i in range(nv):
             if mode.stuck[i]:
                 def breakaway(t, x, i=i):
-                    bound = loop.friction.tau_max(x[:nv])[i]
+                    bound = loop.friction.tau_max(x[:nv])
                     hold = self.evaluate(t, x, mode).f[i]
+                    lo, hi = self.hold_range(x[:nv], bound)
                     # the same tolerance as resolve_stuck_set, so g >= 0 after a resolve
-                    return float(bound + _HOLD_RTOL * (1.0 + bound) - abs(hold))
+                    return float(_HOLD_RTOL * (1.0 + bound[i]) - max(hold - hi[i], lo[i] - hold))
                 events.append(_terminal(breakaway, kind=("slip", i)))
             else:
                 d = float(mode.direction[i])
@@ -141,19 +155,68 @@ class EventSimulator:
                 def stops(t, x, i=i, d=d, band=band):
                     return float(x[nv + i] * d + band)
                 events.append(_terminal(stops, kind=("stop", i)))
+                if self.stops is not None:  # reaching a stop (a joint leaving one starts at 0)
+                    for side, limit in ((1.0, self.stops[1][i]), (-1.0, self.stops[0][i])):
+                        if np.isfinite(limit):
+                            def reaches(t, x, i=i, side=side, limit=limit):
+                                return float(side * (limit - x[i]))
+                            events.append(_terminal(reaches, kind=("limit", i)))
         return events
+
+    # ------------------------------------------------------------- hard stops
+    def at_stops(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Masks of the joints on their lower and upper stops (q there exactly: the
+        impact puts it there, a held joint does not move)."""
+        if self.stops is None:
+            none = np.zeros(self.nv, bool)
+            return none, none
+        return q == self.stops[0], q == self.stops[1]
+
+    def hold_range(self, q: np.ndarray, bound: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The range of each stuck joint's holding torque: its friction box, open on the
+        side of the stop it is on."""
+        on_lower, on_upper = self.at_stops(q)
+        return (np.where(on_upper, -np.inf, -bound), np.where(on_lower, np.inf, bound))
+
+    def impact(self, t: float, x: np.ndarray) -> None:
+        """The inelastic impact of the joints on their stops, in place on ``x``."""
+        nv = self.nv
+        q, v = x[:nv], x[nv:2 * nv]
+        on_lower, on_upper = self.at_stops(q)
+        rows = np.flatnonzero(on_lower | on_upper)
+        if rows.size == 0:
+            return
+        Minv = self.loop.robot.Minv(q)
+        W = np.ascontiguousarray(Minv[np.ix_(rows, rows)])
+        lo = np.where(on_upper[rows], -np.inf, 0.0)
+        hi = np.where(on_lower[rows], np.inf, 0.0)
+        impulse, w, held = np.zeros(rows.size), np.zeros(rows.size), np.zeros(rows.size, bool)
+        status = box_mlcp(W, np.ascontiguousarray(v[rows]), lo, hi, impulse, w, held)
+        if status != OK:
+            raise SimulationError(f"the impact on the stops at t = {t:.9g} s could not be "
+                                  "solved (the inertia matrix is not positive definite)")
+        v += Minv[:, rows] @ impulse
+        v[rows[held]] = 0.0
 
     # ------------------------------------------------------------------- run
     def record(self, t: float, x: np.ndarray, mode: Mode) -> None:
         q, v, _, _ = self.split(x)
         ev = self.evaluate(t, x, mode)
         ref = self.loop.reference.sample(t)
-        self.rec.sample(t, q, v, ev.tau, ev.f, mode.stuck.copy(), ref.q, ref.v)
+        f = ev.f
+        on_stop = np.logical_or(*self.at_stops(q)) & mode.stuck
+        if on_stop.any():  # friction first, up to its bound; the stop holds the rest
+            bound = self.loop.friction.tau_max(q)
+            f = np.where(on_stop, np.clip(f, -bound, bound), f)
+        self.rec.sample(t, q, v, ev.tau, f, mode.stuck.copy(), ref.q, ref.v)
 
     def run(self, q0: np.ndarray, v0: np.ndarray) -> tuple[bool, str]:
         loop, opts, nv = self.loop, self.opts, self.nv
         z0, xc0 = loop.initial_extra()
         x = np.concatenate([q0, v0, z0, xc0]).astype(float)
+        if self.stops is not None:  # a joint that starts on its stop, moving into it
+            self.impact(0.0, x)
+            v0 = x[nv:2 * nv].copy()
         T = opts.duration
         self.sample_times = SampleTimes(T, opts.sample_dt)
         self.k_sample = 1
@@ -256,6 +319,7 @@ class EventSimulator:
             self.record(t, x, mode)  # the last state, at the bound
             raise DivergenceError.too_fast(t, float(np.max(np.abs(v))), self.opts.max_velocity)
         candidates = mode.stuck.copy()
+        direction = mode.direction.copy()
         release = np.zeros(nv, bool)
         stopped = np.zeros(nv, bool)
         for kind, i in fired:
@@ -264,7 +328,16 @@ class EventSimulator:
                 candidates[i] = stopped[i] = True
             elif kind == "slip":
                 release[i] = True
-        new = self.resolve(t, x, Mode(candidates, mode.direction.copy()), release)
+            elif kind == "limit":  # on the stop exactly, then the impact
+                lower, upper = self.stops  # type: ignore[misc]
+                x[i] = upper[i] if abs(x[i] - upper[i]) <= abs(x[i] - lower[i]) else lower[i]
+                stopped[i] = True
+        if any(kind == "limit" for kind, _ in fired):
+            self.impact(t, x)
+            v = x[nv:2 * nv]
+            candidates = (candidates | stopped) & (v == 0.0)  # the impulse jolts the others
+            direction = np.where(candidates, 0.0, np.sign(v))
+        new = self.resolve(t, x, Mode(candidates, direction), release)
         for i in range(nv):
             if stopped[i]:
                 self.rec.event(t, i, EventKind.STICK if new.stuck[i] else EventKind.REVERSE)

@@ -80,14 +80,18 @@ def stops_refusal(loop: ClosedLoop, options: SimulationOptions) -> str | None:
     if loop.robot.stops is None:
         return None
     key = "hard stops ([robot] position_limits = 'stop')"
-    if options.method != "timestep":
-        return (f"{key} are simulated by method 'timestep' only (its box solve holds "
-                f"friction and stops together); method {options.method!r} has no stops: "
-                "use method = 'timestep', or position_limits = 'warn'")
+    if options.method not in ("timestep", "event"):
+        return (f"{key} are simulated by methods 'timestep' and 'event' only; method "
+                f"{options.method!r} (the paper's fixed-step scheme) has no stops: use "
+                "another method, or position_limits = 'warn'")
+    if options.method == "event" and not loop.set_valued and not loop.stateful:
+        return (f"{key} in method 'event' need a friction model with stiction (the stop "
+                f"holds a joint as stiction does); '{loop.friction.name}' is smooth: use "
+                "method 'timestep', or model 'coulomb' with a = tau_max = 0")
     if loop.stateful:
         return (f"{key} need a friction model without internal state; "
                 f"'{loop.friction.name}' (LuGre) is integrated, not solved in a box")
-    if options.friction_solver != "exact":
+    if options.method == "timestep" and options.friction_solver != "exact":
         return (f"{key} need friction_solver = 'exact' (the stops are rows of the exact "
                 f"box solve), not {options.friction_solver!r}")
     return None

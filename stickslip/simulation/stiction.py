@@ -63,7 +63,8 @@ def held_dynamics(M: np.ndarray, b: np.ndarray, stuck: np.ndarray) -> tuple[np.n
 
 def resolve_stuck_set(M: np.ndarray, b: np.ndarray, slip0: np.ndarray, tau_max: np.ndarray,
                       mode: Mode, release: np.ndarray | None = None,
-                      rtol: float = 1e-10, accel_rtol: float = 1e-9) -> Mode:
+                      rtol: float = 1e-10, accel_rtol: float = 1e-9,
+                      hold_range: tuple[np.ndarray, np.ndarray] | None = None) -> Mode:
     """The consistent stuck set at an instant where the joints in ``mode.stuck`` are at rest.
 
     Joints at rest either stick (``a_i = 0``, ``|f_i| <= tau_max_i``) or slide off with
@@ -83,6 +84,10 @@ def resolve_stuck_set(M: np.ndarray, b: np.ndarray, slip0: np.ndarray, tau_max: 
         release: joints that must leave the stuck set (a breakaway just detected).
         rtol: relative tolerance on the bound.
         accel_rtol: relative tolerance on the sign of a released joint's acceleration.
+        hold_range: the range ``(lo, hi)`` a stuck joint's holding torque may take,
+            (nv,) each; default ``(-tau_max, tau_max)``. A joint on a hard stop holds
+            with the stop as well: ``(-inf, tau_max)`` on its upper stop, ``(-tau_max,
+            inf)`` on its lower one.
 
     Returns:
         The new mode (released joints carry their direction of motion).
@@ -100,7 +105,12 @@ def resolve_stuck_set(M: np.ndarray, b: np.ndarray, slip0: np.ndarray, tau_max: 
             j = int(np.argmin(np.where(wrong_way, a * mode.direction, np.inf)))
             mode.stuck[j], released[j], mode.direction[j] = True, False, 0.0
             continue
-        excess = np.where(mode.stuck, np.abs(hold) - tau_max, -np.inf)
+        if hold_range is None:
+            excess = np.where(mode.stuck, np.abs(hold) - tau_max, -np.inf)
+        else:
+            with np.errstate(invalid="ignore"):
+                excess = np.where(mode.stuck, np.maximum(hold - hold_range[1],
+                                                         hold_range[0] - hold), -np.inf)
         excess[forced & mode.stuck] = np.inf
         i = int(np.argmax(excess))
         if excess[i] <= rtol * (1.0 + tau_max[i]):
