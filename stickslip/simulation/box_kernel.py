@@ -424,7 +424,7 @@ def box_friction(Minv, q, v, v_free, f_slip, slip, bound, lower, upper, dt, v_ne
             stop[i] = 1
         elif (at_lo and (box[i] or v_free[i] < 0.0)) or (not box[i] and v_free[i] < vlo):
             stop[i] = -1
-    while True:
+    for _ in range(4 * nv + 4):  # boxes are only added; a stop changes side rarely
         status = _solve_boxed(Minv, q, v_free, f_slip, slip, bound, lower, upper, box, dt,
                               v_next, f, f_stop, held, S, Z, guess)
         if status != OK:
@@ -434,13 +434,14 @@ def box_friction(Minv, q, v, v_free, f_slip, slip, bound, lower, upper, dt, v_ne
             if not box[i] and bound[i] >= 0.0 and boxed(v[i], v_next[i]):  # across zero
                 box[i] = 1
                 changed = True
-            if stop[i] == 0:  # carried past a stop
-                vlo, vhi, _, _ = stop_speeds(q[i], lower[i], upper[i], dt)
-                if v_next[i] > vhi:
-                    stop[i] = 1
-                    changed = True
-                elif v_next[i] < vlo:
-                    stop[i] = -1
-                    changed = True
+            # carried past a stop (also the other one, by the coupling, in a narrow range)
+            vlo, vhi, _, _ = stop_speeds(q[i], lower[i], upper[i], dt)
+            if v_next[i] > vhi and stop[i] != 1:
+                stop[i] = 1
+                changed = True
+            elif v_next[i] < vlo and stop[i] != -1:
+                stop[i] = -1
+                changed = True
         if not changed:
             return OK
+    return NOT_CONVERGED
