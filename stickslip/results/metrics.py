@@ -181,7 +181,9 @@ def limit_violations(traj: Trajectory, limits: Any) -> dict[str, dict[str, float
     ``|v| > velocity``; ``above_effort_s``: ``|tau| > effort`` (the controller's torque).
     Each is the summed sample interval of the recorded samples in violation (left
     rule, at ``output_dt``), with the peak ``|v|`` and ``|tau|`` seen. Joints without a
-    limit never violate it; the run itself does not saturate or stop (recorded only).
+    limit never violate it; the run itself saturates only with ``effort_limits``
+    (:func:`saturation`) and stops at the position limits only with ``position_limits =
+    "stop"`` (:func:`time_at_stops`).
 
     Args:
         traj: the run.
@@ -236,6 +238,13 @@ def saturation_message(report: dict[str, dict[str, float | None]] | None,
         return None
     return (f"{robot_name}: the actuators saturated at their effort limits: "
             + "; ".join(parts) + " (Cai & Song's bounds assume they do not)")
+def time_at_stops(traj: Trajectory, limits: Any) -> dict[str, float]:
+    """Per joint, how long the run spent at one of its hard stops [s] (``q`` at a
+    position limit, :meth:`~stickslip.robot.limits.JointLimits.at_stop`; the summed
+    sample interval of the recorded samples there, left rule, as
+    :func:`limit_violations`)."""
+    seconds = _seconds(traj, limits.at_stop(traj.q))
+    return {name: float(seconds[i]) for i, name in enumerate(traj.joint_names)}
 
 
 def limit_message(report: dict[str, dict[str, float]], robot_name: str) -> str | None:

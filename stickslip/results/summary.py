@@ -7,7 +7,13 @@ from typing import Any
 
 import numpy as np
 
-from .metrics import controller_metrics, limit_violations, run_metrics, saturation
+from .metrics import (
+    controller_metrics,
+    limit_violations,
+    run_metrics,
+    saturation,
+    time_at_stops,
+)
 from .trajectory import Trajectory
 
 
@@ -30,7 +36,9 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None,
     :func:`~stickslip.runner.run_to_dir` warns about them, sweeps keep them in the table);
     with the run's ``reference``, Theorem 2's ``theorem2``; for a run with effort limits,
     ``saturation``: per joint the limit applied and how long the torque sat at it
-    (:func:`~stickslip.results.metrics.saturation`).
+    (:func:`~stickslip.results.metrics.saturation`); with hard stops (``[robot]
+    position_limits = "stop"``), ``time_at_stop_s``: per joint the time spent at a stop
+    (:func:`~stickslip.results.metrics.time_at_stops`).
     """
     last = -1
     summary: dict[str, Any] = {
@@ -57,6 +65,8 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None,
     saturated = saturation(traj)
     if saturated is not None:
         summary["saturation"] = saturated  # (holds the stats' effort_limit)
+    if robot is not None and hasattr(robot, "limits") and getattr(robot, "stops", None) is not None:
+        summary["time_at_stop_s"] = time_at_stops(traj, robot.limits)
     # the method's counters, without shadowing a key above (a stat named "events")
     summary.update({k: v for k, v in traj.stats.items()
                     if k not in summary and not (saturated and k == "effort_limit")})

@@ -8,10 +8,12 @@ joints, and what files use for "none"), and a velocity or effort limit of 0 (URD
 write 0 when they do not know).
 
 They are recorded and warned about after a run
-(:func:`~stickslip.results.metrics.limit_violations`); the simulation does not stop at
-them. The actuators' torque saturates at effort limits only when a run asks for it
+(:func:`~stickslip.results.metrics.limit_violations`); by default the simulation does not
+stop at them. The actuators' torque saturates at effort limits only when a run asks for it
 (:func:`effort_limit`: ``[robot] effort_limits = "urdf"`` or per-joint values; the rule
-is :func:`~stickslip.simulation.step_rules.saturate`).
+is :func:`~stickslip.simulation.step_rules.saturate`). With ``[robot] position_limits =
+"stop"`` the ``timestep`` and ``event`` methods enforce the position limits as hard stops
+(:attr:`~stickslip.robot.robot.Robot.stops`, :func:`~stickslip.simulation.box_kernel.box_friction`).
 """
 
 from __future__ import annotations
@@ -30,6 +32,9 @@ from ..exceptions import ParameterError, StickslipWarning
 UNBOUNDED = 1e6
 FROM_FILE = "urdf"  # effort_limits = "urdf": the robot file's (URDF <limit effort>, MJCF
 # actuatorfrcrange)
+#: how close to a stop a joint counts as at it, relative to ``1 + |limit|``: a few units in
+#: the last place, the rounding of the step that lands on it, ``q + dt (limit - q) / dt``
+STOP_ULPS = 8.0 * float(np.finfo(float).eps)
 
 
 @dataclass(frozen=True)
@@ -67,6 +72,16 @@ class JointLimits:
         for arr in (lower, upper, velocity, effort):
             arr.setflags(write=False)
         return cls(lower, upper, velocity, effort)
+
+    def at_stop(self, q: np.ndarray) -> np.ndarray:
+        """Where ``q`` ((..., nv)) is at its lower or upper limit, within :data:`STOP_ULPS`
+        (what the ``timestep`` method's box solve counts as at a hard stop)."""
+        q = np.asarray(q, dtype=float)
+        with np.errstate(invalid="ignore"):
+            return ((np.isfinite(self.lower)
+                     & (q - self.lower <= STOP_ULPS * (1.0 + np.abs(self.lower))))
+                    | (np.isfinite(self.upper)
+                       & (self.upper - q <= STOP_ULPS * (1.0 + np.abs(self.upper)))))
 
     def as_dict(self, joint_names: Iterable[str]) -> dict[str, dict[str, float | None]]:
         """name -> {lower, upper, velocity, effort} (None where there is no limit), for JSON."""

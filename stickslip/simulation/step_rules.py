@@ -14,6 +14,7 @@ with numba when it is installed (:mod:`.jit`) and run as plain Python otherwise.
 - :func:`saturate`: the actuators' effort limit on the applied torque (every method's
   torque passes through it, :meth:`~.closed_loop.ClosedLoop.control` and
   :func:`~.copy_step.copy_needs`).
+- :func:`clamp_to_stops`: a joint that landed on a hard stop is at it, not an ulp past.
 """
 
 from __future__ import annotations
@@ -119,3 +120,12 @@ def saturate(tau, limit):
     (:func:`~.jit.python_version`). ``limit = inf`` leaves ``tau`` unchanged; a NaN
     torque stays NaN (the divergence check sees it)."""
     return np.minimum(np.maximum(tau, -limit), limit)
+
+
+@njit
+def clamp_to_stops(q, lower, upper) -> None:
+    """``q`` into ``[lower, upper]`` in place. The box solve bounds ``v_next`` so that
+    the step ends on a stop at most (:func:`~.box_kernel.box_friction`); this removes the
+    rounding of ``q + dt (upper - q) / dt`` (a few units in the last place)."""
+    for i in range(q.shape[0]):
+        q[i] = min(max(q[i], lower[i]), upper[i])
