@@ -21,7 +21,7 @@ from stickslip import (
 )
 from stickslip.cli import main
 from stickslip.exceptions import SimulationError, StickslipWarning
-from stickslip.simulation.guards import stable_step
+from stickslip.simulation.step_guard import sie_stable, stable_step, step_map
 
 
 def loop_for(robot_name, controller, friction=None, **params):
@@ -44,16 +44,65 @@ def run_warnings(loop, q0, **options) -> tuple[list[str], object]:
 @pytest.mark.parametrize("k, c", [(1e4, 0.0), (1e4, 50.0), (400.0, 5.0), (2.5e3, 120.0)])
 def test_stable_step_matches_the_analytic_limits(k, c):
     """One joint of unit mass, ``u = -k q - c v``: the classical stability limits."""
-    Minv, K, D = np.eye(1), np.array([k]), np.array([c])
+    M, K, D = np.eye(1), np.array([k]), np.array([c])
     T = 1e3  # long run: the growth criterion approaches the exact boundary
     sie = 4.0 / (c + math.sqrt(c * c + 4.0 * k))  # semi-implicit Euler (Jury criterion)
-    assert stable_step("semi_implicit_euler", Minv, K, D, 1.0, T) == pytest.approx(sie, rel=2e-3)
+    assert stable_step("semi_implicit_euler", M, K, D, 1.0, T).h_max == pytest.approx(
+        sie, rel=2e-3)
     if c > 0:  # zero-order hold of an exact double integrator: min(2/c, 2c/k)
         zoh = min(2.0 / c, 2.0 * c / k)
-        assert stable_step("zoh", Minv, K, D, 1.0, T) == pytest.approx(zoh, rel=2e-3)
+        assert stable_step("zoh", M, K, D, 1.0, T).h_max == pytest.approx(zoh, rel=2e-3)
     else:  # RK4 on an undamped oscillator: stable for omega h <= 2 sqrt(2)
         rk4 = 2.0 * math.sqrt(2.0) / math.sqrt(k)
-        assert stable_step("rk4", Minv, K, D, 1.0, T) == pytest.approx(rk4, rel=2e-3)
+        assert stable_step("rk4", M, K, D, 1.0, T).h_max == pytest.approx(rk4, rel=2e-3)
+
+
+def test_the_exact_semi_implicit_euler_test_is_the_spectral_radius():
+    """``4M - 2hD - h^2 K`` positive definite iff the one-step map's spectral radius is at
+    most 1, on coupled arms with per-joint gains (some zero) far from the boundary."""
+    rng = np.random.default_rng(11)
+    checked = 0
+    for _ in range(300):
+        n = int(rng.integers(1, 7))
+        A = rng.normal(size=(n, n))
+        M = A @ A.T + 0.05 * np.eye(n)
+        K = rng.uniform(0.0, 50.0, n) * (rng.random(n) > 0.1)
+        D = rng.uniform(0.0, 5.0, n) * (rng.random(n) > 0.2)
+        h = 10.0 ** rng.uniform(-3.0, 0.0)
+        margin = np.linalg.eigvalsh(4 * M - np.diag(2 * h * D + h * h * K))[0]
+        if abs(margin) < 1e-6 * np.linalg.norm(4 * M):
+            continue  # on the boundary both answers are rounding
+        rho = np.max(np.abs(np.linalg.eigvals(
+            step_map("semi_implicit_euler", np.linalg.inv(M), K, D, h))))
+        assert sie_stable(M, K, D, h) == (rho <= 1.0 + 1e-9), (M, K, D, h, rho)
+        checked += 1
+    assert checked > 250
+
+
+def test_the_step_guard_sees_the_smallest_inertia_on_the_way_to_the_target():
+    """Issue 11 (diverged on the Kinova Gen3): the wrist's effective inertia, the smallest
+    eigenvalue of M(q), is ~9 times smaller at the target than at q0. The guard checks the
+    configurations the run visits, so it warns at M(q0) would not, and it is right."""
+    robot = Robot.load("kinova")
+    q0 = np.array([0.5, 0.1, 1.0, -0.2, 1.0, -0.2])
+    loop = loop_for(robot, "pd_gravity", friction=("none",), kp=5.0, kv=0.5)
+    M0, M1 = robot.M(q0), robot.M(robot.neutral())
+    assert np.linalg.eigvalsh(M0)[0] > 8 * np.linalg.eigvalsh(M1)[0]
+    K, D = np.full(6, 5.0), np.full(6, 0.5)
+    assert stable_step("semi_implicit_euler", M0, K, D, 1e-3, 2.0) is None  # q0 alone: fine
+    messages, traj = run_warnings(loop, q0, duration=2.0, method="timestep", dt=1e-3,
+                                  max_velocity=1e6)
+    assert len(messages) == 1
+    text = messages[0]
+    assert text.startswith("dt = 0.001 s exceeds the stable step ~0.00035 s of the timestep "
+                           "method estimated from the controller's gains and M(q) over the "
+                           "configurations the run visits (smallest eigenvalue of M 8.82e-05 "
+                           "at q = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] on its path, 0.00077 at q0")
+    assert not traj.success and "diverged" in traj.message  # and it did
+    # below the estimate: no warning, and the run stays bounded
+    messages, traj = run_warnings(loop, q0, duration=2.0, method="timestep", dt=3e-4,
+                                  max_velocity=1e6)
+    assert messages == [] and traj.success and np.abs(traj.v).max() < 20.0
 
 
 def test_step_warning_names_dt_and_the_estimate_and_is_right():

@@ -248,39 +248,71 @@ def test_bisection_stops_at_adjacent_floats():
     assert abs(end - 0.3) < 1e-15 and len(calls) <= 200
 
 
-def test_the_step_guard_of_a_200_joint_chain_needs_no_dense_eigvals(tmp_path, monkeypatch):
+def _chain_guard(tmp_path, monkeypatch, method, kp, kv):
+    """The step guard of a 200-joint chain: its messages, the sizes of the matrices it
+    took an eigen-decomposition of (eigvals, eig) and the number of Cholesky calls."""
     from stickslip import ClosedLoop, SetPoint
     from stickslip.controllers import make_controller
     from stickslip.friction import make_friction
     from stickslip.robot.chain import load_chain
-    from stickslip.simulation.guards import check_run, step_map
+    from stickslip.simulation.guards import check_run
 
     robot = load_chain(200, tmp_path)
-    ctrl = make_controller("pd", kp=40.0, kv=30.0)
+    ctrl = make_controller("pd", kp=kp, kv=kv)
     ctrl.bind(robot)
     loop = ClosedLoop(robot, make_friction("none", robot), ctrl,
                       SetPoint(robot.nv, robot.joint_names))
-    sizes = []
-    eigvals = np.linalg.eigvals
+    sizes, choleskys = [], []
 
-    def counted(a):
-        sizes.append(len(a))
-        return eigvals(a)
+    def counted(name):
+        original = getattr(np.linalg, name)
 
-    monkeypatch.setattr(np.linalg, "eigvals", counted)
-    q0, opts = np.zeros(robot.nv), SimulationOptions(duration=1.0, method="timestep", dt=0.05)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+        def call(a, *args, **kwargs):
+            (choleskys if name == "cholesky" else sizes).append(np.shape(a)[-1])
+            return original(a, *args, **kwargs)
+        monkeypatch.setattr(np.linalg, name, call)
+
+    for name in ("eigvals", "eig", "cholesky"):
+        counted(name)
+    q0, opts = np.zeros(robot.nv), SimulationOptions(duration=1.0, method=method, dt=0.05)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         check_run(loop, q0, np.zeros(robot.nv), opts)
-    assert sizes and 2 * robot.nv not in sizes  # mode by mode, never the 400 x 400 map
-    # and the modal answer is the dense one
-    from stickslip.simulation import guards
+    return [str(w.message) for w in caught], sizes, choleskys
 
-    Minv = np.linalg.inv(robot.M(q0))
+
+def test_the_step_guard_of_a_200_joint_chain_needs_no_dense_eigvals(tmp_path, monkeypatch):
+    """Issue 15: the guard's cost is bounded for large n, whatever the gains."""
+    rng = np.random.default_rng(3)
+    per_joint = dict(kp=rng.uniform(20.0, 60.0, 200).tolist(),
+                     kv=rng.uniform(10.0, 40.0, 200).tolist())
+    for gains in (dict(kp=40.0, kv=30.0), per_joint):
+        # timestep: the exact test, a few Cholesky factorisations and no eigen-decomposition
+        messages, sizes, choleskys = _chain_guard(tmp_path, monkeypatch, "timestep", **gains)
+        assert sizes == [] and 0 < len(choleskys) <= 5 * 20
+        assert any("exceeds the stable step" in m for m in messages)
+        assert not any("approximated" in m for m in messages)
+        # karnopp: mode by mode (2 x 2 maps), never the 400 x 400 map
+        messages, sizes, _ = _chain_guard(tmp_path, monkeypatch, "karnopp", **gains)
+        assert sizes and max(sizes) == 2
+        approximated = [m for m in messages if "approximated by proportional ones" in m]
+        assert len(approximated) == (gains is per_joint)  # said once, only when it is
+
+
+def test_modal_growth_of_proportional_gains_is_the_dense_one(tmp_path):
+    from stickslip.robot.chain import load_chain
+    from stickslip.simulation.step_guard import growth, step_map
+
+    robot = load_chain(70, tmp_path)  # 2 nv = 140: above the dense limit
+    q0 = np.zeros(robot.nv)
+    M = robot.M(q0)
     K, D = np.full(robot.nv, 40.0), np.full(robot.nv, 30.0)
-    dense = math.log(np.max(np.abs(eigvals(step_map("semi_implicit_euler", Minv, K, D, 0.05)))))
-    assert guards.growth("semi_implicit_euler", Minv, K, D, 0.05, 1.0) == pytest.approx(
-        20 * dense, rel=1e-9, abs=1e-12)
+    for scheme in ("rk4", "zoh"):
+        h = 0.01
+        dense = math.log(np.max(np.abs(np.linalg.eigvals(
+            step_map(scheme, np.linalg.inv(M), K, D, h)))))
+        assert growth(scheme, M, K, D, h, 1.0) == pytest.approx(100 * dense, rel=1e-9,
+                                                               abs=1e-9)
 
 
 # --------------------------------------------------------- one line, exit 2

@@ -6,12 +6,15 @@ Each check looks at the initial state and the options and issues at most one
 - **Inertia**: ``M(q0)`` not positive definite is an error; a condition number above
   :data:`COND_LIMIT` is a warning (every solve with ``M`` loses that many digits).
 - **Step size**: the controller's linear part (``tau = -K e - D v``, as the controller
-  declares it: ``Controller.linear_gains``) with ``M(q0)`` gives a linear closed loop;
-  for the fixed-step methods (and ``event`` with ``control_dt``) the one-step map of
-  that loop is built and the
-  largest step whose growth over the run stays below 2 is found by bisection. A step
-  beyond it warns with that estimate (``~2/sqrt(kp/m)`` for an undamped joint and the
-  semi-implicit Euler of ``timestep``).
+  declares it: ``Controller.linear_gains``) with ``M(q)`` gives a linear closed loop;
+  for the fixed-step methods (and ``event`` with ``control_dt``) its largest stable
+  step is found at every configuration the run can visit (:mod:`.step_guard`: exactly
+  for the semi-implicit Euler of ``timestep``, from the growth of the one-step map over
+  the run for the others) and the worst one decides. A step beyond it warns with that
+  estimate, where it is reached and its smallest effective inertia (``~2/sqrt(kp/m)``
+  for an undamped joint and ``timestep``). A check that had to be approximated (RK4 or
+  a zero-order hold on more than 64 joints with per-joint gains that are not
+  proportional) says so in its warning, or in a warning of its own.
 - **tanh band**: a controller with a ``tanh(alpha e)`` term of amplitude ``tau_ms``
   (Eq. 7; ``Controller.tanh_band``) switches across ``1/alpha`` rad; sampled at a period
   ``h``, the arm moves ``~ tau_ms/M h^2`` per period. A band below that cannot be
@@ -41,9 +44,9 @@ from ..controllers.controller import Controller
 from ..exceptions import SamplingWarning, SimulationError, StickslipWarning
 from .closed_loop import ClosedLoop
 from .options import SimulationOptions
+from .step_guard import approximation_note, stable_step, visited_configurations
 
 COND_LIMIT = 1e8  # condition number of M(q0) that warns
-_GROWTH = math.log(2.0)  # tolerated growth of the linear loop over the whole run
 
 
 def check_run(loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
@@ -52,7 +55,7 @@ def check_run(loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray,
     M = inertia_at(loop, q0)
     Minv = np.linalg.inv(M)
     issued = [(m, c) for m, c in ((_inertia_message(M), StickslipWarning),
-                                  (_step_message(loop, Minv, options), StickslipWarning),
+                                  (_step_message(loop, q0, M, options), StickslipWarning),
                                   (_tanh_message(loop, Minv, options), SamplingWarning),
                                   (_karnopp_message(loop, q0, Minv, options), StickslipWarning))
               if m]
@@ -106,84 +109,6 @@ def _per_joint(value: Any, nv: int) -> np.ndarray:
     return np.broadcast_to(arr, (nv,)).astype(float)
 
 
-def step_map(scheme: str, Minv: np.ndarray, K: np.ndarray, D: np.ndarray,
-             h: float) -> np.ndarray:
-    """One-step map of ``M qdd = -K q - D v`` for a step ``h``, state ``(q, v)``, (2nv, 2nv).
-
-    ``scheme``: ``"semi_implicit_euler"`` (``timestep``: ``v+ = v + h M^-1 u``,
-    ``q+ = q + h v+``), ``"rk4"`` (``karnopp``) or ``"zoh"`` (exact plant, control held
-    over ``h``: ``event`` with ``control_dt``).
-    """
-    n = len(K)
-    eye, Z = np.eye(n), np.zeros((n, n))
-    MK, MD = Minv * K, Minv * D  # M^-1 diag(K), M^-1 diag(D)
-    if scheme == "semi_implicit_euler":
-        v_row = np.hstack([-h * MK, eye - h * MD])
-        return np.vstack([np.hstack([eye, Z]) + h * v_row, v_row])
-    if scheme == "zoh":
-        u_q, u_v = -MK, -MD  # acceleration from q and from v, held over the step
-        return np.vstack([np.hstack([eye + h * h / 2 * u_q, h * eye + h * h / 2 * u_v]),
-                          np.hstack([h * u_q, eye + h * u_v])])
-    if scheme == "rk4":
-        A = np.vstack([np.hstack([Z, eye]), np.hstack([-MK, -MD])])
-        hA = h * A
-        out, term = np.eye(2 * n), np.eye(2 * n)
-        for k in range(1, 5):
-            term = term @ hA / k
-            out = out + term
-        return out
-    raise ValueError(f"unknown scheme {scheme!r}")
-
-
-_DENSE_MAX = 128  # size 2 nv of the one-step map above which growth() avoids eigvals
-
-
-def growth(scheme: str, Minv: np.ndarray, K: np.ndarray, D: np.ndarray, h: float,
-           duration: float) -> float:
-    """Log of the linear loop's amplification over ``duration`` with step ``h``.
-
-    The spectral radius of the one-step map: by a dense eigen-decomposition up to
-    ``2 nv = _DENSE_MAX``; above, mode by mode when ``K`` and ``D`` are proportional
-    (scalar gains: ``M^-1 K`` and ``M^-1 D`` then share eigenvectors, each mode is a
-    2 x 2 map: exact, one symmetric ``nv x nv`` eigvalsh), else densely after all.
-    """
-    n = len(K)
-    if 2 * n <= _DENSE_MAX:
-        rho = float(np.max(np.abs(np.linalg.eigvals(step_map(scheme, Minv, K, D, h)))))
-    else:
-        base = D if np.all(D > 0) else K
-        ck, cd = K / base, D / base
-        if np.all(base > 0) and np.ptp(ck) <= 1e-12 * abs(ck[0]) and np.ptp(cd) <= 1e-12 \
-                and np.all(np.isfinite(Minv)):
-            root = np.sqrt(base)
-            lam = np.linalg.eigvalsh(root[:, None] * Minv * root[None, :])  # of M^-1 diag(base)
-            rho = max(float(np.max(np.abs(np.linalg.eigvals(step_map(
-                scheme, np.array([[m]]), ck[:1], cd[:1], h))))) for m in lam)
-        else:  # per-joint gains that are not proportional: the dense spectrum after all
-            rho = float(np.max(np.abs(np.linalg.eigvals(step_map(scheme, Minv, K, D, h)))))
-    return math.ceil(duration / h) * math.log(max(rho, 1e-300))
-
-
-def stable_step(scheme: str, Minv: np.ndarray, K: np.ndarray, D: np.ndarray, h: float,
-                duration: float) -> float | None:
-    """Largest step ``<= h`` whose growth over ``duration`` stays below 2 (bisection), or
-    ``None`` if ``h`` itself is fine or no small step is (the linear loop is unstable)."""
-    if growth(scheme, Minv, K, D, h, duration) <= _GROWTH:
-        return None
-    lo, hi = h * 1e-6, h
-    if growth(scheme, Minv, K, D, lo, duration) > _GROWTH:
-        return None
-    for _ in range(60):
-        mid = math.sqrt(lo * hi)
-        if growth(scheme, Minv, K, D, mid, duration) <= _GROWTH:
-            lo = mid
-        else:
-            hi = mid
-        if hi / lo < 1.001:
-            break
-    return lo
-
-
 def _sampling(options: SimulationOptions) -> tuple[str, float, str] | None:
     """How the controller meets the plant: (scheme, step, description), None if continuous."""
     if options.method == "timestep":
@@ -195,24 +120,44 @@ def _sampling(options: SimulationOptions) -> tuple[str, float, str] | None:
     return None
 
 
-def _step_message(loop: ClosedLoop, Minv: np.ndarray, options: SimulationOptions) -> str | None:
+def _step_message(loop: ClosedLoop, q0: np.ndarray, M0: np.ndarray,
+                  options: SimulationOptions) -> str | None:
     sampling = _sampling(options)
     gains = linear_gains(loop.controller, loop.nv)
     if sampling is None or gains is None:
         return None
     scheme, h, key = sampling
     K, D, k = gains
-    h_max = stable_step(scheme, Minv, K, D, h, options.duration)
-    if h_max is None:
-        return None
-    omega = float(np.sqrt(np.max(np.abs(np.linalg.eigvals(Minv * K)))))
-    hint = {"semi_implicit_euler": f"; 2/sqrt({k}/m) = {2 / omega:.2g} s without damping",
+    qs = visited_configurations(loop.reference, q0, options.duration)
+    Ms = np.array([M0] + [loop.robot.M(q) for q in qs[1:]])
+    finite = [i for i, M in enumerate(Ms) if np.all(np.isfinite(M))]
+    qs, Ms = qs[finite], Ms[finite]
+    estimate = stable_step(scheme, Ms, K, D, h, options.duration)
+    if estimate is None:
+        note = approximation_note(scheme, K, D)
+        return f"step guard for {key} = {h:.3g} s: {note}" if note else None
+    M, q = Ms[estimate.worst], qs[estimate.worst]
+    root = np.sqrt(K)
+    omega = float(np.sqrt(np.max(np.linalg.eigvalsh(root[:, None] * np.linalg.inv(M)
+                                                     * root[None, :]))))
+    damped = ""
+    if scheme == "semi_implicit_euler" and np.all(D > 0):  # h^2 K + 2h D < 4M without K
+        m_d = float(np.linalg.eigvalsh(M / np.sqrt(D)[:, None] / np.sqrt(D)[None, :])[0])
+        damped = f", 2m/c = {2 * m_d:.2g} s from the damping alone"
+    hint = {"semi_implicit_euler": f"; 2/sqrt({k}/m) = {2 / omega:.2g} s without damping"
+                                   f"{damped}",
             "rk4": f"; 2.83/sqrt({k}/m) = {2 * math.sqrt(2) / omega:.2g} s without damping",
             "zoh": "; a zero-order hold needs damping: h < min(2m/kv, 2kv/kp) for one joint"}
-    return (f"{key} = {h:.3g} s exceeds the stable step ~{h_max:.2g} s of the "
-            f"{options.method} method estimated from the controller's gains and M(q0) "
-            f"(fastest mode sqrt({k}/m) = {omega:.3g} rad/s{hint[scheme]}): expect the run "
-            "to diverge")
+    where = "q0" if estimate.worst == 0 else f"q = {np.round(q, 3).tolist()} on its path"
+    m_min = float(np.linalg.eigvalsh(M)[0])
+    inertia = f"smallest eigenvalue of M {m_min:.3g} at {where}"
+    if estimate.worst:
+        inertia += f", {float(np.linalg.eigvalsh(Ms[0])[0]):.3g} at q0"
+    approx = f"; {estimate.approximated}" if estimate.approximated else ""
+    return (f"{key} = {h:.3g} s exceeds the stable step ~{estimate.h_max:.2g} s of the "
+            f"{options.method} method estimated from the controller's gains and M(q) over "
+            f"the configurations the run visits ({inertia}; fastest mode sqrt({k}/m) = "
+            f"{omega:.3g} rad/s{hint[scheme]}{approx}): expect the run to diverge")
 
 
 # ------------------------------------------------------------------ tanh band
