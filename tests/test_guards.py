@@ -119,6 +119,25 @@ def test_step_warning_names_dt_and_the_estimate_and_is_right():
     assert messages == [] and traj.success
 
 
+def test_explicit_viscous_friction_counts_as_damping():
+    """``karnopp`` steps the slip friction with RK4: a viscous ``b`` with ``h b/m`` past
+    RK4's 2.785 diverges, and the guard adds ``b`` to the controller's damping."""
+    opts = dict(duration=0.5, method="karnopp", dt=1e-3, max_velocity=1e6,
+                zero_velocity_band=1e-5)
+    for b, unstable in ((3000.0, True), (2500.0, False)):
+        loop = loop_for("slider_1dof", "pd", friction=("none",), kp=1.0, kv=0.0)
+        loop.friction = make_friction("coulomb_viscous", loop.robot, a=0.1, b=b)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            traj = simulate(loop, [1.0], [5.0], SimulationOptions(**opts))
+        messages = [str(w.message) for w in caught if issubclass(w.category, StickslipWarning)]
+        assert traj.success is not unstable
+        assert len(messages) == unstable
+        if unstable:
+            assert messages[0].startswith("dt = 0.001 s exceeds the stable step ~0.00093 s")
+            assert "the friction adds up to 3e+03 N·m·s/rad of viscous damping" in messages[0]
+
+
 def test_no_step_warning_for_a_small_step_or_continuous_control():
     loop = loop_for("slider_1dof", "pd", kp=5e4, kv=10.0)
     assert run_warnings(loop, [0.1], duration=0.05, method="timestep", dt=1e-4)[0] == []

@@ -44,7 +44,12 @@ from ..controllers.controller import Controller
 from ..exceptions import SamplingWarning, SimulationError, StickslipWarning
 from .closed_loop import ClosedLoop
 from .options import SimulationOptions
-from .step_guard import approximation_note, stable_step, visited_configurations
+from .step_guard import (
+    approximation_note,
+    friction_damping,
+    stable_step,
+    visited_configurations,
+)
 
 COND_LIMIT = 1e8  # condition number of M(q0) that warns
 
@@ -128,6 +133,16 @@ def _step_message(loop: ClosedLoop, q0: np.ndarray, M0: np.ndarray,
         return None
     scheme, h, key = sampling
     K, D, k = gains
+    viscous = ""
+    if not loop.stateful and (scheme == "rk4" or (scheme == "semi_implicit_euler"
+                                                  and loop.friction.smooth)):
+        # explicit in the step (timestep's box catches set-valued friction at v = 0;
+        # LuGre is stepped implicitly; the event method integrates friction exactly)
+        friction = friction_damping(loop.friction, q0)
+        if np.any(friction > 0):
+            D = D + friction
+            viscous = (f"; the friction adds up to {friction.max():.3g} N·m·s/rad of "
+                       "viscous damping")
     qs = visited_configurations(loop.reference, q0, options.duration)
     Ms = np.array([M0] + [loop.robot.M(q) for q in qs[1:]])
     finite = [i for i, M in enumerate(Ms) if np.all(np.isfinite(M))]
@@ -153,7 +168,7 @@ def _step_message(loop: ClosedLoop, q0: np.ndarray, M0: np.ndarray,
     inertia = f"smallest eigenvalue of M {m_min:.3g} at {where}"
     if estimate.worst:
         inertia += f", {float(np.linalg.eigvalsh(Ms[0])[0]):.3g} at q0"
-    approx = f"; {estimate.approximated}" if estimate.approximated else ""
+    approx = viscous + (f"; {estimate.approximated}" if estimate.approximated else "")
     return (f"{key} = {h:.3g} s exceeds the stable step ~{estimate.h_max:.2g} s of the "
             f"{options.method} method estimated from the controller's gains and M(q) over "
             f"the configurations the run visits ({inertia}; fastest mode sqrt({k}/m) = "

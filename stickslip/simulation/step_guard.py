@@ -35,6 +35,7 @@ _GROWTH = math.log(2.0)  # tolerated growth of the linear loop over the whole ru
 _DENSE_MAX = 128  # size 2 nv of the one-step map above which no dense eigvals is taken
 _PATH = (0.25, 0.5, 0.75)  # fractions of the way from q0 to the reference's start
 _REFERENCE_SAMPLES = 9  # reference positions over the run
+_FAST = (10.0, 100.0)  # [rad/s] speeds between which the friction's viscous slope is read
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,19 @@ def visited_configurations(reference, q0: np.ndarray, duration: float) -> np.nda
         if np.all(np.isfinite(q)) and not any(np.array_equal(q, p) for p in out):
             out.append(q)
     return np.array(out)
+
+
+def friction_damping(friction, q: np.ndarray) -> np.ndarray:
+    """The slip friction's viscous slope at speed, ``-df/dv`` between ``|v| = 10`` and
+    ``100 rad/s`` (:data:`_FAST`), either sign, at ``q`` [N·m·s/rad], (nv,), >= 0: the
+    damping an explicit step adds to the controller's where a run diverges (a
+    ``coulomb_viscous`` model gives ``b``; a saturating one, nearly nothing)."""
+    q = np.asarray(q, dtype=float)
+    lo, hi = _FAST
+    slopes = [np.asarray(friction.slip_torque(q, np.full_like(q, s * lo)), dtype=float)
+              - np.asarray(friction.slip_torque(q, np.full_like(q, s * hi)), dtype=float)
+              for s in (1.0, -1.0)]
+    return np.maximum(np.maximum(slopes[0], -slopes[1]) / (hi - lo), 0.0)
 
 
 def step_map(scheme: str, Minv: np.ndarray, K: np.ndarray, D: np.ndarray,
@@ -203,7 +217,7 @@ def stable_step(scheme: str, Ms: np.ndarray, K: np.ndarray, D: np.ndarray, h: fl
             return _log_growth(loops[worst], step, duration) <= _GROWTH
 
     lo, hi = h * 1e-6, h
-    if not fine(lo):
+    if not lo > 0.0 or not fine(lo):
         return None
     for _ in range(60):
         mid = math.sqrt(lo * hi)
