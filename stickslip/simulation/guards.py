@@ -28,8 +28,9 @@ Each check looks at the initial state and the options and issues at most one
   ``|v| <= DV``; with the friction deceleration ``tau_max/M`` a step changes ``v`` by
   ``tau_max/M dt``, and a band far below that is mostly stepped over.
 
-Only the linear part of the controller is seen; friction, gravity and Coriolis terms
-are left out, so the estimates are indications, not guarantees.
+Only the linear part of the controller (and, for the step size, the friction's viscous
+slope) is seen; gravity and Coriolis terms are left out, so the estimates are
+indications, not guarantees.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from ..controllers.controller import Controller
-from ..exceptions import SamplingWarning, SimulationError, StickslipWarning
+from ..exceptions import SamplingWarning, SimulationError, StickslipWarning, clip
 from .closed_loop import ClosedLoop
 from .options import SimulationOptions
 from .step_guard import (
@@ -150,29 +151,38 @@ def _step_message(loop: ClosedLoop, q0: np.ndarray, M0: np.ndarray,
     estimate = stable_step(scheme, Ms, K, D, h, options.duration)
     if estimate is None:
         note = approximation_note(scheme, K, D)
-        return f"step guard for {key} = {h:.3g} s: {note}" if note else None
-    M, q = Ms[estimate.worst], qs[estimate.worst]
+        return (f"step guard for {key} = {h:.3g} s: no unstable step found, but the check "
+                f"was approximated ({note})") if note else None
+    where = "q0" if estimate.worst == 0 else \
+        f"q = {clip(str(np.round(qs[estimate.worst], 3).tolist()), 80)} on its path"
+    inertia = f"smallest eigenvalue of M {np.linalg.eigvalsh(Ms[estimate.worst])[0]:.3g} " \
+              f"at {where}"
+    if estimate.worst:
+        inertia += f", {np.linalg.eigvalsh(Ms[0])[0]:.3g} at q0"
+    notes = viscous + (f"; {estimate.approximated}" if estimate.approximated else "")
+    return (f"{key} = {h:.3g} s exceeds the stable step ~{estimate.h_max:.2g} s of the "
+            f"{options.method} method estimated from the controller's gains and M(q) over "
+            f"the configurations the run visits ({inertia}"
+            f"{_step_hint(scheme, Ms[estimate.worst], K, D, k)}{notes}): expect the run to "
+            "diverge")
+
+
+def _step_hint(scheme: str, M: np.ndarray, K: np.ndarray, D: np.ndarray, k: str) -> str:
+    """The classical one-joint limits at the limiting configuration ``M``."""
+    if scheme == "zoh":
+        return "; a zero-order hold needs damping: h < min(2m/kv, 2kv/kp) for one joint"
     root = np.sqrt(K)
     omega = float(np.sqrt(np.max(np.linalg.eigvalsh(root[:, None] * np.linalg.inv(M)
                                                      * root[None, :]))))
-    damped = ""
+    text = f"; fastest mode sqrt({k}/m) = {omega:.3g} rad/s"
+    if omega > 0:
+        limit = 2.0 if scheme == "semi_implicit_euler" else 2.0 * math.sqrt(2.0)
+        text += f"; {limit:.3g}/sqrt({k}/m) = {limit / omega:.2g} s without damping"
     if scheme == "semi_implicit_euler" and np.all(D > 0):  # h^2 K + 2h D < 4M without K
-        m_d = float(np.linalg.eigvalsh(M / np.sqrt(D)[:, None] / np.sqrt(D)[None, :])[0])
-        damped = f", 2m/c = {2 * m_d:.2g} s from the damping alone"
-    hint = {"semi_implicit_euler": f"; 2/sqrt({k}/m) = {2 / omega:.2g} s without damping"
-                                   f"{damped}",
-            "rk4": f"; 2.83/sqrt({k}/m) = {2 * math.sqrt(2) / omega:.2g} s without damping",
-            "zoh": "; a zero-order hold needs damping: h < min(2m/kv, 2kv/kp) for one joint"}
-    where = "q0" if estimate.worst == 0 else f"q = {np.round(q, 3).tolist()} on its path"
-    m_min = float(np.linalg.eigvalsh(M)[0])
-    inertia = f"smallest eigenvalue of M {m_min:.3g} at {where}"
-    if estimate.worst:
-        inertia += f", {float(np.linalg.eigvalsh(Ms[0])[0]):.3g} at q0"
-    approx = viscous + (f"; {estimate.approximated}" if estimate.approximated else "")
-    return (f"{key} = {h:.3g} s exceeds the stable step ~{estimate.h_max:.2g} s of the "
-            f"{options.method} method estimated from the controller's gains and M(q) over "
-            f"the configurations the run visits ({inertia}; fastest mode sqrt({k}/m) = "
-            f"{omega:.3g} rad/s{hint[scheme]}{approx}): expect the run to diverge")
+        root = 1.0 / np.sqrt(D)
+        m_d = float(np.linalg.eigvalsh(root[:, None] * M * root[None, :])[0])
+        text += f", 2m/c = {2 * m_d:.2g} s from the damping alone"
+    return text
 
 
 # ------------------------------------------------------------------ tanh band
