@@ -89,7 +89,7 @@ def test_the_step_guard_sees_the_smallest_inertia_on_the_way_to_the_target():
     M0, M1 = robot.M(q0), robot.M(robot.neutral())
     assert np.linalg.eigvalsh(M0)[0] > 8 * np.linalg.eigvalsh(M1)[0]
     K, D = np.full(6, 5.0), np.full(6, 0.5)
-    assert stable_step("semi_implicit_euler", M0, K, D, 1e-3, 2.0) is None  # q0 alone: fine
+    assert stable_step("semi_implicit_euler", M0, K, D, 1e-3, 2.0).h_max is None  # q0: fine
     messages, traj = run_warnings(loop, q0, duration=2.0, method="timestep", dt=1e-3,
                                   max_velocity=1e6)
     assert len(messages) == 1

@@ -290,8 +290,9 @@ def test_the_step_guard_of_a_200_joint_chain_needs_no_dense_eigvals(tmp_path, mo
         # timestep: the exact test, a few Cholesky factorisations and no eigen-decomposition
         messages, sizes, choleskys = _chain_guard(tmp_path, monkeypatch, "timestep", **gains)
         assert sizes == [] and 0 < len(choleskys) <= 5 * 20
-        assert any("exceeds the stable step" in m for m in messages)
-        assert not any("approximated" in m for m in messages)
+        warned = [m for m in messages if "exceeds the stable step" in m]
+        assert len(warned) == 1
+        assert ("the strict stability bound" in warned[0]) == (gains is per_joint)
         # karnopp: mode by mode (2 x 2 maps), never the 400 x 400 map
         messages, sizes, _ = _chain_guard(tmp_path, monkeypatch, "karnopp", **gains)
         assert sizes and max(sizes) == 2

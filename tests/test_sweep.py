@@ -249,7 +249,9 @@ def test_auto_falls_back_to_process_and_says_why(two_link, changes, grid, reason
 
 
 def test_a_diverging_point_fails_alone_with_its_time(two_link, tmp_path):
-    unstable = two_link.with_values({"simulation.dt": 2e-2, "simulation.output_dt": 2e-2,
+    # dt = 1e-2: kp = 10 and 20 are stable at every configuration on the way to the target
+    # (at 2e-2 the damping kv = 10 is not at q = 0, where stiction keeps the arm from going)
+    unstable = two_link.with_values({"simulation.dt": 1e-2, "simulation.output_dt": 1e-2,
                                      "simulation.max_velocity": 1e3})
     grid = {"controller.kp": [10.0, 1e6, 20.0]}
     results = {engine: sweep(unstable, grid, engine=engine, workers=1)

@@ -46,7 +46,6 @@ from ..exceptions import SamplingWarning, SimulationError, StickslipWarning, cli
 from .closed_loop import ClosedLoop
 from .options import SimulationOptions
 from .step_guard import (
-    approximation_note,
     friction_damping,
     stable_step,
     visited_configurations,
@@ -149,8 +148,8 @@ def _step_message(loop: ClosedLoop, q0: np.ndarray, M0: np.ndarray,
     finite = [i for i, M in enumerate(Ms) if np.all(np.isfinite(M))]
     qs, Ms = qs[finite], Ms[finite]
     estimate = stable_step(scheme, Ms, K, D, h, options.duration)
-    if estimate is None:
-        note = approximation_note(scheme, K, D)
+    if estimate is None or estimate.h_max is None:
+        note = estimate.approximated if estimate else ""
         return (f"step guard for {key} = {h:.3g} s: no unstable step found, but the check "
                 f"was approximated ({note})") if note else None
     where = "q0" if estimate.worst == 0 else \

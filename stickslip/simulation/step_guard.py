@@ -16,12 +16,14 @@ How the step is judged, per scheme (``timestep``: semi-implicit Euler; ``karnopp
   on ``|z| = 1`` (``z != 1``) that is only possible at ``z = -1`` when ``D`` damps ``x``, so
   the map is stable iff ``4M - 2hD - h^2 K`` is positive definite (one Cholesky
   factorisation; one joint: ``h^2 k/m + 2 h c/m < 4``, Jury's criterion).
-- **RK4 and the zero-order hold**: the spectral radius ``rho`` of the one-step map
-  (:func:`step_map`), and the step is fine while the growth ``rho^N`` over the run's
-  ``N`` steps stays below 2. Dense up to ``2 nv = 128``; above, mode by mode when the
-  gains are proportional (each mode a 2 x 2 map, exact); per-joint gains that are not
-  proportional are then *approximated* by proportional ones (the largest ``K`` with the
-  smallest and with the largest ``D``), and the result says so.
+- **the growth over the run**: the spectral radius ``rho`` of the one-step map
+  (:func:`step_map`); the step is fine while ``rho^N`` over the run's ``N`` steps stays
+  below 2 (RK4 and the zero-order hold; semi-implicit Euler at the configurations that
+  fail the exact test). Dense up to ``2 nv = 128``; above, mode by mode when the gains
+  are proportional (each mode a 2 x 2 map, exact). Per-joint gains that are not
+  proportional on more than 64 joints are *approximated* by proportional ones (the
+  largest ``K`` with the smallest and with the largest ``D``), except for semi-implicit
+  Euler, which then keeps the exact test (strict: ``rho <= 1``); the result says so.
 """
 
 from __future__ import annotations
@@ -40,15 +42,15 @@ _FAST = (10.0, 100.0)  # [rad/s] speeds between which the friction's viscous slo
 
 @dataclass(frozen=True)
 class StepEstimate:
-    """The guard's answer for a step that is too large.
+    """The step guard's answer at a step ``h``.
 
     Attributes:
-        h_max: largest stable step found [s].
+        h_max: largest stable step found [s], None if the step asked for is stable.
         worst: index of the configuration that limits it (in the ``Ms`` given).
         approximated: why the check was approximated, or ``""`` if it was exact.
     """
 
-    h_max: float
+    h_max: float | None
     worst: int
     approximated: str = ""
 
@@ -140,11 +142,14 @@ def _proportional(K: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, float, floa
 def approximation_note(scheme: str, K: np.ndarray, D: np.ndarray) -> str:
     """Why the check of this loop is approximated (``""`` if it is exact)."""
     nv = len(K)
-    if scheme == "semi_implicit_euler" or 2 * nv <= _DENSE_MAX or _proportional(K, D):
+    if 2 * nv <= _DENSE_MAX or _proportional(K, D):
         return ""
-    return (f"per-joint gains that are not proportional on {nv} joints: approximated by "
-            "proportional ones (the largest stiffness with the smallest and the largest "
-            "damping)")
+    gains = f"per-joint gains that are not proportional on {nv} joints"
+    if scheme == "semi_implicit_euler":
+        return (f"{gains}: the strict stability bound (spectral radius <= 1), without the "
+                "growth over the run that is tolerated elsewhere")
+    return (f"{gains}: approximated by proportional ones (the largest stiffness with the "
+            "smallest and the largest damping)")
 
 
 class _Loop:
@@ -154,7 +159,6 @@ class _Loop:
         self.scheme, self.K, self.D = scheme, K, D
         self.Minv = np.linalg.inv(M)
         self.modes: list[tuple[np.ndarray, float, float]] | None = None  # (lam, k, d)
-        self.approximated = approximation_note(scheme, K, D)
         if 2 * len(K) <= _DENSE_MAX:
             return
         pair = _proportional(K, D)
@@ -189,36 +193,48 @@ def _log_growth(loop: _Loop, h: float, duration: float) -> float:
 def stable_step(scheme: str, Ms: np.ndarray, K: np.ndarray, D: np.ndarray, h: float,
                 duration: float) -> StepEstimate | None:
     """The largest step ``<= h`` that is stable at every configuration (``Ms``: their
-    inertia matrices, (C, nv, nv) or one (nv, nv)), by bisection on ``log h``; ``None``
-    if ``h`` itself is fine or no small step is (the linear loop is unstable).
+    inertia matrices, (C, nv, nv) or one (nv, nv)), by bisection on ``log h``
+    (``h_max = None`` if ``h`` itself is fine); ``None`` if no small step is stable either
+    (the linear loop is unstable).
 
-    Semi-implicit Euler bisects on the exact test (the configurations unstable at ``h``);
-    RK4 and the zero-order hold on the growth at the configuration that grows most at ``h``.
+    Semi-implicit Euler first takes the exact test at every configuration: those it
+    passes are stable. Then, at the configuration that grows most at ``h``, the growth
+    over the run (below 2 is tolerated); semi-implicit Euler with per-joint gains that are
+    not proportional on more than 64 joints bisects on the exact test instead.
     """
     Ms = np.asarray(Ms, dtype=float).reshape(-1, len(K), len(K))
+    note = approximation_note(scheme, K, D)
+    candidates = list(range(len(Ms)))
     if scheme == "semi_implicit_euler":
-        bad = [i for i, M in enumerate(Ms) if not sie_stable(M, K, D, h)]
-        if not bad:
-            return None
+        candidates = [i for i in candidates if not sie_stable(Ms[i], K, D, h)]
+        if not candidates:
+            return StepEstimate(None, 0, "")
+        if note:
+            def exact(step: float) -> bool:
+                return all(sie_stable(Ms[i], K, D, step) for i in candidates)
 
-        def fine(step: float) -> bool:
-            return all(sie_stable(Ms[i], K, D, step) for i in bad)
+            h_max, hi = _bisect(exact, h)
+            worst = next((i for i in candidates if not sie_stable(Ms[i], K, D, hi)), 0)
+            return None if h_max is None else StepEstimate(h_max, worst, note)
+    loops = {i: _Loop(scheme, Ms[i], K, D) for i in candidates}
+    grown = {i: _log_growth(loop, h, duration) for i, loop in loops.items()}
+    worst = max(grown, key=grown.__getitem__)
+    if grown[worst] <= _GROWTH:
+        return StepEstimate(None, worst, note)
 
-        worst, note = bad[0], ""
-    else:
-        loops = [_Loop(scheme, M, K, D) for M in Ms]
-        grown = [_log_growth(loop, h, duration) for loop in loops]
-        worst = int(np.argmax(grown))
-        if grown[worst] <= _GROWTH:
-            return None
-        note = loops[worst].approximated
+    def tolerated(step: float) -> bool:
+        return _log_growth(loops[worst], step, duration) <= _GROWTH
 
-        def fine(step: float) -> bool:
-            return _log_growth(loops[worst], step, duration) <= _GROWTH
+    h_max, _ = _bisect(tolerated, h)
+    return None if h_max is None else StepEstimate(h_max, worst, note)
 
+
+def _bisect(fine, h: float) -> tuple[float | None, float]:
+    """``(lo, hi)``: the largest ``lo`` in ``[1e-6 h, h)`` found ``fine`` and the smallest
+    ``hi`` found not, within 0.1 %; ``lo = None`` if ``1e-6 h`` is not fine."""
     lo, hi = h * 1e-6, h
     if not lo > 0.0 or not fine(lo):
-        return None
+        return None, hi
     for _ in range(60):
         mid = math.sqrt(lo * hi)
         if fine(mid):
@@ -227,7 +243,4 @@ def stable_step(scheme: str, Ms: np.ndarray, K: np.ndarray, D: np.ndarray, h: fl
             hi = mid
         if hi / lo < 1.001:
             break
-    if scheme == "semi_implicit_euler":  # the configuration that limits the step
-        worst = next((i for i in bad if not sie_stable(Ms[i], K, D, hi)), worst)
-    return StepEstimate(lo, worst, note)
-
+    return lo, hi
