@@ -287,9 +287,11 @@ def test_the_step_guard_of_a_200_joint_chain_needs_no_dense_eigvals(tmp_path, mo
     per_joint = dict(kp=rng.uniform(20.0, 60.0, 200).tolist(),
                      kv=rng.uniform(10.0, 40.0, 200).tolist())
     for gains in (dict(kp=40.0, kv=30.0), per_joint):
-        # timestep: the exact test, a few Cholesky factorisations and no eigen-decomposition
+        # timestep: the exact test (a few Cholesky factorisations), then mode by mode (2 x 2
+        # maps) for proportional gains; per-joint ones keep the exact test: no eigvals at all
         messages, sizes, choleskys = _chain_guard(tmp_path, monkeypatch, "timestep", **gains)
-        assert sizes == [] and 0 < len(choleskys) <= 5 * 20
+        assert set(sizes) == ({2} if gains is not per_joint else set())
+        assert 0 < len(choleskys) <= 5 * 20
         warned = [m for m in messages if "exceeds the stable step" in m]
         assert len(warned) == 1
         assert ("the strict stability bound" in warned[0]) == (gains is per_joint)
