@@ -33,6 +33,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..friction.friction import Friction
+from ..reference import Reference
+
 _GROWTH = math.log(2.0)  # tolerated growth of the linear loop over the whole run
 _DENSE_MAX = 128  # size 2 nv of the one-step map above which no dense eigvals is taken
 _PATH = (0.25, 0.5, 0.75)  # fractions of the way from q0 to the reference's start
@@ -55,7 +58,8 @@ class StepEstimate:
     approximated: str = ""
 
 
-def visited_configurations(reference, q0: np.ndarray, duration: float) -> np.ndarray:
+def visited_configurations(reference: Reference, q0: np.ndarray,
+                           duration: float) -> np.ndarray:
     """Configurations a run can visit, shape (C, nv): ``q0`` first, then the path to the
     reference's start (:data:`_PATH`) and the reference at :data:`_REFERENCE_SAMPLES`
     times over ``duration``; duplicates and non-finite ones dropped."""
@@ -70,7 +74,7 @@ def visited_configurations(reference, q0: np.ndarray, duration: float) -> np.nda
     return np.array(out)
 
 
-def friction_damping(friction, q: np.ndarray) -> np.ndarray:
+def friction_damping(friction: Friction, q: np.ndarray) -> np.ndarray:
     """The slip friction's viscous slope at speed, ``-df/dv`` between ``|v| = 10`` and
     ``100 rad/s`` (:data:`_FAST`), either sign, at ``q`` [N·m·s/rad], (nv,), >= 0: the
     damping an explicit step adds to the controller's where a run diverges (a
@@ -181,8 +185,8 @@ class _Loop:
 
 def growth(scheme: str, M: np.ndarray, K: np.ndarray, D: np.ndarray, h: float,
            duration: float) -> float:
-    """Log of the linear loop's amplification over ``duration`` with step ``h`` (RK4 and
-    the zero-order hold; see the module docstring)."""
+    """Log of the linear loop's amplification over ``duration`` with step ``h``, from the
+    spectral radius of its one-step map (see the module docstring)."""
     return _log_growth(_Loop(scheme, M, K, D), h, duration)
 
 
