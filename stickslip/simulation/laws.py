@@ -109,9 +109,20 @@ class Kernel:
     def address(self) -> np.ndarray:
         """``[c_addr, jit_addr]`` of :attr:`eval` (int64), for :func:`friction_at` or
         :func:`control_at` inside a loop kernel (valid while this process runs)."""
-        (sig,) = self.eval.nopython_signatures
-        return np.array([_wrapper_address(self.eval, sig), _jit_address(self.eval, sig)],
-                        dtype=np.int64)
+        return _address(self.eval).copy()
+
+
+_ADDRESSES: dict[Any, np.ndarray] = {}  # kernel -> its two addresses (numba takes ~50 us)
+
+
+def _address(kernel: Any) -> np.ndarray:
+    """``[c_addr, jit_addr]`` of a compiled law (kernels live as long as the process:
+    :func:`~.law_compile.compiled` keeps them)."""
+    if kernel not in _ADDRESSES:
+        (sig,) = kernel.nopython_signatures
+        _ADDRESSES[kernel] = np.array([_wrapper_address(kernel, sig),
+                                       _jit_address(kernel, sig)], dtype=np.int64)
+    return _ADDRESSES[kernel]
 
 
 def friction_kernel(friction: Friction, batch: int | None = None,

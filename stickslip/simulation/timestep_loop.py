@@ -83,7 +83,9 @@ class CompiledTimestep:
         self.data = self.model.createData()
         self.g_model = ctrl.model.model if gmode == K.G_NOMINAL else None
         self.g_data = self.g_model.createData() if self.g_model is not None else None
-        self.tree = self.pools.tree(self.model) if batch else None
+        # M^-1 does not depend on gravity: the plant's own pack, which the recorded
+        # torques' G uses too (one pack per run)
+        self.tree = self.pools.tree(loop.robot.model) if batch else None
         n_steps, every = options.n_steps, options.record_every
         n_rec = 1 + n_steps // every + (1 if n_steps % every else 0)
         self.n_ref = 1 if loop.reference.constant else min(n_steps + 1, ROWS)

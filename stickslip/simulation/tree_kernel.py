@@ -28,6 +28,7 @@ calls. Tests check both against ``computeGeneralizedGravity``, ``crba`` and
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -73,20 +74,33 @@ def _joint_axis(joint, nq: int) -> tuple[int, np.ndarray] | None:
     q = np.zeros(nq)
     q[joint.idx_q] = _TEST_ANGLE  # the joint reads its own entry of the model's q
     joint.calc(jdata, q)
-    S = np.asarray(jdata.S, dtype=float).reshape(6)
-    linear, angular = S[:3], S[3:]
     M = jdata.M
+    found = _axis_of(np.asarray(jdata.S, dtype=float).reshape(6).tobytes(),
+                     np.asarray(M.rotation, dtype=float).tobytes(),
+                     np.asarray(M.translation, dtype=float).tobytes())
+    return None if found is None else (found[0], np.array(found[1]))
+
+
+@functools.lru_cache(maxsize=256)
+def _axis_of(S: bytes, rotation: bytes, translation: bytes) -> tuple[int, tuple] | None:
+    """:func:`_joint_axis`'s answer from the joint's motion subspace ``S`` (6,) and its
+    transform at the test position (bytes of float64 arrays: the check, numpy's
+    ``allclose`` several times, is most of :func:`pack_tree`'s cost, and a simulation
+    packs its model at every run)."""
+    S6 = np.frombuffer(S)
+    R, t = np.frombuffer(rotation).reshape(3, 3), np.frombuffer(translation)
+    linear, angular = S6[:3], S6[3:]
     if np.allclose(linear, 0.0) and abs(np.linalg.norm(angular) - 1.0) < 1e-12:
         kind, axis = REVOLUTE, angular
-        ok = (np.allclose(M.rotation, _rotation(axis, _TEST_ANGLE), atol=1e-12)
-              and np.allclose(M.translation, 0.0, atol=1e-12))
+        ok = (np.allclose(R, _rotation(axis, _TEST_ANGLE), atol=1e-12)
+              and np.allclose(t, 0.0, atol=1e-12))
     elif np.allclose(angular, 0.0) and abs(np.linalg.norm(linear) - 1.0) < 1e-12:
         kind, axis = PRISMATIC, linear
-        ok = (np.allclose(M.rotation, np.eye(3), atol=1e-12)
-              and np.allclose(M.translation, _TEST_ANGLE * axis, atol=1e-12))
+        ok = (np.allclose(R, np.eye(3), atol=1e-12)
+              and np.allclose(t, _TEST_ANGLE * axis, atol=1e-12))
     else:
         return None
-    return (kind, axis.copy()) if ok else None
+    return (kind, tuple(axis)) if ok else None
 
 
 def pack_tree(model: pin.Model) -> TreePack | None:
