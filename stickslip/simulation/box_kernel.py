@@ -35,7 +35,7 @@ MESSAGES = {
 }
 
 
-@njit
+@njit_inline
 def symmetrize_upper(A: np.ndarray) -> None:
     """Copy the upper triangle onto the lower one in place (Pinocchio fills the upper)."""
     n = A.shape[0]
@@ -63,7 +63,7 @@ def cholesky(A, L, n) -> bool:
     return True
 
 
-@njit
+@njit_inline
 def solve_spd(A, b, x, L, y) -> bool:
     """Solve ``A x = b`` by Cholesky (``A`` symmetric positive definite, n x n; ``L`` and
     ``y`` are work arrays of at least that size); False if ``A`` is not SPD."""
@@ -88,7 +88,7 @@ def solve_spd(A, b, x, L, y) -> bool:
     return True
 
 
-@njit
+@njit_inline
 def _box_solution(W, c, bound, state, f, w, S, Z) -> bool:
     """``f`` for a pivoting state (-1/+1 at a bound, 0 free) and ``w = W f + c``."""
     n = c.shape[0]
@@ -125,7 +125,7 @@ def _box_solution(W, c, bound, state, f, w, S, Z) -> bool:
     return True
 
 
-@njit
+@njit_inline
 def _box_lcp(W, c, bound, f, w, held, S, Z, max_iter, guess) -> int:
     """Block principal pivoting from "every joint slides", or held where ``guess`` says
     (the solution is unique, ``W`` being positive definite: the start changes only the
@@ -199,7 +199,7 @@ def box_lcp(W, c, bound, f, w, held, max_iter=100) -> int:
     return status
 
 
-@njit
+@njit_inline
 def _sign(x: float) -> float:
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
@@ -212,7 +212,7 @@ def boxed(v_i: float, w_i: float) -> bool:
     return v_i == 0.0 or w_i * _sign(v_i) <= 0.0
 
 
-@njit
+@njit_inline
 def _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held, S, Z,
                  guess) -> int:
     """One pass of steps 2-3 for the boxed set ``box``: friction, new velocity, held mask."""
@@ -275,7 +275,7 @@ def _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held, S,
     return OK
 
 
-@njit
+@njit_inline
 def box_friction(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held, S, Z,
                  guess) -> int:
     """Friction of the joints at rest or crossing zero, and the step's new velocity.

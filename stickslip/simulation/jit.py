@@ -56,6 +56,41 @@ def njit_threads(func: F) -> F:
 prange = range if _numba is None else _numba.prange
 
 
+def _plain(array: Any) -> Any:
+    return array
+
+
+if _numba is None:  # pragma: no cover - depends on the environment
+    borrowed = _plain
+else:
+    from numba.core import cgutils as _cgutils
+    from numba.core import types as _types
+    from numba.extending import intrinsic as _intrinsic
+
+    @_intrinsic
+    def borrowed(typingctx, array):  # type: ignore[no-untyped-def]
+        """``array`` (a compiled kernel's argument) without its reference count.
+
+        Every slice of an array numba holds increments and later decrements the
+        count of the memory it views, atomically: in the ``timestep`` kernel, whose
+        per-copy rules take rows of one work array, that was 30% of its time (UR5,
+        sampled with ``perf``). A view without the count (numba's null ``meminfo``)
+        skips it. Valid only while the caller holds ``array``: the kernel applies it
+        to its own arguments and never lets a view outlive the call.
+        """
+        if not isinstance(array, _types.Array):
+            return None
+
+        def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+            view = context.make_array(signature.args[0])(context, builder, value=args[0])
+            null = _cgutils.get_null_value(view.meminfo.type)
+            view.meminfo = null
+            view.parent = _cgutils.get_null_value(view.parent.type)
+            return view._getvalue()
+
+        return array(array), codegen
+
+
 @contextmanager
 def use_threads(n: int) -> Iterator[int]:
     """Within the block, numba's parallel loops use ``n`` threads (at most the ones it

@@ -144,7 +144,7 @@ from .copy_step import (  # noqa: F401  (the layout, for the driver)
     load_reference,
     record_time,
 )
-from .jit import njit, njit_inline
+from .jit import borrowed, njit, njit_inline
 
 # global stages (where advance resumes)
 S_START, S_LAWS, S_TORQUE, S_FIRST, S_SECOND, S_FINISH = range(6)
@@ -178,6 +178,9 @@ def layout(B: int, nv: int, n_ctrl_rows: int, n_fric_rows: int, rec_cap: int, ev
 @njit
 def advance(F, IB, acc, nle, mat) -> int:
     """Run steps until the driver must compute something; return the request code."""
+    # every row view below skips numba's reference counting (:func:`~.jit.borrowed`)
+    F, IB, acc, nle, mat = borrowed(F), borrowed(IB), borrowed(acc), borrowed(nle), \
+        borrowed(mat)
     B, nv = IB[I_B], IB[I_NV]
     X = F[IB[O_X]:IB[O_X] + N_X * B]
     REF = F[IB[O_REF]:IB[O_REF] + 2 * IB[I_NREF]]
@@ -230,14 +233,13 @@ def advance(F, IB, acc, nle, mat) -> int:
             if need:
                 return REQ_CALLS + need  # M^-1 of the copies that turned out to need it
         if stage == S_SECOND:
+            w = F.shape[1]  # the box solve's work rows, shared by the copies in turn
+            S, Z = F[IB[O_S]:IB[O_S] + 8 + 3 * w], IB[IB[O_Z]:IB[O_Z] + 9 * w].reshape((9, w))
             for c in range(B):
                 ps = C[c * N_C + C_STAGE]
                 if C[c * N_C + C_ALIVE] and ps != PS_DONE:
-                    w = F.shape[1]
-                    copy_box(X, C, c, IB[I_K], mat[c * nv:(c + 1) * nv],
-                         F[IB[O_S]:IB[O_S] + 8 + 3 * w],
-                         IB[IB[O_Z]:IB[O_Z] + 9 * w].reshape((9, w)), dt, nv,
-                         ps == PS_MINV_REST or ps == PS_BOX_MINV)
+                    copy_box(X, C, c, IB[I_K], mat[c * nv:(c + 1) * nv], S, Z, dt, nv,
+                             ps == PS_MINV_REST or ps == PS_BOX_MINV)
                     C[c * N_C + C_STAGE] = PS_DONE
                     if not C[c * N_C + C_ALIVE]:
                         IB[I_ALIVE] -= 1
