@@ -213,6 +213,35 @@ def boxed(v_i: float, w_i: float) -> bool:
 
 
 @njit_inline
+def break_away(held, limit, slip, bound, idx) -> bool:
+    """Step 3: a boxed joint that ends at its bound (not ``held``) breaks away: its
+    friction drops to the slip level, so its box ``limit`` shrinks to ``min(tau_slip,
+    tau_max)`` (in place) and the whole box is solved again. ``held``, ``limit``: the
+    boxed joints', (na,); ``slip``, ``bound``: every joint's, (nv,); ``idx``: the boxed
+    joints' indices. True if a joint broke away (solve again)."""
+    broke = False
+    for a in range(limit.shape[0]):
+        i = idx[a]
+        level = min(slip[i], bound[i])
+        if not held[a] and limit[a] > level:
+            limit[a] = level
+            broke = True
+    return broke
+
+
+@njit_inline
+def cross_zero(box, v, v_next) -> bool:
+    """Step 4: box (``box[i] = 1``, in place) every joint not boxed yet that ``v_next``
+    carries across zero (:func:`boxed`); True if there was one (solve again)."""
+    crossed = False
+    for i in range(v.shape[0]):
+        if not box[i] and boxed(v[i], v_next[i]):
+            box[i] = 1
+            crossed = True
+    return crossed
+
+
+@njit_inline
 def _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held, S, Z,
                  guess) -> int:
     """One pass of steps 2-3 for the boxed set ``box``: friction, new velocity, held mask."""
@@ -252,16 +281,7 @@ def _solve_boxed(Minv, v_free, f_slip, slip, bound, box, dt, v_next, f, held, S,
             status = _box_lcp(W, ca, ba, fa, wa, ha[:na], S, Z, 100, ga)
             if status != OK:
                 return status
-            # A joint that ends at its bound breaks away: its friction drops to the slip
-            # level, so its box shrinks to that level and the whole box is solved again.
-            broke = False
-            for a in range(na):
-                i = idx[a]
-                level = min(slip[i], bound[i])
-                if not ha[a] and ba[a] > level:
-                    ba[a] = level
-                    broke = True
-            if not broke:
+            if not break_away(ha[:na], ba, slip, bound, idx):
                 break
         for a in range(na):
             f[idx[a]] = fa[a]
@@ -306,10 +326,5 @@ def box_friction(Minv, v, v_free, f_slip, slip, bound, dt, v_next, f, held, S, Z
                               S, Z, guess)
         if status != OK:
             return status
-        crossed = False
-        for i in range(nv):
-            if not box[i] and boxed(v[i], v_next[i]):  # carried across zero
-                box[i] = 1
-                crossed = True
-        if not crossed:
+        if not cross_zero(box, v, v_next):
             return OK

@@ -20,13 +20,14 @@ import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
 from scipy.optimize import brentq
 
-from ..exceptions import DivergenceError, SimulationError
+from ..exceptions import SimulationError
 from ..reference import RefSample
 from ..results.trajectory import EventKind
 from .closed_loop import ClosedLoop
 from .method import register
 from .options import SimulationOptions
 from .recorder import Recorder
+from .step_rules import FINE, diverged, divergence_error
 from .stiction import Mode, held_dynamics, resolve_stuck_set
 
 _ZENO_LIMIT = 200  # events in a row without time advancing
@@ -91,9 +92,9 @@ class EventSimulator:
                 a = loop.robot.aba(q, v, tau + f)
         xdot = np.concatenate([np.where(mode.stuck, 0.0, v), a, zdot,
                                loop.controller_rate(t, q, v, ref, xc)])
-        if not np.all(np.isfinite(xdot)):
-            raise DivergenceError(f"diverged at t = {t:.6g} s: the state derivative is not "
-                                  "finite", t)
+        check = diverged(xdot, tau, f, np.inf)  # the one check: finite state and torques
+        if check != FINE:
+            raise divergence_error(t, check, self.opts.max_velocity)
         result = _Eval(tau, ref, a, f, xdot)
         self._memo = (t, key, self.mode_id, result)
         return result
@@ -254,7 +255,7 @@ class EventSimulator:
         if ("diverged", -1) in fired:
             v = x[nv:2 * nv]
             self.record(t, x, mode)  # the last state, at the bound
-            raise DivergenceError.too_fast(t, float(np.max(np.abs(v))), self.opts.max_velocity)
+            raise divergence_error(t, float(np.max(np.abs(v))), self.opts.max_velocity)
         candidates = mode.stuck.copy()
         release = np.zeros(nv, bool)
         stopped = np.zeros(nv, bool)

@@ -104,11 +104,12 @@ class KarnoppSimulator:
             k4 = self.evaluate(t + dt, x + dt * k3, held)[0]
             x_next = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             check = diverged(x_next[nv:2 * nv], tau, f, opts.max_velocity)
-            if check != FINE or not np.all(np.isfinite(x_next)):
+            if check == FINE:  # the rest of the state too (q, LuGre's z, a controller's)
+                check = diverged(x_next, tau, f, np.inf)
+            if check != FINE:
                 if k % opts.record_every:  # keep the last finite state
                     self.rec.sample(t, x[:nv], x[nv:2 * nv], tau, f, stuck, ref.q, ref.v)
-                raise divergence_error(t + dt, np.nan if check == FINE else check,
-                                       opts.max_velocity)
+                raise divergence_error(t + dt, check, opts.max_velocity)
             x = x_next
             self.stats["steps"] += 1
         return True, ""

@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import SimulationError
-from .box_kernel import MESSAGES, OK, box_friction, boxed
+from .box_kernel import MESSAGES, OK, box_friction, break_away, cross_zero
 from .closed_loop import ClosedLoop
 from .options import SimulationOptions
 from .recorder import Recorder
@@ -95,30 +95,27 @@ class TimestepSimulator:
 
     def _iterative_box(self, Minv, v, v_free, f_slip, slip, bound):
         """:func:`~.box_kernel.box_friction` with Pinocchio's PGS/ADMM solving each box
-        (``friction_solver = "pgs"``/``"admm"``): the same boxed set, breakaway and
-        crossing rules, around an iterative solve."""
-        box = np.array([boxed(a, b) for a, b in zip(v, v_free, strict=True)])
+        (``friction_solver = "pgs"``/``"admm"``): the same boxed set, breakaway
+        (:func:`~.box_kernel.break_away`) and crossing (:func:`~.box_kernel.cross_zero`)
+        rules, around an iterative solve."""
+        box = np.zeros(len(v), np.int64)
+        cross_zero(box, v, v_free)  # the boxed set: at rest, or reaching zero
         while True:
-            v_next, f_step, held = self._pin_box(Minv, v_free, f_slip, box, bound, slip)
-            crossed = ~box & np.array([boxed(a, b) for a, b in zip(v, v_next, strict=True)])
-            if not crossed.any():
+            v_next, f_step, held = self._pin_box(Minv, v_free, f_slip, box != 0, bound, slip)
+            if not cross_zero(box, v, v_next):
                 return v_next, f_step, held
-            box |= crossed
 
     def _pin_box(self, Minv, v_free, f_slip, box, bound, slip):
         dt, nv = self.opts.dt, self.loop.nv
         f = f_slip.copy()
         active = np.flatnonzero(box)
         c = v_free - dt * Minv[:, active] @ f[active]  # without the boxed joints' friction
-        level = np.minimum(slip[active], bound[active])
         limit = bound[active].astype(float)
         W = Minv[np.ix_(active, active)]
         while True:
             fa, _, held_a = self.box_solver.solve(W, c[active], limit, active)  # type: ignore[union-attr]
-            broke = ~held_a & (limit > level)
-            if not broke.any():
+            if not break_away(held_a, limit, slip, bound, active):
                 break
-            limit[broke] = level[broke]
         f[active] = fa
         v_next = c + dt * Minv[:, active] @ fa
         held = np.zeros(nv, bool)
