@@ -42,7 +42,7 @@ MESSAGES = {
 }
 
 
-@njit
+@njit_inline
 def symmetrize_upper(A: np.ndarray) -> None:
     """Copy the upper triangle onto the lower one in place (Pinocchio fills the upper)."""
     n = A.shape[0]
@@ -70,7 +70,7 @@ def cholesky(A, L, n) -> bool:
     return True
 
 
-@njit
+@njit_inline
 def solve_spd(A, b, x, L, y) -> bool:
     """Solve ``A x = b`` by Cholesky (``A`` symmetric positive definite, n x n; ``L`` and
     ``y`` are work arrays of at least that size); False if ``A`` is not SPD."""
@@ -96,10 +96,10 @@ def solve_spd(A, b, x, L, y) -> bool:
 
 
 S_ROWS = 11  # the float work array S is (S_ROWS + 3 nv, nv): rows, then three nv blocks
-Z_ROWS = 10  # the int64 work array Z is (Z_ROWS, nv)
+Z_ROWS = 11  # the int64 work array Z is (Z_ROWS, nv)
 
 
-@njit
+@njit_inline
 def _box_solution(W, c, lo, hi, state, f, w, S, Z) -> bool:
     """``f`` for a pivoting state (-1 at ``lo``, +1 at ``hi``, 0 free) and ``w = W f + c``."""
     n = c.shape[0]
@@ -137,7 +137,7 @@ def _box_solution(W, c, lo, hi, state, f, w, S, Z) -> bool:
     return True
 
 
-@njit
+@njit_inline
 def _box_lcp(W, c, lo, hi, f, w, held, S, Z, max_iter, guess) -> int:
     """Block principal pivoting from "every row at the bound ``c`` pushes it to", or free
     where ``guess`` says or that bound is infinite (the solution is unique, ``W`` being
@@ -231,7 +231,7 @@ def box_lcp(W, c, bound, f, w, held, max_iter=100) -> int:
     return box_mlcp(W, c, lo, bound, f, w, held, max_iter)
 
 
-@njit
+@njit_inline
 def _sign(x: float) -> float:
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
@@ -290,7 +290,37 @@ def _row(box_i, stop_i, at_stop, bound_i, level_i, vlo, vhi):
     return (-inf, 0.0, vhi, False) if stop_i > 0 else (0.0, inf, vlo, False)
 
 
-@njit
+def break_away(held, limit, slip, bound, idx, can) -> bool:
+    """Step 3: a boxed joint that ends at its bound (not ``held``) breaks away: its
+    friction drops to the slip level, so its box ``limit`` shrinks to ``min(tau_slip,
+    tau_max)`` (in place) and the whole box is solved again. ``held``, ``limit``: the
+    boxed joints', (na,); ``slip``, ``bound``: every joint's, (nv,); ``idx``: the boxed
+    joints' indices; ``can``: which boxed rows may break away (0 for a joint landing on a
+    hard stop, :func:`_row`). True if a joint broke away (solve again)."""
+    broke = False
+    for a in range(limit.shape[0]):
+        i = idx[a]
+        level = min(slip[i], bound[i])
+        if can[a] and not held[a] and limit[a] > level:
+            limit[a] = level
+            broke = True
+    return broke
+
+
+@njit_inline
+def cross_zero(box, v, v_next, bound) -> bool:
+    """Step 4: box (``box[i] = 1``, in place) every joint not boxed yet that ``v_next``
+    carries across zero (:func:`boxed`; a joint with ``bound < 0``, smooth friction, has
+    no box); True if there was one (solve again)."""
+    crossed = False
+    for i in range(v.shape[0]):
+        if not box[i] and bound[i] >= 0.0 and boxed(v[i], v_next[i]):
+            box[i] = 1
+            crossed = True
+    return crossed
+
+
+@njit_inline
 def _solve_boxed(Minv, q, v_free, f_slip, slip, bound, lower, upper, box, dt, v_next, f,
                  f_stop, held, S, Z, guess) -> int:
     """One pass of steps 2-3 for the boxed set ``box`` and the stops ``Z[9]``: friction,
@@ -320,16 +350,17 @@ def _solve_boxed(Minv, q, v_free, f_slip, slip, bound, lower, upper, box, dt, v_
         W = S[S_ROWS:S_ROWS + na, :na]
         ca, ba, fa, wa = S[1, :na], S[2, :na], S[3, :na], S[4, :na]
         lo, hi, tgt = S[8, :na], S[9, :na], S[10, :na]
-        ga = Z[8, :na]
+        ga, can = Z[8, :na], Z[10, :na]
         for a in range(na):
             ba[a] = bound[idx[a]]
         while True:
             for a in range(na):
                 i = idx[a]
                 vlo, vhi, at_lo, at_hi = stop_speeds(q[i], lower[i], upper[i], dt)
-                lo[a], hi[a], tgt[a], _ = _row(box[i] != 0, stop[i], at_hi if stop[i] > 0
-                                               else at_lo, ba[a], min(slip[i], bound[i]),
-                                               vlo, vhi)
+                lo[a], hi[a], tgt[a], breaks = _row(box[i] != 0, stop[i], at_hi if stop[i] > 0
+                                                    else at_lo, ba[a], min(slip[i], bound[i]),
+                                                    vlo, vhi)
+                can[a] = 1 if breaks else 0
                 ca[a] = c[i] - tgt[a]
                 ga[a] = 1 if guess[i] != 0.0 else 0
                 for b in range(na):
@@ -337,20 +368,7 @@ def _solve_boxed(Minv, q, v_free, f_slip, slip, bound, lower, upper, box, dt, v_
             status = _box_lcp(W, ca, lo, hi, fa, wa, ha[:na], S, Z, 100, ga)
             if status != OK:
                 return status
-            # A joint that ends at its friction bound breaks away: its friction drops to
-            # the slip level, so its box shrinks to that level and the whole box is solved
-            # again.
-            broke = False
-            for a in range(na):
-                i = idx[a]
-                level = min(slip[i], bound[i])
-                vlo, vhi, at_lo, at_hi = stop_speeds(q[i], lower[i], upper[i], dt)
-                breaks = _row(box[i] != 0, stop[i], at_hi if stop[i] > 0 else at_lo,
-                              ba[a], level, vlo, vhi)[3]
-                if box[i] and breaks and not ha[a] and ba[a] > level:
-                    ba[a] = level
-                    broke = True
-            if not broke:
+            if not break_away(ha[:na], ba, slip, bound, idx, can):
                 break
         for a in range(na):
             i = idx[a]
@@ -379,7 +397,7 @@ def _solve_boxed(Minv, q, v_free, f_slip, slip, bound, lower, upper, box, dt, v_
     return OK
 
 
-@njit
+@njit_inline
 def box_friction(Minv, q, v, v_free, f_slip, slip, bound, lower, upper, dt, v_next, f,
                  f_stop, held, S, Z, guess) -> int:
     """Friction of the joints at rest or crossing zero, the torque of the stops, and the
@@ -429,12 +447,8 @@ def box_friction(Minv, q, v, v_free, f_slip, slip, bound, lower, upper, dt, v_ne
                               v_next, f, f_stop, held, S, Z, guess)
         if status != OK:
             return status
-        changed = False
-        for i in range(nv):
-            if not box[i] and bound[i] >= 0.0 and boxed(v[i], v_next[i]):  # across zero
-                box[i] = 1
-                changed = True
-            # carried past a stop (also the other one, by the coupling, in a narrow range)
+        changed = cross_zero(box, v, v_next, bound)
+        for i in range(nv):  # carried past a stop (also the other one, by the coupling)
             vlo, vhi, _, _ = stop_speeds(q[i], lower[i], upper[i], dt)
             if v_next[i] > vhi and stop[i] != 1:
                 stop[i] = 1
