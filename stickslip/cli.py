@@ -85,7 +85,9 @@ def _add_run(sub) -> None:
     p.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE",
                    help="override a scenario value (TOML syntax), e.g. --set simulation.method="
                         '"timestep"; repeatable')
-    p.add_argument("--quiet", action="store_true", help="print nothing on success")
+    p.add_argument("--quiet", action="store_true",
+                   help="print nothing on success, no progress line (there is none when "
+                        "stderr is not a terminal)")
     _add_package_dir(p)
     p.add_argument("--plot", action="store_true",
                    help="also draw the run into OUT/plot.png (needs stickslip[plot])")
@@ -112,6 +114,7 @@ def _add_run(sub) -> None:
 
 
 def _cmd_run(args) -> int:
+    from .progress import RunProgress, wanted
     from .runner import run_to_dir
     from .scenario import Scenario
 
@@ -127,9 +130,9 @@ def _cmd_run(args) -> int:
         _check_viewer_args(args, scenario.options.duration)
     viewer = _start_viewer(args, scenario) if args.meshcat or args.zmq_url else None
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), RunProgress(enabled=wanted(args.quiet)) as progress:
             warnings.filterwarnings("ignore", message="MeshCat viewer stopped")
-            traj, summary = run_to_dir(scenario, args.out, [viewer] if viewer else [])
+            traj, summary = run_to_dir(scenario, args.out, [progress, viewer])
         if viewer is not None:
             _report_viewer(viewer, args)
     finally:

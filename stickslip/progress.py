@@ -1,4 +1,5 @@
-"""Progress on stderr for the long commands (``sweep`` per point, ``paper`` per run).
+"""Progress on stderr for the long commands (``sweep`` per point, ``paper`` per run,
+``run`` in simulated time: :class:`RunProgress`).
 
 A tqdm bar when tqdm is installed (the ``sweep`` extra), else a plain line; nothing
 when disabled. The command line enables it only when stderr is a terminal and
@@ -95,3 +96,70 @@ class Progress:
         elif self.enabled and getattr(self.stream, "isatty", lambda: False)():
             self.stream.write("\n")
             self.stream.flush()
+
+
+class RunProgress:
+    """Simulated time of one run, redrawn in place: ``run: t = 1.2 / 10 s (12%), 3.4 s``.
+
+    An observer of the simulation (:mod:`stickslip.simulation.recorder`): it is told how
+    far the run got (``on_progress``: per sample, per block of the compiled loop, per
+    step of the event integrator) and draws at most every ``interval`` seconds of wall
+    time, so that it never slows the run; a run that ends within ``interval`` draws
+    nothing. Use it as a context manager so that an interrupted run ends its line.
+
+    Args:
+        desc: the line's first word.
+        enabled: False for none (``--quiet``, or stderr not a terminal: :func:`wanted`).
+        stream: where to write (default ``sys.stderr``).
+        interval: wall time between redraws [s].
+    """
+
+    def __init__(self, desc: str = "run", enabled: bool = True, stream: TextIO | None = None,
+                 interval: float = TTY_INTERVAL) -> None:
+        self.desc, self.enabled, self.interval = desc, enabled, interval
+        self.stream = stream or sys.stderr
+        self.total = float("nan")
+        self.start = self._last = time.monotonic()
+        self.t = 0.0
+        self.drawn = False
+
+    def __enter__(self) -> RunProgress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def on_start(self, robot: Any, options: Any) -> None:
+        self.total = float(options.duration)
+        self.start = self._last = time.monotonic()
+
+    def on_progress(self, t: float) -> None:
+        self.t = t
+        if self.enabled:
+            now = time.monotonic()
+            if now - self._last >= self.interval:
+                self._last = now
+                self._draw()
+
+    def on_end(self, trajectory: Any) -> None:
+        if self.drawn and len(trajectory.t):
+            self.t = float(trajectory.t[-1])
+            self._draw()
+        self.close()
+
+    def line(self) -> str:
+        share = f" ({100 * self.t / self.total:.0f}%)" if self.total > 0 else ""
+        return (f"{self.desc}: t = {self.t:.4g} / {self.total:g} s{share}, "
+                f"{time.monotonic() - self.start:.1f} s")
+
+    def _draw(self) -> None:
+        self.stream.write(f"\r{self.line()}\x1b[K")  # (erase the rest of a longer line)
+        self.stream.flush()
+        self.drawn = True
+
+    def close(self) -> None:
+        """End the line if one was drawn (once)."""
+        if self.drawn:
+            self.stream.write("\n")
+            self.stream.flush()
+            self.drawn = False

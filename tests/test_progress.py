@@ -1,11 +1,24 @@
-"""Progress lines: shown on a terminal, quiet with --quiet or when stderr is not one."""
+"""Progress lines: shown on a terminal, quiet with --quiet or when stderr is not one; the
+line a long compilation writes."""
 
 from __future__ import annotations
 
 import io
+import os
+import pty
+import subprocess
+import sys
+import time
+from pathlib import Path
 
+import numpy as np
+import pytest
+
+from stickslip import Scenario, SimulationOptions
 from stickslip.paper.runs import Variant, case_data, run_variants
-from stickslip.progress import Progress, wanted
+from stickslip.progress import Progress, RunProgress, wanted
+from stickslip.simulation.jit import COMPILE_LINE, CompileNotice
+from stickslip.simulation.recorder import Recorder
 
 
 class _Terminal(io.StringIO):
@@ -37,3 +50,104 @@ def test_paper_runs_count_on_stderr(capsys):
     assert "paper x" in err and "2/2" in err
     run_variants(case_data("case1"), variants, workers=1, progress=False)
     assert "paper x" not in capsys.readouterr().err
+
+
+# --------------------------------------------------------------- run: simulated time
+REPO = Path(__file__).resolve().parents[1]
+TWO_LINK = REPO / "examples" / "two_link_pd_gravity.toml"
+
+
+class _Times:
+    """An observer told only how far the run got."""
+
+    def __init__(self) -> None:
+        self.times: list[float] = []
+
+    def on_progress(self, t: float) -> None:
+        self.times.append(t)
+
+
+@pytest.mark.parametrize("method, duration", [("timestep", 40.0), ("event", 1.0)])
+def test_run_progress_reaches_the_end_in_steps(method, duration):
+    """The compiled (or numpy) loop reports per block or sample, the event method per
+    integrator step too: increasing times up to the duration, more than once."""
+    scenario = Scenario.from_toml(TWO_LINK).with_values(
+        {"simulation.method": method, "simulation.duration": duration})
+    seen = _Times()
+    traj = scenario.run(observers=[seen])
+    assert traj.success and len(seen.times) >= 3
+    assert np.all(np.diff(seen.times) >= 0) and seen.times[-1] == pytest.approx(duration)
+    if method == "event":  # steps of the integrator between the samples as well
+        assert len(seen.times) > len(traj)
+
+
+def test_a_progress_observer_does_not_watch_samples():
+    """Only on_sample observers make the compiled loop hand over its samples often."""
+    rec = Recorder(("a",), (RunProgress(enabled=False), _Times(), None))
+    assert rec.watchers == () and len(rec.observers) == 2
+
+
+def test_run_progress_draws_at_most_every_interval():
+    stream = _Terminal()
+    progress = RunProgress(stream=stream, interval=0.05)
+    progress.on_start(None, SimulationOptions(duration=2.0))
+    for k in range(200_000):  # far more calls than draws
+        progress.on_progress(k * 1e-5)
+    elapsed = time.monotonic() - progress.start
+    draws = stream.getvalue().count("\r")
+    assert 0 < draws <= elapsed / 0.05 + 1
+    progress.close()
+    assert stream.getvalue().endswith("\n") and "run: t = " in stream.getvalue()
+
+
+def _on_a_terminal(args: list[str]) -> str:
+    """stickslip ARGS with stdout and stderr on a pseudo-terminal; what it wrote."""
+    pid, fd = pty.fork()
+    if pid == 0:  # the child: stdio on the terminal
+        os.environ["PYTHONPATH"] = str(REPO)
+        os.execv(sys.executable, [sys.executable, "-m", "stickslip", *args])
+    out = b""
+    while True:
+        try:
+            chunk = os.read(fd, 4096)
+        except OSError:  # the child closed the terminal
+            break
+        if not chunk:
+            break
+        out += chunk
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0, out
+    return out.decode(errors="replace")
+
+
+def test_run_shows_simulated_time_on_a_terminal_only(tmp_path):
+    args = ["run", str(TWO_LINK), "--set", "simulation.duration=2.0"]
+    shown = _on_a_terminal([*args, "--out", str(tmp_path / "a")])
+    assert "run: t = 2 / 2 s (100%)" in shown and "event: 2001 samples" in shown
+    quiet = _on_a_terminal([*args, "--out", str(tmp_path / "b"), "--quiet"])
+    assert "run: t" not in quiet
+    piped = subprocess.run([sys.executable, "-m", "stickslip", *args, "--out",
+                            str(tmp_path / "c")], capture_output=True, text=True,
+                           env={**os.environ, "PYTHONPATH": str(REPO)}, check=True)
+    assert "run: t" not in piped.stderr and "event: 2001 samples" in piped.stdout
+
+
+# --------------------------------------------------------------- compile notice
+def test_compile_notice_only_past_its_delay_and_once():
+    stream = io.StringIO()
+    notice = CompileNotice(after=0.1, stream=stream)
+    notice.on_start()
+    notice.on_end()  # quick: nothing
+    assert stream.getvalue() == ""
+    notice.on_start()
+    notice.on_start()  # nested compilations count once
+    time.sleep(0.3)
+    notice.on_end()
+    assert stream.getvalue() == f"{COMPILE_LINE} ...\n"
+    notice.on_end()
+    lines = stream.getvalue().splitlines()
+    assert len(lines) == 2 and lines[1].startswith("stickslip: compiled in ")
+    notice.on_start()
+    time.sleep(0.2)
+    notice.on_end()
+    assert len(stream.getvalue().splitlines()) == 2  # once per process

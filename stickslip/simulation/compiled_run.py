@@ -2,7 +2,7 @@
 
 :class:`CompiledRun` runs :class:`~.timestep_loop.CompiledTimestep` with B = 1, answered by
 direct Pinocchio calls, and hands its samples and events to the recorder as the loop
-flushes them (every ~20 ms simulated when an observer watches). Same interface and same
+flushes them (every ~20 ms simulated when an observer watches the samples). Same interface and same
 trajectory, to rounding, as the numpy reference :class:`~.timestep.TimestepSimulator`.
 """
 
@@ -34,7 +34,7 @@ class CompiledRun:
         core = CompiledTimestep(self.loop, opts, np.asarray(q0, float)[None],
                                 np.asarray(v0, float)[None], self.laws, batch=False,
                                 threads=1, record_torques=True, on_flush=self._store,
-                                live=bool(self.rec.observers))
+                                live=bool(self.rec.watchers))
         try:
             core.run()
         finally:

@@ -225,6 +225,7 @@ class EventSimulator:
                 self.stats["rhs_evaluations"] += solver.nfev
                 return t_ev, x_ev, fired
             self.record_until(t_new, dense, mode)
+            self.rec.progress(t_new)
             g_old = g_new
         self.stats["rhs_evaluations"] += solver.nfev
         return solver.t, solver.y.copy(), []

@@ -7,11 +7,21 @@ Python (correct, slower): the batch path still uses them, while the single-robot
 
 Setting the environment variable ``STICKSLIP_NO_NUMBA=1`` disables numba even where
 it is installed (to check the fallback).
+
+A kernel compiles on its first call in a process where numba's disk cache does not hold
+it yet (the first run after an install, or after a change to the kernels). When that
+takes longer than :data:`COMPILE_NOTICE_S`, one line on stderr says so (and a second one
+how long it took), so that the first run does not sit silent: :class:`CompileNotice`,
+listening to numba's ``numba:compile`` events, which fire for real compilations only,
+not for loads from the cache.
 """
 
 from __future__ import annotations
 
 import os
+import sys
+import threading
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any, TypeVar
@@ -19,6 +29,8 @@ from typing import Any, TypeVar
 F = TypeVar("F", bound=Callable[..., Any])
 
 INSTALL_HINT = 'pip install "stickslip[fast]"'
+COMPILE_NOTICE_S = 2.0  # [s] of compiling in a process before stderr says so
+COMPILE_LINE = "stickslip: compiling the fast loop, once (numba caches it on disk for later runs)"
 
 try:  # pragma: no cover - depends on the environment
     if os.environ.get("STICKSLIP_NO_NUMBA", "") not in ("", "0"):
@@ -29,6 +41,70 @@ try:  # pragma: no cover - depends on the environment
 except ImportError:  # pragma: no cover - depends on the environment
     _numba = None
     HAVE_NUMBA = False
+
+
+class CompileNotice:
+    """Counts the wall time numba spends compiling in this process (outermost
+    ``numba:compile`` events: :meth:`on_start`, :meth:`on_end`); once it passes ``after``
+    seconds during a compilation, writes :data:`COMPILE_LINE` to ``stream`` (default
+    stderr), and when that compilation ends, how long compiling took. Once per process."""
+
+    def __init__(self, after: float = COMPILE_NOTICE_S, stream: Any = None) -> None:
+        self.after, self.stream = after, stream
+        self.depth, self.spent, self.began = 0, 0.0, 0.0
+        self.timer: threading.Timer | None = None
+        self.state = "silent"  # -> "open" (the first line written) -> "done"
+        self.lock = threading.Lock()
+
+    def on_start(self, event: Any = None) -> None:
+        self.depth += 1
+        if self.depth == 1:
+            self.began = time.perf_counter()
+            if self.state == "silent":
+                self.timer = threading.Timer(max(0.0, self.after - self.spent), self._say)
+                self.timer.daemon = True
+                self.timer.start()
+
+    def on_end(self, event: Any = None) -> None:
+        self.depth -= 1
+        if self.depth == 0:
+            self.spent += time.perf_counter() - self.began
+            with self.lock:
+                if self.timer is not None:
+                    self.timer.cancel()
+                    self.timer = None
+                if self.state == "open":
+                    self.state = "done"
+                    self._write(f"stickslip: compiled in {self.spent:.0f} s")
+
+    def _say(self) -> None:
+        with self.lock:
+            if self.timer is not None and self.state == "silent":
+                self.state = "open"
+                self._write(f"{COMPILE_LINE} ...")
+
+    def _write(self, line: str) -> None:
+        stream = self.stream or sys.stderr
+        stream.write(f"{line}\n")
+        stream.flush()
+
+
+if _numba is not None:  # pragma: no cover - depends on the environment
+    from numba.core import event as _numba_event
+
+    class _CompileListener(_numba_event.Listener):
+        """numba's listener interface around :class:`CompileNotice`."""
+
+        def __init__(self, notice: CompileNotice) -> None:
+            self.notice = notice
+
+        def on_start(self, event: Any) -> None:
+            self.notice.on_start(event)
+
+        def on_end(self, event: Any) -> None:
+            self.notice.on_end(event)
+
+    _numba_event.register("numba:compile", _CompileListener(CompileNotice()))
 
 
 def njit(func: F) -> F:

@@ -1,8 +1,10 @@
 """Collects samples into a :class:`~stickslip.results.trajectory.Trajectory`; feeds observers.
 
-An observer (a viewer, a progress bar) is any object with some of the methods of
-:class:`Observer`; it sees each recorded sample as the loop produces it and never
-takes part in a step.
+An observer (a viewer, a progress line) is any object with some of the methods of
+:class:`Observer`; it sees each recorded sample as the loop produces it (``on_sample``), or
+only how far the run got (``on_progress``, called per sample, per block of the compiled
+loop and per step of the event integrator), and never takes part in a step. Only an
+``on_sample`` observer makes the compiled loop hand its samples over often.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ class Observer(Protocol):
 
     def on_sample(self, t: float, q: np.ndarray, v: np.ndarray, stuck: np.ndarray) -> None: ...
 
+    def on_progress(self, t: float) -> None: ...
+
     def on_end(self, trajectory: Trajectory) -> None: ...
 
 
@@ -30,6 +34,9 @@ class Recorder:
     def __init__(self, joint_names: tuple[str, ...], observers: tuple = ()) -> None:
         self.joint_names = joint_names
         self.observers = tuple(o for o in observers if o is not None)
+        #: the observers that want every sample (a viewer), and those told only the time
+        self.watchers = tuple(o for o in self.observers if hasattr(o, "on_sample"))
+        self._progress = tuple(o for o in self.observers if hasattr(o, "on_progress"))
         self.rows: dict[str, list] = {k: [] for k in ARRAYS}
         self.blocks: dict[str, list] = {k: [] for k in ARRAYS}  # from extend()
         self.events: list[Event] = []
@@ -46,9 +53,10 @@ class Recorder:
                            ("tau_friction", tau_friction), ("stuck", stuck), ("q_ref", q_ref),
                            ("v_ref", v_ref)):
             self.rows[key].append(np.array(value, copy=True))
-        for o in self.observers:
-            if hasattr(o, "on_sample"):
-                o.on_sample(t, q, v, stuck)
+        for o in self.watchers:
+            o.on_sample(t, q, v, stuck)
+        for o in self._progress:
+            o.on_progress(t)
 
     def extend(self, t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                tau_friction: np.ndarray, stuck: np.ndarray, q_ref: np.ndarray,
@@ -58,11 +66,18 @@ class Recorder:
                            ("tau_friction", tau_friction), ("stuck", stuck), ("q_ref", q_ref),
                            ("v_ref", v_ref)):
             self.blocks[key].append(np.array(value, copy=True))
-        if self.observers and len(t):
+        if self.watchers and len(t):
             for i in range(len(t)):
-                for o in self.observers:
-                    if hasattr(o, "on_sample"):
-                        o.on_sample(float(t[i]), q[i], v[i], stuck[i])
+                for o in self.watchers:
+                    o.on_sample(float(t[i]), q[i], v[i], stuck[i])
+        if len(t):
+            self.progress(float(t[-1]))
+
+    def progress(self, t: float) -> None:
+        """Tell the progress observers that the run reached ``t`` [s] (a method calls it
+        where it advances without recording, e.g. per integrator step)."""
+        for o in self._progress:
+            o.on_progress(t)
 
     def event(self, t: float, joint: int, kind: int) -> None:
         """Record an event of ``kind``, an :class:`~stickslip.results.trajectory.EventKind`
