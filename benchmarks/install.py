@@ -1,19 +1,29 @@
 """What an install costs: a fresh venv per extra, its install time and its size on disk.
 
-    python benchmarks/install.py [--extras core,fast,plot,...] [--quick-start] [--json FILE]
+    python benchmarks/install.py [--extras core,fast,plot,...] [--quick-start] [--no-cache]
+                                 [--json FILE]
 
 Each extra is installed alone (``pip install ".[EXTRA]"``, ``core`` = ``pip install .``)
 into a new ``python -m venv`` in a temporary folder, from this checkout; the size is the
 whole venv (``du``), pip and setuptools included, so an extra's own weight is its size
-minus the core's. ``--quick-start`` also times the README's first command: a fresh
-venv, ``pip install ".[plot]"`` and ``stickslip paper case1``. Package downloads come
-from pip's cache or index as configured, so the times depend on the network.
+minus the core's.
+
+``--quick-start`` runs the README's first command, :data:`QUICK_START`, as written, with
+bash, in a fresh ``git clone`` of this repository (its committed state), and times each
+of its ``&&`` parts; the size is the venv's after the run (the bytecode and caches its
+run wrote included: ``PYTHONDONTWRITEBYTECODE`` is removed from the environment, as a
+user's shell does not set it). ``tests/test_install.py`` checks that the README has
+this command verbatim.
+
+Package downloads come from pip's cache or index as configured (``--no-cache``: no
+cache, ``PIP_NO_CACHE_DIR``), so the install times depend on the network.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -23,6 +33,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 EXTRAS = ("core", "fast", "robots", "plot", "meshcat", "bench", "sweep", "dask", "test", "all")
+#: the README's quick start, run as written (cwd: a fresh clone)
+QUICK_START = ("python3 -m venv .venv && .venv/bin/pip install -q --no-compile . && "
+               ".venv/bin/stickslip paper case1 --no-figures --out results/case1")
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
 
 def size_mb(path: Path) -> float:
@@ -35,7 +49,8 @@ def install(venv: Path, spec: str) -> float:
     """Make ``venv`` and pip-install ``spec`` into it; the wall time [s]."""
     start = time.perf_counter()
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-    subprocess.run([str(venv / "bin" / "pip"), "install", "-q", spec], check=True, cwd=ROOT)
+    subprocess.run([str(venv / "bin" / "pip"), "install", "-q", spec], check=True, cwd=ROOT,
+                   env=ENV)
     return time.perf_counter() - start
 
 
@@ -49,16 +64,17 @@ def measure_extra(extra: str, work: Path) -> dict[str, float]:
 
 
 def quick_start(work: Path) -> dict[str, float]:
-    """The README's first command, timed in parts: install [plot], then paper case1."""
-    venv = work / "venv-quick-start"
-    seconds = install(venv, ".[plot]")
-    start = time.perf_counter()
-    subprocess.run([str(venv / "bin" / "stickslip"), "paper", "case1", "--out",
-                    str(work / "case1")], check=True, cwd=work)
-    run = time.perf_counter() - start
-    row = {"install_s": seconds, "paper_case1_s": run, "total_s": seconds + run,
-           "size_mb": size_mb(venv)}
-    shutil.rmtree(venv)
+    """:data:`QUICK_START` in a fresh clone, each ``&&`` part timed [s]; the venv's size."""
+    clone = work / "clone"
+    subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)
+    row: dict[str, float] = {}
+    for part in QUICK_START.split(" && "):
+        start = time.perf_counter()
+        subprocess.run(["bash", "-c", part], check=True, cwd=clone, env=ENV)
+        row[part] = time.perf_counter() - start
+    row["total_s"] = sum(row.values())
+    row["size_mb"] = size_mb(clone / ".venv")
+    shutil.rmtree(clone)
     return row
 
 
@@ -66,8 +82,13 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--extras", default=",".join(EXTRAS))
     parser.add_argument("--quick-start", action="store_true")
+    parser.add_argument("--no-cache", action="store_true", help="pip without its cache")
     parser.add_argument("--json", metavar="FILE")
     args = parser.parse_args()
+    if args.no_cache:
+        ENV["PIP_NO_CACHE_DIR"] = "1"
+    print(f"load average at start: {', '.join(f'{x:.2f}' for x in os.getloadavg())}",
+          flush=True)
     results: dict[str, dict[str, float]] = {}
     with tempfile.TemporaryDirectory(prefix="stickslip-install-") as tmp:
         for extra in filter(None, args.extras.split(",")):
@@ -76,14 +97,15 @@ def main() -> int:
                   f"venv {results[extra]['size_mb']:6.0f} MB", flush=True)
         if args.quick_start:
             results["quick_start"] = row = quick_start(Path(tmp))
-            print(f"quick start: install {row['install_s']:.1f} s + paper case1 "
-                  f"{row['paper_case1_s']:.1f} s = {row['total_s']:.1f} s, venv "
-                  f"{row['size_mb']:.0f} MB", flush=True)
+            parts = " + ".join(f"{row[p]:.1f} s" for p in QUICK_START.split(" && "))
+            print(f"quick start: {parts} = {row['total_s']:.1f} s, venv {row['size_mb']:.0f} MB"
+                  f" ({QUICK_START})", flush=True)
     if "core" in results:
         core = results["core"]["size_mb"]
         for extra, row in results.items():
             if extra not in ("core", "quick_start"):
                 row["adds_mb"] = row["size_mb"] - core
+    results["_load_average_at_end"] = list(os.getloadavg())  # type: ignore[assignment]
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2), encoding="utf-8")
     return 0

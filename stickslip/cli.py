@@ -424,7 +424,10 @@ def _add_bench(sub) -> None:
     p = sub.add_parser("bench", help="measure speed and accuracy; write JSON, Markdown, plot")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--quick", action="store_true",
-                   help="fewer robots, repeats and step sizes (under two minutes)")
+                   help="fewer robots, repeats and step sizes, no run with an empty numba "
+                        "cache (under two minutes)")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress lines (there are none when stderr is not a terminal)")
     p.add_argument("--docs", default=None, metavar="FILE",
                    help="also write the tables into FILE between its performance markers "
                         "(the project's docs/performance.md)")
@@ -433,9 +436,10 @@ def _add_bench(sub) -> None:
 
 def _cmd_bench(args) -> int:
     from .bench import run_benchmarks, summary_line
+    from .progress import wanted
 
-    results = run_benchmarks(args.out, quick=args.quick,
-                             progress=lambda line: print(f"bench: {line}", file=sys.stderr))
+    say = (lambda line: print(f"bench: {line}", file=sys.stderr)) if wanted(args.quiet) else None
+    results = run_benchmarks(args.out, quick=args.quick, progress=say)
     print(f"{summary_line(results)} -> {args.out}/results.md")
     if args.docs:
         from pathlib import Path
@@ -578,6 +582,9 @@ def _add_identify(sub) -> None:
     p.add_argument("--q-max", type=float, default=1e-2,
                    help="--design regulator: requested final-error bound [rad]")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress line (there is none when stderr is not a terminal); "
+                        "the results are still printed")
     p.set_defaults(func=_cmd_identify)
 
 
@@ -590,11 +597,13 @@ def _cmd_identify(args) -> int:
     from .identification.identified_urdf import write_identified_urdf
     from .identification.pipeline import identify
     from .identification.report import write_report
+    from .progress import wanted
 
     if args.design and not args.robot:
         raise ParameterError("--design needs --robot: the scenario simulates the arm")
     result = identify(args.log, args.robot, inertia=args.inertia, holdout=args.holdout,
-                      models=tuple(args.models or STATIC_MODELS), window=args.window)
+                      models=tuple(args.models or STATIC_MODELS), window=args.window,
+                      progress=wanted(args.quiet))
     out = Path(args.out)
     report = write_report(result, out, figures=not args.no_figures)
     print(f"identify: {len(result.joint_names)} joints; hold-out winner {result.winner}")

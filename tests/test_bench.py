@@ -120,3 +120,19 @@ def test_report_lists_every_robot(tmp_path):
                          "q_max": [2e-8, 2e-8]}}
     text = markdown(results)
     assert "| two | 2 |" in text and "Case 1" in text
+
+
+def test_cold_start_scenario_is_the_benchmarks_ur5_loop(tmp_path):
+    from stickslip import Scenario
+    from stickslip.bench.cold_start import DURATION, scenario_toml
+
+    path = tmp_path / "ur5.toml"
+    path.write_text(scenario_toml())
+    scenario = Scenario.from_toml(path)
+    opts = scenario.options
+    assert scenario.robot.name == "ur5" and opts.method == "timestep" and opts.loop == "fast"
+    assert opts.duration == DURATION == 2.0 and opts.dt == cases.DT == 1e-3
+    np.testing.assert_allclose(scenario.q0, cases.initial_state(6)[0])
+    assert {k: float(v) for k, v in scenario.loop.friction.values.items()} == cases.FRICTION
+    ctrl = scenario.loop.controller
+    assert ctrl.name == "pd_gravity" and {k: float(v) for k, v in ctrl.values.items()} == cases.GAINS

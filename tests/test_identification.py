@@ -160,3 +160,15 @@ def test_a_csv_log_reads_like_the_npz_one(tmp_path):
     assert back.joint_names == ("slide",) and back.v is None and back.derived == ("v", "a")
     np.testing.assert_allclose(back.q, log.q)
     np.testing.assert_allclose(back.tau, log.tau)
+
+
+def test_identify_counts_the_fitted_joints_only_when_asked(capsys):
+    log = _synthetic_log("coulomb_viscous", CASES["coulomb_viscous"][0], seed=5)
+    capsys.readouterr()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        identify(log, "slider_1dof", models=("coulomb_viscous",), window=0.02, progress=True)
+        err = capsys.readouterr().err  # (a tqdm bar where tqdm is installed)
+        assert "identify" in err and "1/1" in err and "slide" in err
+        identify(log, "slider_1dof", models=("coulomb_viscous",), window=0.02)
+    assert "identify" not in capsys.readouterr().err

@@ -144,6 +144,18 @@ def markdown(results: dict[str, Any], title: bool = True, figure: bool = True) -
               f"{', '.join(f'{t:.4f}' for t in c1['stick_time'] if t is not None)} s; final "
               f"q = {', '.join(f'{x:.3g}' for x in c1['final_q'])} (q_max = "
               f"{', '.join(f'{x:.3g}' for x in c1['q_max'])})."]
+    cold = results.get("cold_start")
+    if cold:
+        said = {label: "yes" if cold[label]["compile_line"] else "no" for label in ("cold", "warm")}
+        lines += ["", "## First run after an install (UR5 `timestep`, 2 s, dt = 1e-3)", "",
+                  f"`stickslip run` with an empty numba cache: {cold['cold']['wall_s']:.1f} s "
+                  f"(compile line on stderr: {said['cold']}); the same run on the cache it "
+                  f"left: {cold['warm']['wall_s']:.1f} s (compile line: {said['warm']}); "
+                  f"ratio {cold['ratio']:.1f} (whole commands, wall time; loop: "
+                  f"{cold['cold']['loop']}, {cold['warm']['loop']})."]
+    elif results["quick"]:
+        lines += ["", "(`--quick` leaves out the first run with an empty numba cache: it "
+                  "compiles every kernel afresh; the full `stickslip bench` measures it.)"]
     if figure and results.get("figure"):
         lines += ["", f"![cost per step vs n]({Path(results['figure']).name})"]
     return "\n".join(lines) + "\n"

@@ -18,7 +18,8 @@ from ..results.io import write_json, write_text
 from . import accuracy, cases, speed
 from .report import markdown, plot
 
-BARS = {"timestep_ur5": 2.5, "batch_ur5": 1.6, "case1_wall_s": 5.0, "quick_wall_s": 120.0}
+BARS = {"timestep_ur5": 2.5, "batch_ur5": 1.6, "case1_wall_s": 5.0, "quick_wall_s": 120.0,
+        "cold_ratio": 5.0}
 
 
 def machine() -> dict[str, Any]:
@@ -56,7 +57,8 @@ def run_benchmarks(out_dir: str | os.PathLike, quick: bool = False,
 
     Args:
         out_dir: output folder (created).
-        quick: fewer robots, repeats and step sizes (under two minutes on 2 cores).
+        quick: fewer robots, repeats and step sizes (under two minutes on 2 cores), and
+            no cold-cache run (:mod:`.cold_start`, which compiles every kernel afresh).
         progress: called with a short line as each part starts.
     """
     # The suite deliberately runs steps and bands the guards warn about (Karnopp's band,
@@ -133,6 +135,11 @@ def _run(out_dir: str | os.PathLike, quick: bool,
         "friction solvers: exact vs PGS vs ADMM",
         lambda: accuracy.friction_solvers(ur5, 1.0 if quick else 2.0, repeats))
     results["case1"] = section("Case 1 with the event method", accuracy.case1_timing)
+    if not quick:  # it compiles every kernel afresh: 20-60 s, more than --quick can spend
+        from .cold_start import cold_and_warm
+
+        results["cold_start"] = section("UR5 timestep run: empty numba cache, then warm",
+                                        lambda: cold_and_warm(folder / "cold_start"))
     results["wall_time_s"] = time.perf_counter() - start
     results["section_wall_s"] = sections
     results["bars"] = bars(results)
@@ -158,6 +165,9 @@ def bars(results: dict[str, Any]) -> dict[str, Any]:
         "Case 1 with the event method: wall time [s]": (
             results["case1"]["wall_s"], BARS["case1_wall_s"]),
     }
+    if "cold_start" in results:
+        rows["UR5 timestep run (2 s), empty numba cache / warm cache: wall time ratio"] = (
+            results["cold_start"]["ratio"], BARS["cold_ratio"])
     if results["quick"]:
         rows["stickslip bench --quick: wall time [s]"] = (results["wall_time_s"],
                                                          BARS["quick_wall_s"])

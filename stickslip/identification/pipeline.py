@@ -70,8 +70,8 @@ class IdentificationResult:
 
 def identify(log: str | os.PathLike | JointLog, robot: str | os.PathLike | Robot | None = None,
              *, inertia: str = "urdf", models: tuple[str, ...] = STATIC_MODELS,
-             holdout: float = 0.3, window: float = 0.05, v_min: float | None = None
-             ) -> IdentificationResult:
+             holdout: float = 0.3, window: float = 0.05, v_min: float | None = None,
+             progress: bool = False) -> IdentificationResult:
     """Fit friction (and with ``robot``, the rigid-body part) to a log.
 
     Args:
@@ -87,7 +87,10 @@ def identify(log: str | os.PathLike | JointLog, robot: str | os.PathLike | Robot
         window: Savitzky-Golay window [s] applied to every signal.
         v_min: speed below which samples are not fitted as slipping [rad/s]; default
             ``max(V_MIN, 5 x the velocity noise)``.
+        progress: count the fitted joints on stderr (:class:`~stickslip.progress.Progress`).
     """
+    from ..progress import Progress
+
     notes: list[str] = []
     raw = log if isinstance(log, JointLog) else read_log(log)
     _check_options(inertia, models, holdout, robot, window)
@@ -115,10 +118,12 @@ def identify(log: str | os.PathLike | JointLog, robot: str | os.PathLike | Robot
     else:
         v_min_j = np.full(raw.nv, float(v_min))
     fits, breakaway = {}, {}
-    for j, name in enumerate(raw.joint_names):
-        fits[name], breakaway[name] = _fit_joint(parts, res, j, models, float(v_min_j[j]),
-                                                 float(noise[j]), notes, name,
-                                                 window_samples(raw.dt, window), rest_res)
+    with Progress(raw.nv, "identify", "joint", enabled=progress) as bar:
+        for j, name in enumerate(raw.joint_names):
+            fits[name], breakaway[name] = _fit_joint(parts, res, j, models, float(v_min_j[j]),
+                                                     float(noise[j]), notes, name,
+                                                     window_samples(raw.dt, window), rest_res)
+            bar.update(note=name)
     winner = min(models, key=lambda m: sum(fits[n][m].holdout_rms ** 2 for n in fits))
     frictions = {m: FRICTION_MODELS[m](**{k: [fits[n][m].params[k] for n in raw.joint_names]
                                           for k in fits[raw.joint_names[0]][m].params})
