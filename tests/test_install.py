@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import builtins
+import importlib.util
+from pathlib import Path
 
 import pytest
 
@@ -50,3 +52,14 @@ def test_unknown_name_lists_each_choice_once():
     message = unknown_message("robot", "ur6", ["ur5", "panda", "ur5"])
     assert message.count("ur5") == 2  # the hint and the list, once each
     assert message.endswith("valid: panda, ur5")
+
+
+def test_readme_quick_start_is_the_command_the_install_benchmark_times():
+    """benchmarks/install.py --quick-start runs QUICK_START as written: the README must
+    show that very command, so that the sizes and times it reports are the README's."""
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("install_bench", root / "benchmarks" / "install.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    install = (root / "README.md").read_text(encoding="utf-8").split("## Install", 1)[1]
+    assert f"```bash\n{bench.QUICK_START}\n```" in install.split("\n## ", 1)[0]
