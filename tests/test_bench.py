@@ -135,4 +135,5 @@ def test_cold_start_scenario_is_the_benchmarks_ur5_loop(tmp_path):
     np.testing.assert_allclose(scenario.q0, cases.initial_state(6)[0])
     assert {k: float(v) for k, v in scenario.loop.friction.values.items()} == cases.FRICTION
     ctrl = scenario.loop.controller
-    assert ctrl.name == "pd_gravity" and {k: float(v) for k, v in ctrl.values.items()} == cases.GAINS
+    assert ctrl.name == "pd_gravity"
+    assert {k: float(v) for k, v in ctrl.values.items()} == cases.GAINS

@@ -58,7 +58,8 @@ def test_readme_quick_start_is_the_command_the_install_benchmark_times():
     """benchmarks/install.py --quick-start runs QUICK_START as written: the README must
     show that very command, so that the sizes and times it reports are the README's."""
     root = Path(__file__).resolve().parents[1]
-    spec = importlib.util.spec_from_file_location("install_bench", root / "benchmarks" / "install.py")
+    spec = importlib.util.spec_from_file_location("install_bench",
+                                                  root / "benchmarks" / "install.py")
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
     install = (root / "README.md").read_text(encoding="utf-8").split("## Install", 1)[1]

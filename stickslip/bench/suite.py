@@ -63,13 +63,15 @@ def run_benchmarks(out_dir: str | os.PathLike, quick: bool = False,
     """
     # The suite deliberately runs steps and bands the guards warn about (Karnopp's band,
     # the RK4 step of the accuracy table): one warning per run would bury the progress.
-    with warnings.catch_warnings():
+    # The generated robots and the cold-start runs (a numba cache) go to a folder removed
+    # at the end.
+    with warnings.catch_warnings(), tempfile.TemporaryDirectory(prefix="stickslip-bench-") as tmp:
         warnings.simplefilter("ignore", StickslipWarning)
-        return _run(out_dir, quick, progress)
+        return _run(out_dir, quick, progress, Path(tmp))
 
 
-def _run(out_dir: str | os.PathLike, quick: bool,
-         progress: Callable[[str], None] | None) -> dict[str, Any]:
+def _run(out_dir: str | os.PathLike, quick: bool, progress: Callable[[str], None] | None,
+         folder: Path) -> dict[str, Any]:
     say = progress or (lambda line: None)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -80,7 +82,6 @@ def _run(out_dir: str | os.PathLike, quick: bool,
     results: dict[str, Any] = {"quick": quick, "machine": machine(), "robots": {},
                                "settings": {"friction": cases.FRICTION, "gains": cases.GAINS,
                                             "dt": cases.DT, "repeats": repeats}}
-    folder = Path(tempfile.mkdtemp(prefix="stickslip-bench-"))
     robots = {name: cases.load_robot(name, folder) for name in names}
     B_small = 256 if quick else 1024
     sections: dict[str, float] = {}
