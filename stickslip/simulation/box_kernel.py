@@ -290,6 +290,7 @@ def _row(box_i, stop_i, at_stop, bound_i, level_i, vlo, vhi):
     return (-inf, 0.0, vhi, False) if stop_i > 0 else (0.0, inf, vlo, False)
 
 
+@njit_inline
 def break_away(held, limit, slip, bound, idx, can) -> bool:
     """Step 3: a boxed joint that ends at its bound (not ``held``) breaks away: its
     friction drops to the slip level, so its box ``limit`` shrinks to ``min(tau_slip,
