@@ -47,7 +47,7 @@ class CompiledKarnopp:
         fric, ctrl = self.laws
         addresses = np.concatenate([fric.address, ctrl.address])
         dt, n_steps = opts.dt, opts.n_steps
-        chunk = max(1, int(0.02 / dt)) if self.rec.observers else CHUNK
+        chunk = max(1, int(0.02 / dt)) if self.rec.watchers else CHUNK
         chunk = min(chunk, n_steps + 1)
         constant = loop.reference.constant
         IB = np.zeros(K.N_I, np.int64)
