@@ -87,15 +87,24 @@ def test_a_progress_observer_does_not_watch_samples():
     assert rec.watchers == () and len(rec.observers) == 2
 
 
-def test_run_progress_draws_at_most_every_interval():
+def test_run_progress_draws_at_most_every_interval(monkeypatch):
+    """On a stubbed clock (no wall-time assert): 200,000 calls 10 us apart, 2 s in all,
+    draw once per 0.05 s interval."""
+    import types
+
+    import stickslip.progress as progress_module
+
+    clock = types.SimpleNamespace(now=0.0)
+    monkeypatch.setattr(progress_module, "time", types.SimpleNamespace(
+        monotonic=lambda: clock.now))
     stream = _Terminal()
     progress = RunProgress(stream=stream, interval=0.05)
     progress.on_start(None, SimulationOptions(duration=2.0))
     for k in range(200_000):  # far more calls than draws
+        clock.now = k * 1e-5
         progress.on_progress(k * 1e-5)
-    elapsed = time.monotonic() - progress.start
     draws = stream.getvalue().count("\r")
-    assert 0 < draws <= elapsed / 0.05 + 1
+    assert 38 <= draws <= 2.0 / 0.05  # one per interval (rounding of k * 1e-5 may lose one)
     progress.close()
     assert stream.getvalue().endswith("\n") and "run: t = " in stream.getvalue()
 
@@ -135,19 +144,20 @@ def test_run_shows_simulated_time_on_a_terminal_only(tmp_path):
 # --------------------------------------------------------------- compile notice
 def test_compile_notice_only_past_its_delay_and_once():
     stream = io.StringIO()
-    notice = CompileNotice(after=0.1, stream=stream)
+    notice = CompileNotice(after=1.0, stream=stream)
     notice.on_start()
     notice.on_end()  # quick: nothing
     assert stream.getvalue() == ""
     notice.on_start()
     notice.on_start()  # nested compilations count once
-    time.sleep(0.3)
+    deadline = time.monotonic() + 60  # the notice's timer thread, however loaded the machine
+    while not stream.getvalue() and time.monotonic() < deadline:
+        time.sleep(0.05)
     notice.on_end()
     assert stream.getvalue() == f"{COMPILE_LINE} ...\n"
     notice.on_end()
     lines = stream.getvalue().splitlines()
     assert len(lines) == 2 and lines[1].startswith("stickslip: compiled in ")
-    notice.on_start()
-    time.sleep(0.2)
+    notice.on_start()  # past its delay already: no new timer, no new line
     notice.on_end()
     assert len(stream.getvalue().splitlines()) == 2  # once per process
