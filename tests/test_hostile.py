@@ -483,14 +483,14 @@ def test_table_rewrites_take_a_bounded_share_of_the_sweep(tmp_path, monkeypatch)
     from stickslip.sweeps.grid import Grid
     from stickslip.sweeps.store import TABLE_INTERVAL, TABLE_SHARE, SweepStore
 
-    grid = Grid.build({"controller.kp": [float(i) for i in range(20000)]})
+    grid = Grid.build({"controller.kp": [float(i) for i in range(200)]})
     store = SweepStore(tmp_path, grid, {"scenario": {}, "scenario_file": None, "axes": ["kp"],
                                         "keys": ["controller.kp"], "joint_names": ["j"]})
+    store.open()
     for i, values in enumerate(grid.points()):
-        store.records[i] = {"index": i, "values": values, "status": "ok", "message": "",
-                            "failed_at": None, "wall_time_s": 0.1, "engine": "process",
-                            "warnings": [], "metrics": {"max_abs_final_error": 0.1},
-                            "summary": None}
+        store.add({"index": i, "values": values, "status": "ok", "message": "",
+                   "failed_at": None, "wall_time_s": 0.1, "engine": "process",
+                   "warnings": [], "metrics": {"max_abs_final_error": 0.1}, "summary": None})
     clock = iter([100.0, 103.0])  # a rewrite that takes 3 s (no timing of this machine)
     monkeypatch.setattr("stickslip.sweeps.store.time.monotonic", lambda: next(clock))
     store.write_tables()

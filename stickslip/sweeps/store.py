@@ -9,7 +9,9 @@ Layout of ``OUT``:
   atomically as soon as the point finishes; this is the journal a resumed sweep reads;
 - ``points.csv``, ``points.json``: the table of every completed point (see
   :mod:`.table`), rewritten atomically every few seconds (less often as they grow),
-  when the sweep ends and when it is interrupted.
+  when the sweep ends and when it is interrupted, by streaming the records from
+  ``points/``: the memory a sweep holds does not grow with its completed points (a few
+  bytes a grid point: which are done, which failed, their columns).
 
 Every file is written to a temporary file and renamed (:mod:`stickslip.results.io`), so a crash
 or Ctrl-C leaves each one whole or absent. Re-running the same sweep on the same folder
@@ -18,6 +20,7 @@ skips the points that have a record; a different scenario or grid is refused.
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import time
@@ -27,11 +30,13 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..exceptions import OutputError, StickslipWarning, SweepError
 from ..out_dir import OutLock, clean_stale, temp_patterns
-from ..results.io import to_jsonable, write_json, write_text
+from ..results.io import atomic_path, to_jsonable, write_json, write_text
 from .schema import record_problem
-from .table import columns_of, csv_text, row_of
+from .table import StoredRows, cells, columns_of, point_object, row_of
 
 FORMAT = 2  # 1: the grid as a list of every point (still resumed)
 TABLES = ("sweep.json", "points.csv", "points.json")  # the files of OUT besides points/
@@ -48,7 +53,11 @@ class SweepStore:
         self.out, self.grid = Path(out), grid
         self.identity = dict(to_jsonable(identity), grid=grid.spec(),  # JSON-ready already
                              n_points=len(grid))
-        self.records: dict[int, dict[str, Any]] = {}  # without summaries (point_object)
+        n = len(grid)  # what is kept of each record in memory: ~6 bytes a grid point
+        self.done = np.zeros(n, dtype=bool)  # the points with a (valid) record in points/
+        self.failed = np.zeros(n, dtype=bool)  # ... whose status is not "ok"
+        self.shape = np.full(n, -1, dtype=np.int32)  # ... their row's columns, in _shapes
+        self._shapes: dict[tuple[str, ...], int] = {}
         self._last_tables = 0.0
         self._interval = TABLE_INTERVAL  # grows with the cost of a rewrite
 
@@ -68,8 +77,9 @@ class SweepStore:
         finally:
             lock.release()
 
-    def open(self, retry_failed: bool = False) -> dict[int, dict[str, Any]]:
-        """Create the folder or check it belongs to this sweep; return the records kept.
+    def open(self, retry_failed: bool = False) -> np.ndarray:
+        """Create the folder or check it belongs to this sweep; return :attr:`done`, the
+        mask of the points whose records are kept (the sweep marks the others done).
 
         Raises:
             SweepError: the folder holds another sweep (its scenario or grid differ).
@@ -93,7 +103,7 @@ class SweepStore:
             raise OutputError(f"cannot write the sweep folder {self.out}: "
                               f"{exc.strerror or exc}") from None
         self._read_records(retry_failed)
-        return self.records  # the same table: the sweep adds to it (no second copy)
+        return self.done
 
     def _read_records(self, retry_failed: bool) -> None:
         """Keep the records that pass :func:`.schema.record_problem`; warn, naming the
@@ -116,7 +126,7 @@ class SweepStore:
                 continue
             if retry_failed and record["status"] != "ok":
                 continue
-            self.records[index] = point_object(record)
+            self._note(index, record)
         if bad:
             more = f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""
             warnings.warn(f"sweep resume: {bad[0]}{more}; those points run again",
@@ -149,45 +159,72 @@ class SweepStore:
         except OSError as exc:
             raise OutputError(f"cannot write to {self.points_dir}: {exc.strerror or exc}") \
                 from None
-        self.records[index] = point_object(record)
+        self._note(index, record)
         if time.monotonic() - self._last_tables > self._interval:
             self.write_tables()
 
-    def write_tables(self, extra: dict[str, Any] | None = None) -> tuple[list, list]:
-        """Write ``points.csv`` and ``points.json`` from every record; return (rows, columns).
+    def _note(self, index: int, record: dict[str, Any]) -> None:
+        """Mark ``index`` done, keeping its status and its row's columns (not the row)."""
+        names = tuple(row_of(record))
+        self.done[index], self.failed[index] = True, record["status"] != "ok"
+        self.shape[index] = self._shapes.setdefault(names, len(self._shapes))
+
+    def point(self, index: int) -> dict[str, Any]:
+        """The point object (:func:`.table.point_object`) of a done point, from its file."""
+        path = self.points_dir / f"{index:06d}.json"
+        try:
+            return point_object(json.loads(path.read_text(encoding="utf-8")))
+        except (OSError, ValueError) as exc:
+            raise OutputError(f"cannot read the point record {path} "
+                              f"({' '.join(str(exc).split())})") from None
+
+    def columns(self) -> list[str]:
+        """Every column of the table, as :func:`.table.columns_of` orders them (the
+        columns of the rows in grid order, first seen first)."""
+        ids = self.shape[self.done]
+        kinds, first = np.unique(ids, return_index=True)
+        shapes = list(self._shapes)
+        return columns_of((shapes[k] for k in kinds[np.argsort(first)]), self.identity["keys"])
+
+    def rows(self) -> StoredRows:
+        """The table's rows, read from the records on demand (grid order)."""
+        indices = np.flatnonzero(self.done)
+        return StoredRows(indices, self.failed[indices],
+                          lambda index: row_of(self.point(index)))
+
+    def write_tables(self, extra: dict[str, Any] | None = None) -> list[str]:
+        """Write ``points.csv`` and ``points.json`` from the records in ``points/``, one
+        record at a time; return the columns.
 
         A rewrite costs time in proportion to the records; the next one during the sweep
         waits long enough that rewriting takes at most :data:`TABLE_SHARE` of the time.
         """
         started = time.monotonic()
-        rows, columns = table_of(self.records, self.identity["keys"])
-        doc = {
+        columns = self.columns()
+        head = {
             "scenario_file": self.identity.get("scenario_file"),
             "axes": self.identity["axes"], "keys": self.identity["keys"],
-            "n_points": len(self.grid), "completed": len(rows),
-            "failed": sum(row["status"] != "ok" for row in rows),
+            "n_points": len(self.grid), "completed": int(self.done.sum()),
+            "failed": int(self.failed.sum()),
             "joint_names": self.identity.get("joint_names"),
             "columns": columns,
-            **(extra or {}),
-            "points": [self.records[i] for i in sorted(self.records)],
+            **to_jsonable(extra or {}),
         }
         try:
-            write_text(self.out / "points.csv", csv_text(rows, columns))
-            write_json(self.out / "points.json", doc)
+            with atomic_path(self.out / "points.csv") as csv_tmp, \
+                    atomic_path(self.out / "points.json") as json_tmp, \
+                    open(csv_tmp, "w", encoding="utf-8", newline="") as csv_fh, \
+                    open(json_tmp, "w", encoding="utf-8") as json_fh:
+                writer = csv.writer(csv_fh, lineterminator="\n")
+                writer.writerow(columns)
+                json_fh.write(json.dumps(head, indent=2)[:-2] + ',\n  "points": [')
+                for k, index in enumerate(np.flatnonzero(self.done)):
+                    point = self.point(int(index))
+                    writer.writerow(cells(row_of(point), columns))
+                    json_fh.write(("\n    " if k == 0 else ",\n    ") + json.dumps(point))
+                json_fh.write("\n  ]\n}\n")
         except OSError as exc:
             raise OutputError(f"cannot write to {self.out}: {exc.strerror or exc}") from None
         self._last_tables = time.monotonic()
         self._interval = max(TABLE_INTERVAL, (self._last_tables - started) / TABLE_SHARE)
-        return rows, columns
-
-
-def table_of(records: dict[int, dict[str, Any]], keys: list[str]) -> tuple[list, list]:
-    """Rows in grid order and their columns."""
-    rows = [row_of(records[i]) for i in sorted(records)]
-    return rows, columns_of(rows, keys)
-
-
-def point_object(record: dict[str, Any]) -> dict[str, Any]:
-    """A point in ``points.json`` and in memory: the record without its (long) summary
-    (which stays in the point's own file)."""
-    return {k: v for k, v in record.items() if k not in ("summary", "traceback")}
+        return columns

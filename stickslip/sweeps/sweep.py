@@ -20,8 +20,8 @@ from ..results.io import to_jsonable
 from .engines import make_engine
 from .grid import MAX_POINTS, Axis, Grid
 from .point import PointTasks, ScenarioSpec
-from .store import SweepStore, point_object, table_of
-from .table import SweepResult
+from .store import SweepStore
+from .table import SweepResult, columns_of, point_object, row_of
 
 
 def sweep(scenario: Any, grid: Grid | Mapping[str, Sequence[Any]] | Sequence[Axis] | None = None,
@@ -91,21 +91,21 @@ def _run(scenario: Any, grid: Grid, spec: ScenarioSpec, store: SweepStore | None
          options: dict[str, Any]) -> SweepResult:
     """The sweep once its folder (if any) is locked. Points are made from the grid as
     they are handed to the engine (:class:`~.point.PointTasks`) and each record is saved
-    as it arrives; the records kept in memory have no summary (it is in its file)."""
+    as it arrives. With a folder, only a few bytes of each are kept in memory (the rows
+    are read back from the folder); without, the records without their summaries."""
     out = store.out if store is not None else None
-    records = store.open(retry_failed) if store is not None else {}
-    skipped, n_points = len(records), len(grid)
-    pending = np.ones(n_points, dtype=bool)
-    pending[list(records)] = False
-    tasks = PointTasks(grid, spec, np.flatnonzero(pending))
-    del pending
+    records: dict[int, dict[str, Any]] = {}  # out=None only
+    n_points = len(grid)
+    done = store.open(retry_failed) if store is not None else np.zeros(n_points, dtype=bool)
+    skipped = int(done.sum())
+    tasks = PointTasks(grid, spec, np.flatnonzero(~done))
     runner = make_engine(engine, scenario, grid, **options) if len(tasks) else None
     bar_ = Progress(n_points, done=skipped, enabled=progress and bool(len(tasks)), bar=bar)
     used: dict[str, None] = {}
 
     def emit(record: dict[str, Any]) -> None:
         if store is not None:
-            store.add(record)  # into its records, which are ``records``
+            store.add(record)  # saved, and marked done
         else:
             records[int(record["index"])] = point_object(record)
         used[record["engine"]] = None
@@ -120,7 +120,11 @@ def _run(scenario: Any, grid: Grid, spec: ScenarioSpec, store: SweepStore | None
         bar_.close()
         if store is not None:
             store.write_tables({"engine": ",".join(used), "note": note})
-    rows, columns = table_of(records, list(grid.keys))
+    if store is not None:
+        rows, columns = store.rows(), store.columns()
+    else:
+        rows = [row_of(records[i]) for i in sorted(records)]
+        columns = columns_of(rows, grid.keys)
     return SweepResult(rows, columns, grid.keys, n_points, engine=",".join(used),
                        note=note, out=Path(out) if out is not None else None,
                        joint_names=tuple(scenario.robot.joint_names),

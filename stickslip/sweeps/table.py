@@ -22,10 +22,12 @@ from __future__ import annotations
 import csv
 import io
 import json
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..results.io import to_jsonable
 
@@ -69,12 +71,50 @@ def row_of(record: Mapping[str, Any]) -> dict[str, Any]:
     return row
 
 
+def point_object(record: Mapping[str, Any]) -> dict[str, Any]:
+    """A point in ``points.json`` and in memory: the record without its (long) summary
+    (which stays in the point's own file)."""
+    return {k: v for k, v in record.items() if k not in ("summary", "traceback")}
+
+
+class StoredRows(Sequence):
+    """The rows of a sweep that wrote a folder, read from its records when asked for:
+    a finished sweep of any size holds only their grid indices and failed flags.
+
+    Args:
+        indices: grid indices of the rows, increasing, shape (n_rows,).
+        failed: whether each row's point failed, shape (n_rows,).
+        read: the row of a grid index (reads its record).
+    """
+
+    def __init__(self, indices: np.ndarray, failed: np.ndarray,
+                 read: Callable[[int], dict[str, Any]]) -> None:
+        self.indices, self._failed, self._read = indices, failed, read
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+    def __getitem__(self, k):  # type: ignore[override]
+        if isinstance(k, slice):
+            return [self._read(int(i)) for i in self.indices[k]]
+        return self._read(int(self.indices[k]))  # IndexError past the end, as a list
+
+    def __iter__(self) -> Iterator[dict[str, Any]]:
+        return (self._read(int(i)) for i in self.indices)
+
+    def failed(self) -> list[dict[str, Any]]:
+        """The rows of the points that failed (only their records are read)."""
+        return [self._read(int(i)) for i in self.indices[self._failed]]
+
+
 @dataclass
 class SweepResult:
     """The table of a sweep: one row (a flat ``dict``) per completed point, in grid order.
 
     Attributes:
-        rows: the rows; columns as in the module docstring.
+        rows: the rows; columns as in the module docstring. A sweep with ``out`` gives
+            a :class:`StoredRows` (a sequence that reads each row from its record when
+            it is asked for, so that the result of a sweep of any size is small).
         columns: every column name, in table order.
         keys: the grid's keys (the value columns).
         n_points: points in the grid (``len(rows)`` once the sweep is complete).
@@ -88,7 +128,7 @@ class SweepResult:
         skipped: points found in ``out`` and not run again.
     """
 
-    rows: list[dict[str, Any]]
+    rows: Sequence[dict[str, Any]]
     columns: list[str]
     keys: tuple[str, ...]
     n_points: int
@@ -108,6 +148,8 @@ class SweepResult:
     @property
     def failed(self) -> list[dict[str, Any]]:
         """The rows of the points that failed."""
+        if isinstance(self.rows, StoredRows):
+            return self.rows.failed()
         return [row for row in self.rows if row["status"] != "ok"]
 
     @property
@@ -141,8 +183,13 @@ def csv_text(rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> str:
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(columns)
     for row in rows:
-        writer.writerow([_cell(row.get(name)) for name in columns])
+        writer.writerow(cells(row, columns))
     return buf.getvalue()
+
+
+def cells(row: Mapping[str, Any], columns: Sequence[str]) -> list[Any]:
+    """One CSV row: the row's values in ``columns`` order (see :func:`csv_text`)."""
+    return [_cell(row.get(name)) for name in columns]
 
 
 def _cell(value: Any) -> Any:
