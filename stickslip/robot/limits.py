@@ -37,6 +37,13 @@ FROM_FILE = "urdf"  # effort_limits = "urdf": the robot file's (URDF <limit effo
 STOP_ULPS = 8.0 * float(np.finfo(float).eps)
 
 
+def within_stop(gap, limit):
+    """Whether a joint ``gap`` [rad] short of (or past, negative) its finite position
+    ``limit`` counts as at that stop (:data:`STOP_ULPS`). Elementwise: arrays here, scalars
+    in the compiled box solve (:func:`~stickslip.simulation.box_kernel.stop_speeds`)."""
+    return gap <= STOP_ULPS * (1.0 + np.abs(limit))
+
+
 @dataclass(frozen=True)
 class JointLimits:
     """Per-joint limits in velocity order, shape (nv,) each; ``inf`` where there is none.
@@ -78,10 +85,8 @@ class JointLimits:
         (what the ``timestep`` method's box solve counts as at a hard stop)."""
         q = np.asarray(q, dtype=float)
         with np.errstate(invalid="ignore"):
-            return ((np.isfinite(self.lower)
-                     & (q - self.lower <= STOP_ULPS * (1.0 + np.abs(self.lower))))
-                    | (np.isfinite(self.upper)
-                       & (self.upper - q <= STOP_ULPS * (1.0 + np.abs(self.upper)))))
+            return ((np.isfinite(self.lower) & within_stop(q - self.lower, self.lower))
+                    | (np.isfinite(self.upper) & within_stop(self.upper - q, self.upper)))
 
     def as_dict(self, joint_names: Iterable[str]) -> dict[str, dict[str, float | None]]:
         """name -> {lower, upper, velocity, effort} (None where there is no limit), for JSON."""

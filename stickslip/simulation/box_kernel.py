@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..robot.limits import STOP_ULPS
+from ..robot.limits import within_stop
 from .jit import njit, njit_inline
 
 OK = 0
@@ -244,14 +244,17 @@ def boxed(v_i: float, w_i: float) -> bool:
     return v_i == 0.0 or w_i * _sign(v_i) <= 0.0
 
 
+_within_stop = njit_inline(within_stop)  # the rule of JointLimits.at_stop, compiled
+
+
 @njit_inline
 def stop_speeds(q_i, lower_i, upper_i, dt):
     """The velocity bounds of a joint's stops over a step ``vlo <= v_next <= vhi`` [rad/s]
     (``±inf`` where there is no stop), and whether it is at its lower / upper stop: within
     :data:`~stickslip.robot.limits.STOP_ULPS` of it (the rounding of the landing step
     ``q + dt (upper - q) / dt``), where the bound is 0."""
-    at_lo = lower_i > -np.inf and q_i - lower_i <= STOP_ULPS * (1.0 + abs(lower_i))
-    at_hi = upper_i < np.inf and upper_i - q_i <= STOP_ULPS * (1.0 + abs(upper_i))
+    at_lo = lower_i > -np.inf and _within_stop(q_i - lower_i, lower_i)
+    at_hi = upper_i < np.inf and _within_stop(upper_i - q_i, upper_i)
     vlo = 0.0 if at_lo else (lower_i - q_i) / dt
     vhi = 0.0 if at_hi else (upper_i - q_i) / dt
     return vlo, vhi, at_lo, at_hi

@@ -51,17 +51,20 @@ except ImportError:  # pragma: no cover - depends on the environment
 
 _FOLDER = os.path.dirname(os.path.abspath(__file__))
 _DIGEST: list[str] = []
+#: files outside this folder whose functions and constants the kernels compile in
+_OUTSIDE = (os.path.join(os.path.dirname(_FOLDER), "robot", "limits.py"),)
 
 
 def _folder_digest() -> str:
-    """SHA-256 of every ``.py`` file in this folder (read once per process)."""
+    """SHA-256 of every ``.py`` file in this folder and of :data:`_OUTSIDE` (read once per
+    process)."""
     if not _DIGEST:
         h = hashlib.sha256()
-        for name in sorted(os.listdir(_FOLDER)):
-            if name.endswith(".py"):
-                h.update(name.encode())
-                with open(os.path.join(_FOLDER, name), "rb") as f:
-                    h.update(f.read())
+        names = sorted(n for n in os.listdir(_FOLDER) if n.endswith(".py"))
+        for path in [os.path.join(_FOLDER, n) for n in names] + list(_OUTSIDE):
+            h.update(os.path.basename(path).encode())
+            with open(path, "rb") as f:
+                h.update(f.read())
         _DIGEST.append(h.hexdigest())
     return _DIGEST[0]
 
