@@ -130,7 +130,9 @@ def test_cold_start_scenario_is_the_benchmarks_ur5_loop(tmp_path):
     path.write_text(scenario_toml())
     scenario = Scenario.from_toml(path)
     opts = scenario.options
-    assert scenario.robot.name == "ur5" and opts.method == "timestep" and opts.loop == "fast"
+    assert scenario.robot.name == "ur5" and opts.method == "timestep" and opts.loop == "auto"
+    path.write_text(scenario_toml(loop="fast"))
+    assert Scenario.from_toml(path).options.loop == "fast"
     assert opts.duration == DURATION == 2.0 and opts.dt == cases.DT == 1e-3
     np.testing.assert_allclose(scenario.q0, cases.initial_state(6)[0])
     assert {k: float(v) for k, v in scenario.loop.friction.values.items()} == cases.FRICTION

@@ -52,7 +52,9 @@ def loop_of(robot_name, friction, controller, gains, q_ref=0.0, nominal=None):
 
 
 def both(loop, q0, v0, **opts):
-    options = SimulationOptions(method="timestep", **opts)
+    # loop = "fast": "auto" takes the numpy reference for a short run while the compiled
+    # loop is not built (simulation/tiers.py), which depends on the tests run before
+    options = SimulationOptions(method="timestep", loop="fast", **opts)
     fast = simulate(loop, q0, v0, options)
     general = simulate(loop, q0, v0, options.with_(loop="general"))
     return fast, general
@@ -224,7 +226,7 @@ def test_a_nan_torque_is_divergence_on_every_timestep_loop():
                                                    frequency=1e308))
         options = SimulationOptions(method="timestep", duration=0.1)
         runs = [simulate(loop, [0.0], [0.0], options.with_(loop=name))
-                for name in ("auto", "general")]
+                for name in ("fast", "general")]
         batch = simulate_batch(loop, np.zeros((2, 1)), np.zeros((2, 1)), options)
     for traj in runs:
         assert not traj.success and "torque is not finite" in traj.message
@@ -243,7 +245,7 @@ def test_an_observer_gets_every_sample_without_changing_the_loop():
 
     loop = loop_of("cai_song_2link", EXP46, "pd_gravity", dict(kp=[41.9, 40.1], kv=3.0))
     watch = Watch()
-    options = SimulationOptions(method="timestep", duration=0.5, dt=1e-3)
+    options = SimulationOptions(method="timestep", duration=0.5, dt=1e-3, loop="fast")
     traj = simulate(loop, [1.0, 0.65], [0.0, 0.0], options, observers=[watch])
     assert traj.stats["loop"] == "fast"
     np.testing.assert_array_equal(watch.t, traj.t)

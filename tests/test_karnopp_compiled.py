@@ -34,7 +34,7 @@ def karnopp(**opts) -> SimulationOptions:
 
 
 def both(loop, q0, v0, observers=(), **opts):
-    options = karnopp(**opts)
+    options = karnopp(loop="fast", **opts)  # (auto may take numpy before the loop is built)
     fast = simulate(loop, q0, v0, options, observers)
     general = simulate(loop, q0, v0, options.with_(loop="general"))
     return fast, general

@@ -68,7 +68,7 @@ UR5_Q0 = np.array([0.3, -0.5, 0.4, 0.2, -0.3, 0.1])
 def test_a_users_models_run_on_the_compiled_loop_and_match_numpy():
     robot = Robot.load("ur5")
     loop = user_loop(robot)
-    options = SimulationOptions(duration=1.0, method="timestep", dt=1e-3)
+    options = SimulationOptions(duration=1.0, method="timestep", dt=1e-3, loop="fast")
     fast = simulate(loop, UR5_Q0, np.zeros(6), options)
     general = simulate(loop, UR5_Q0, np.zeros(6), options.with_(loop="general"))
     assert fast.stats["loop"] == "fast" and general.stats["loop"] == "general"
@@ -218,7 +218,8 @@ PROCESS = textwrap.dedent("""
         ctrl = make_controller("pd", kp=10.0, kv=1.0)
         ctrl.bind(robot)
         loop = ClosedLoop(robot, friction, ctrl, SetPoint(1, robot.joint_names))
-    traj = simulate(loop, [0.5], [0.0], SimulationOptions(method="timestep", duration=0.01))
+    traj = simulate(loop, [0.5], [0.0], SimulationOptions(method="timestep", duration=0.01,
+                                                          loop="fast"))
     hits = lambda f: sum(f.stats.cache_hits.values())
     print(json.dumps({{"loop": traj.stats["loop"], "advance": hits(timestep_kernel.advance),
                       "laws": sorted(hits(f) for f in law_compile._COMPILED.values())}}))

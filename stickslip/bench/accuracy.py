@@ -82,14 +82,14 @@ def friction_solvers(robot: Robot, duration: float, repeats: int) -> dict[str, A
     """Exact box solve vs Pinocchio's PGS and ADMM: accuracy and cost, in a run and alone."""
     loop = cases.pd_loop(robot)
     q0, v0 = cases.initial_state(robot.nv)
-    base = SimulationOptions(duration=duration, method="timestep", dt=cases.DT)
+    base = SimulationOptions(duration=duration, method="timestep", dt=cases.DT, loop="fast")
     exact = simulate(loop, q0, v0, base)
     ref = AbaReference(robot)
     runs: dict[str, Any] = {}
     for name, opts in (("exact (fast loop)", base),
                        ("exact (general loop)", base.with_(loop="general")),
-                       ("pgs", base.with_(friction_solver="pgs")),
-                       ("admm", base.with_(friction_solver="admm"))):
+                       ("pgs", base.with_(friction_solver="pgs", loop="general")),
+                       ("admm", base.with_(friction_solver="admm", loop="general"))):
         holder: dict[str, Any] = {}
 
         def target(opts=opts, holder=holder) -> float:

@@ -146,13 +146,20 @@ def markdown(results: dict[str, Any], title: bool = True, figure: bool = True) -
               f"{', '.join(f'{x:.3g}' for x in c1['q_max'])})."]
     cold = results.get("cold_start")
     if cold:
-        said = {label: "yes" if cold[label]["compile_line"] else "no" for label in ("cold", "warm")}
+        said = {label: "yes" if cold[label]["compile_line"] else "no"
+                for label in ("cold", "warm", "cold_fast")}
         lines += ["", "## First run after an install (UR5 `timestep`, 2 s, dt = 1e-3)", "",
-                  f"`stickslip run` with an empty numba cache: {cold['cold']['wall_s']:.1f} s "
-                  f"(compile line on stderr: {said['cold']}); the same run on the cache it "
-                  f"left: {cold['warm']['wall_s']:.1f} s (compile line: {said['warm']}); "
-                  f"ratio {cold['ratio']:.1f} (whole commands, wall time; loop: "
-                  f"{cold['cold']['loop']}, {cold['warm']['loop']})."]
+                  "Whole `stickslip` commands, wall time, in new processes:", "",
+                  f"- `stickslip run`, default loop, empty numba cache: "
+                  f"{cold['cold']['wall_s']:.1f} s (loop: {cold['cold']['loop']}; compile "
+                  f"line on stderr: {said['cold']})",
+                  f"- `stickslip compile` on that cache: {cold['compile']['wall_s']:.1f} s",
+                  f"- `stickslip run`, default loop, on that cache: "
+                  f"{cold['warm']['wall_s']:.1f} s (loop: {cold['warm']['loop']}; compile "
+                  f"line: {said['warm']}); ratio first / this: {cold['ratio']:.1f}",
+                  f"- `stickslip run` with `loop = \"fast\"`, another empty cache (compiling "
+                  f"and running): {cold['cold_fast']['wall_s']:.1f} s (compile line: "
+                  f"{said['cold_fast']})"]
     elif results["quick"]:
         lines += ["", "(`--quick` leaves out the first run with an empty numba cache: it "
                   "compiles every kernel afresh; the full `stickslip bench` measures it.)"]

@@ -88,13 +88,15 @@ def method_costs(robot: Robot, duration: float, repeats: int,
     q0, v0 = cases.initial_state(robot.nv)
     ref = AbaReference(robot)
     runs = {
-        "timestep": SimulationOptions(duration=duration, method="timestep", dt=cases.DT),
+        "timestep": SimulationOptions(duration=duration, method="timestep", dt=cases.DT,
+                                      loop="fast"),
         "timestep_decimated": SimulationOptions(duration=duration, method="timestep",
-                                                dt=cases.DT, output_dt=10 * cases.DT),
+                                                dt=cases.DT, output_dt=10 * cases.DT,
+                                                loop="fast"),
         "timestep_general": SimulationOptions(duration=duration, method="timestep",
                                               dt=cases.DT, loop="general"),
         "karnopp_rk4": SimulationOptions(duration=min(duration, 0.5), method="karnopp",
-                                         dt=cases.DT, zero_velocity_band=1e-3),
+                                         dt=cases.DT, zero_velocity_band=1e-3, loop="fast"),
         "event": SimulationOptions(duration=event_duration, method="event"),
     }
     out: dict[str, Any] = {}

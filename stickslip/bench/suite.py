@@ -4,6 +4,7 @@ to Pinocchio calls timed alongside them."""
 
 from __future__ import annotations
 
+import math
 import os
 import platform
 import tempfile
@@ -167,8 +168,11 @@ def bars(results: dict[str, Any]) -> dict[str, Any]:
             results["case1"]["wall_s"], BARS["case1_wall_s"]),
     }
     if "cold_start" in results:
+        cold = results["cold_start"]
+        # the warm run must be the compiled loop, or the ratio compares two numpy runs
         rows["UR5 timestep run (2 s), empty numba cache / warm cache: wall time ratio"] = (
-            results["cold_start"]["ratio"], BARS["cold_ratio"])
+            cold["ratio"] if cold["warm"]["loop"] == "fast" else math.inf,
+            BARS["cold_ratio"])
     if results["quick"]:
         rows["stickslip bench --quick: wall time [s]"] = (results["wall_time_s"],
                                                          BARS["quick_wall_s"])

@@ -146,6 +146,16 @@ class CompileNotice:
         stream.flush()
 
 
+_NOTICE = CompileNotice()  # the process's one notice
+
+
+def silence_notice() -> None:
+    """No compile notice from now on in this process (a caller that says itself what
+    compiles: ``stickslip compile``)."""
+    with _NOTICE.lock:
+        _NOTICE.state = "done"
+
+
 if _numba is not None:  # pragma: no cover - depends on the environment
     from numba.core import event as _numba_event
 
@@ -161,7 +171,7 @@ if _numba is not None:  # pragma: no cover - depends on the environment
         def on_end(self, event: Any) -> None:
             self.notice.on_end(event)
 
-    _numba_event.register("numba:compile", _CompileListener(CompileNotice()))
+    _numba_event.register("numba:compile", _CompileListener(_NOTICE))
 
 
 def njit(func: F) -> F:

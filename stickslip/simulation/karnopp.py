@@ -30,6 +30,7 @@ import numpy as np
 
 from ..results.trajectory import EventKind
 from .closed_loop import ClosedLoop
+from .kernel_state import interpreted as _interpreted
 from .options import SimulationOptions
 from .recorder import Recorder
 from .step_rules import FINE, diverged, divergence_error
@@ -38,10 +39,16 @@ from .step_rules import FINE, diverged, divergence_error
 class KarnoppSimulator:
     """Fixed-step RK4 with Karnopp's zero-velocity band and the per-joint stiction rule:
     the numpy reference (:mod:`.plan` registers the method; the compiled loop,
-    :mod:`.karnopp_run`, gives the same trajectory)."""
+    :mod:`.karnopp_run`, gives the same trajectory).
 
-    def __init__(self, loop: ClosedLoop, options: SimulationOptions, recorder: Recorder) -> None:
+    ``interpreted``: its one kernel, the divergence check, runs as plain Python
+    (:func:`~.kernel_state.interpreted`): nothing compiles (:mod:`.tiers`).
+    """
+
+    def __init__(self, loop: ClosedLoop, options: SimulationOptions, recorder: Recorder,
+                 interpreted: bool = False) -> None:
         self.loop, self.opts, self.rec = loop, options, recorder
+        self.diverged = _interpreted(diverged) if interpreted else diverged
         self.stats = {"steps": 0, "rhs_evaluations": 0, "events": 0}
         nv = loop.nv
         self.slices = (slice(0, nv), slice(nv, 2 * nv), slice(2 * nv, 2 * nv + loop.nz),
@@ -103,9 +110,9 @@ class KarnoppSimulator:
             k3 = self.evaluate(t + dt / 2, x + dt / 2 * k2, held)[0]
             k4 = self.evaluate(t + dt, x + dt * k3, held)[0]
             x_next = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            check = diverged(x_next[nv:2 * nv], tau, f, opts.max_velocity)
+            check = self.diverged(x_next[nv:2 * nv], tau, f, opts.max_velocity)
             if check == FINE:  # the rest of the state too (q, LuGre's z, a controller's)
-                check = diverged(x_next, tau, f, np.inf)
+                check = self.diverged(x_next, tau, f, np.inf)
             if check != FINE:
                 if k % opts.record_every:  # keep the last finite state
                     self.rec.sample(t, x[:nv], x[nv:2 * nv], tau, f, stuck, ref.q, ref.v)

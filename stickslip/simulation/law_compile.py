@@ -50,9 +50,11 @@ _TEMPLATES = {
 _COMPILED: dict[tuple[Any, str], Any] = {}  # (law, family) -> kernel
 
 
-def compiled(cls: type, family: str, signature: Any) -> Any:
-    """The kernel of ``cls.law`` for ``family`` (``"friction"`` or ``"control"``) with
-    ``signature`` (compiled once per process, cached on disk by numba)."""
+def compiled(cls: type, family: str) -> Any:
+    """The kernel of ``cls.law`` for ``family`` (``"friction"`` or ``"control"``): one
+    dispatcher per process, compiled (or loaded from numba's disk cache) on its first
+    ``compile(signature)`` or call, not here (:mod:`.tiers` asks first whether it is
+    built)."""
     law = law_of(cls)
     key = (law, family)
     if key not in _COMPILED:
@@ -62,8 +64,7 @@ def compiled(cls: type, family: str, signature: Any) -> Any:
         module = _module(source, _fingerprint(law, source))
         _jitable_helpers(law)
         module.law = numba.njit(cache=False, nogil=True)(law)
-        _COMPILED[key] = numba.njit(signature, cache=True, nogil=True)(
-            getattr(module, name))
+        _COMPILED[key] = numba.njit(cache=True, nogil=True)(getattr(module, name))
     return _COMPILED[key]
 
 

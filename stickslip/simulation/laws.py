@@ -98,28 +98,33 @@ class Kernel:
         smooth: friction only: the torque is smooth (no stiction to resolve).
         gravity: controller only: ``"cancel"`` (its ``G`` is the plant's own and cancels),
             ``"nominal"`` (another model's ``G``, added by the loop) or ``"none"``.
+        signature: :data:`FRICTION_SIG` or :data:`CONTROL_SIG`, the one :attr:`eval` is
+            compiled for.
     """
 
     eval: Any
     P: np.ndarray
     smooth: bool = False
     gravity: str = "none"
+    signature: Any = None
 
     @property
     def address(self) -> np.ndarray:
         """``[c_addr, jit_addr]`` of :attr:`eval` (int64), for :func:`friction_at` or
-        :func:`control_at` inside a loop kernel (valid while this process runs)."""
-        return _address(self.eval).copy()
+        :func:`control_at` inside a loop kernel (valid while this process runs); compiles
+        it for :attr:`signature` (or loads it from numba's cache) the first time."""
+        return _address(self.eval, self.signature).copy()
 
 
 _ADDRESSES: dict[Any, np.ndarray] = {}  # kernel -> its two addresses (numba takes ~50 us)
 
 
-def _address(kernel: Any) -> np.ndarray:
-    """``[c_addr, jit_addr]`` of a compiled law (kernels live as long as the process:
-    :func:`~.law_compile.compiled` keeps them)."""
+def _address(kernel: Any, signature: Any) -> np.ndarray:
+    """``[c_addr, jit_addr]`` of a compiled law for ``signature`` (kernels live as long as
+    the process: :func:`~.law_compile.compiled` keeps them)."""
     if kernel not in _ADDRESSES:
-        (sig,) = kernel.nopython_signatures
+        kernel.compile(signature)
+        sig = next(s for s in kernel.nopython_signatures if s.args == signature.args)
         _ADDRESSES[kernel] = np.array([_wrapper_address(kernel, sig),
                                        _jit_address(kernel, sig)], dtype=np.int64)
     return _ADDRESSES[kernel]
@@ -148,8 +153,8 @@ def friction_kernel(friction: Friction, batch: int | None = None,
     P = _pack(friction.law_values(), nv, batch)
     if isinstance(P, str):
         return f"{what}: {P}"
-    return Kernel(compiled(type(friction), "friction", FRICTION_SIG), P,
-                  smooth=bool(friction.smooth))
+    return Kernel(compiled(type(friction), "friction"), P, smooth=bool(friction.smooth),
+                  signature=FRICTION_SIG)
 
 
 def controller_kernel(controller: Controller, batch: int | None = None,
@@ -178,7 +183,8 @@ def controller_kernel(controller: Controller, batch: int | None = None,
     P = _pack(controller.law_values(), nv, batch)
     if isinstance(P, str):
         return f"{what}: {P}"
-    return Kernel(compiled(type(controller), "control", CONTROL_SIG), P, gravity=gravity)
+    return Kernel(compiled(type(controller), "control"), P, gravity=gravity,
+                  signature=CONTROL_SIG)
 
 
 def cancels_gravity(controller: Controller) -> bool:
@@ -186,6 +192,14 @@ def cancels_gravity(controller: Controller) -> bool:
     no nominal model): ``G`` then cancels, and the plant can run without gravity."""
     return (_no_law(controller, Controller, ("compute", "law_torque")) is None
             and controller.gravity_mode() == "cancel")
+
+
+def gravity_cancels(loop: Any) -> bool:
+    """In the compiled ``timestep`` loop, ``G`` cancels for ``loop`` (a
+    :class:`~.closed_loop.ClosedLoop`): the controller's is the plant's own
+    (:func:`cancels_gravity`), and no joint saturates (``sat(u + G) - G`` does not
+    cancel like ``u`` does)."""
+    return cancels_gravity(loop.controller) and not loop.saturates
 
 
 def without_gravity(model: Any) -> Any:

@@ -18,6 +18,11 @@ controller's gravity term is the plant's own (or none), and the robot's tree pac
 (:func:`~.tree_kernel.pack_tree`: 1-DOF revolute and prismatic joints, no mimic joints);
 else the numpy reference (:mod:`.karnopp`), with the reason in ``loop_note``. ``loop``
 asks for either as for ``timestep``.
+
+A single run with ``loop = "auto"`` whose compiled loop is eligible but not built yet
+(neither compiled in this process nor in numba's disk cache) and short enough that the
+numpy reference is quicker than compiling runs the numpy reference, its step rules
+interpreted, and says so in ``loop_note`` (:mod:`.tiers`).
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ from .karnopp_run import CompiledKarnopp
 from .method import register
 from .options import SimulationOptions
 from .recorder import Recorder
+from .tiers import interim
 from .timestep import TimestepSimulator
 from .timestep_loop import compiled_laws
 from .tree_kernel import pack_tree
@@ -50,12 +56,15 @@ class Plan:
         laws: the compiled laws the compiled loop runs (None: the Python classes).
         note: why the faster loop does not run (None if it does, or was not asked for).
         refusal: why a batch cannot run at all (None if it can).
+        interpreted: the numpy reference runs its step rules as plain Python too, so
+            that nothing compiles (the compiled loop is not built yet: :mod:`.tiers`).
     """
 
     loop: str
     laws: tuple | None = None
     note: str | None = None
     refusal: str | None = None
+    interpreted: bool = False
 
 
 def plan(loop: ClosedLoop, options: SimulationOptions, batch: int | None = None) -> Plan:
@@ -75,6 +84,10 @@ def plan(loop: ClosedLoop, options: SimulationOptions, batch: int | None = None)
     laws = (_karnopp_compiled(loop) if options.method == "karnopp"
             else _compiled(loop, options, batch))
     if isinstance(laws, tuple):
+        if batch is None and options.loop == "auto":
+            note = interim(loop, options, laws)
+            if note is not None:
+                return Plan("general", note=note, interpreted=True)
         return Plan("fast" if batch is None else "batch", laws=laws)
     if options.loop == "fast":
         where = "simulation" if batch is None else "batch runs"
@@ -198,7 +211,7 @@ def karnopp(loop: ClosedLoop, options: SimulationOptions, recorder: Recorder):
     chosen = plan(loop, options)
     if chosen.loop == "fast":
         return CompiledKarnopp(loop, options, recorder, chosen.laws)
-    sim = KarnoppSimulator(loop, options, recorder)
+    sim = KarnoppSimulator(loop, options, recorder, interpreted=chosen.interpreted)
     sim.stats["loop"] = "general"
     if chosen.note:
         sim.stats["loop_note"] = chosen.note
@@ -211,7 +224,7 @@ def timestep(loop: ClosedLoop, options: SimulationOptions, recorder: Recorder):
     chosen = plan(loop, options)
     if chosen.loop == "fast":
         return CompiledRun(loop, options, recorder, chosen.laws)
-    sim = TimestepSimulator(loop, options, recorder)
+    sim = TimestepSimulator(loop, options, recorder, interpreted=chosen.interpreted)
     sim.stats["loop"] = "general"
     if chosen.note:
         sim.stats["loop_note"] = chosen.note

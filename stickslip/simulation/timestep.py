@@ -47,6 +47,7 @@ from .box_kernel import (
     passes_stop,
 )
 from .closed_loop import ClosedLoop
+from .kernel_state import interpreted
 from .options import SimulationOptions
 from .recorder import Recorder
 from .step_rules import (
@@ -64,10 +65,18 @@ from .step_rules import (
 
 
 class TimestepSimulator:
-    """Fixed-step velocity-level integration of a :class:`ClosedLoop` (numpy reference)."""
+    """Fixed-step velocity-level integration of a :class:`ClosedLoop` (numpy reference).
 
-    def __init__(self, loop: ClosedLoop, options: SimulationOptions, recorder: Recorder) -> None:
+    Args:
+        loop, options, recorder: the closed loop, the ``timestep`` options, the recorder.
+        interpreted: run the step rules and the box solve as plain Python too
+            (:func:`~.kernel_state.interpreted`): nothing compiles (:mod:`.tiers`).
+    """
+
+    def __init__(self, loop: ClosedLoop, options: SimulationOptions, recorder: Recorder,
+                 interpreted: bool = False) -> None:
         self.loop, self.opts, self.rec = loop, options, recorder
+        self.rules = _Rules(interpreted)
         self.stats = {"steps": 0, "friction_solves": 0, "events": 0}
         self.box_solver = None
         if options.friction_solver != "exact":
@@ -91,7 +100,7 @@ class TimestepSimulator:
         (``guess``: joints likely held, e.g. on the previous step; it only speeds up the
         box solve)."""
         robot, fr, dt = self.loop.robot, self.loop.friction, self.opts.dt
-        nv = self.loop.nv
+        nv, rules = self.loop.nv, self.rules
         moving = v != 0.0
         self.f_stop[:] = 0.0
         if self.loop.set_valued:
@@ -102,13 +111,13 @@ class TimestepSimulator:
             slip = np.zeros(nv)
         v_free = v + dt * robot.aba(q, v, tau + f)
         stops = self.stops
-        if not ((self.loop.set_valued and needs_box(v, v_free))
-                or (stops is not None and passes_stop(q, v_free, *stops, dt))):
+        if not ((self.loop.set_valued and rules.needs_box(v, v_free))
+                or (stops is not None and rules.passes_stop(q, v_free, *stops, dt))):
             return v_free, f, np.zeros(nv, bool)
         bound = (np.ascontiguousarray(fr.tau_max(q), dtype=float) if self.loop.set_valued
                  else np.full(nv, -1.0))
         v_next, f_step, held = np.zeros(nv), np.zeros(nv), np.zeros(nv, bool)
-        if not moving.any() and self.loop.set_valued and hold_all(
+        if not moving.any() and self.loop.set_valued and rules.hold_all(
                 np.asarray(terms.nle, dtype=float), tau, bound, f_step, v_next, held):
             return v_next, f_step, held
         self.stats["friction_solves"] += 1
@@ -118,9 +127,9 @@ class TimestepSimulator:
         guess = np.zeros(nv) if guess is None else np.asarray(guess, dtype=float)
         lower, upper = stops if stops is not None else (np.full(nv, -np.inf),
                                                         np.full(nv, np.inf))
-        status = box_friction(Minv, np.ascontiguousarray(q, dtype=float), v, v_free, f, slip,
-                              bound, lower, upper, dt, v_next, f_step, self.f_stop, held,
-                              *self._work, guess)
+        status = rules.box_friction(Minv, np.ascontiguousarray(q, dtype=float), v, v_free, f,
+                                    slip, bound, lower, upper, dt, v_next, f_step,
+                                    self.f_stop, held, *self._work, guess)
         if status != OK:
             raise SimulationError(MESSAGES[status])
         return v_next, f_step, held
@@ -165,7 +174,7 @@ class TimestepSimulator:
     def run(self, q0: np.ndarray, v0: np.ndarray) -> tuple[bool, str]:
         """Step to the end; sample ``k`` holds the state at ``t_k`` and the torques of the
         step that led there (friction opposes the velocity it produced)."""
-        loop, opts, rec = self.loop, self.opts, self.rec
+        loop, opts, rec, rules = self.loop, self.opts, self.rec, self.rules
         dt, nv = opts.dt, loop.nv
         n_steps = opts.n_steps
         every = opts.record_every
@@ -191,19 +200,19 @@ class TimestepSimulator:
             if held_prev is None:
                 rec.sample(t, q, v, tau, f, held & (v == 0), ref.q, ref.v)
             else:
-                self.stats["events"] += step_events(held_prev, held, v, v_next, t, dt, codes,
-                                                    times)
+                self.stats["events"] += rules.step_events(held_prev, held, v, v_next, t, dt,
+                                                          codes, times)
                 record_events(rec, codes, times)
             held_prev = held
-            check = diverged(v_next, tau, f, opts.max_velocity)
+            check = rules.diverged(v_next, tau, f, opts.max_velocity)
             if check != FINE:
                 if last_step is not None and recorded < k:  # keep the last finite state
                     rec.sample(t, q, v, *last_step, ref.q, ref.v)
                 raise divergence_error(t + dt, check, opts.max_velocity)
             xc = xc + dt * loop.controller_rate(t, q, v, ref, xc)
-            advance_state(q, v, v_next, dt)
+            rules.advance_state(q, v, v_next, dt)
             if self.stops is not None:
-                clamp_to_stops(q, *self.stops)
+                rules.clamp_to_stops(q, *self.stops)
             z = z_next
             self.stats["steps"] += 1
             last_step = (tau, f, held)
@@ -212,6 +221,17 @@ class TimestepSimulator:
                 ref_next = loop.reference.sample(t + dt)
                 rec.sample(t + dt, q, v, tau, f, held, ref_next.q, ref_next.v)
         return True, ""
+
+
+class _Rules:
+    """The step rules and the box solve the loop calls: the kernels, or their plain-Python
+    twins (``interpreted``)."""
+
+    def __init__(self, interpreted_: bool) -> None:
+        own = (box_friction, passes_stop, needs_box, hold_all, step_events, diverged,
+               advance_state, clamp_to_stops)
+        for rule in own:
+            setattr(self, rule.__name__, interpreted(rule) if interpreted_ else rule)
 
 
 def record_events(rec: Recorder, codes: np.ndarray, times: np.ndarray) -> None:

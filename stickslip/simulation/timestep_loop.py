@@ -27,7 +27,7 @@ import pinocchio as pin
 from . import timestep_kernel as K
 from .batch_terms import BatchTerms, Pools
 from .closed_loop import ClosedLoop
-from .laws import Kernel, cancels_gravity, controller_kernel, friction_kernel, without_gravity
+from .laws import Kernel, controller_kernel, friction_kernel, gravity_cancels, without_gravity
 from .options import SimulationOptions
 from .tree_kernel import inverse_inertia_many
 
@@ -74,8 +74,7 @@ class CompiledTimestep:
         self.B, self.nv = B, nv
         self.pools = Pools(threads)
         ctrl = loop.controller
-        # saturation needs the whole torque: sat(u + G) - G does not cancel like u does
-        self.cancel = cancels_gravity(ctrl) and not loop.saturates
+        self.cancel = gravity_cancels(loop)
         if self.cancel:
             gmode = K.G_CANCEL
         elif laws is not None and laws[1].gravity != "none":
