@@ -13,7 +13,8 @@ in place of a compilation counts against the compile cost: many short runs in on
 process (a script, a sweep worker) compile once they would have paid for it.
 
 The compiled loop's own run time is left out of the comparison: it is small against both
-(UR5, 2000 steps: ~0.03 s, against ~0.6 s on the numpy reference and ~40 s of compiling).
+(:data:`~.budget.SECONDS_PER_STEP`: 3.4 us per step on the two-link arm, against 150 us
+on the numpy reference here and ~40 s of compiling).
 """
 
 from __future__ import annotations
