@@ -90,9 +90,8 @@ def compile_ahead(loops: Sequence[tuple[ClosedLoop, np.ndarray, np.ndarray]] = (
         sig = FRICTION_SIG if family == "friction" else CONTROL_SIG
         stages.append((f"law {cls.__name__}",
                        lambda cls=cls, family=family, sig=sig: compiled(cls, family).compile(sig)))
+    fast = dict(dt=1e-3, duration=STEPS * 1e-3, loop="fast")
     for loop, q0, v0 in runs:
-        dt = 1e-3
-        fast = dict(dt=dt, duration=STEPS * dt, loop="fast")
         stages += [
             ("timestep loop", lambda lp=loop, q=q0, v=v0: simulate(
                 lp, q, v, SimulationOptions(method="timestep", **fast))),
