@@ -30,9 +30,12 @@ import numpy as np
 
 from ..results.trajectory import EventKind
 from .closed_loop import ClosedLoop
+from .jit import python_version
 from .options import SimulationOptions
 from .recorder import Recorder
-from .step_rules import FINE, diverged, divergence_error
+from .step_rules import FINE, diverged, divergence_error, saturate
+
+_saturate = python_version(saturate)  # on (nv,) arrays
 
 
 class KarnoppSimulator:
@@ -66,7 +69,7 @@ class KarnoppSimulator:
             f = loop.friction.slip_torque(q, v)
         else:
             bound = loop.friction.tau_max(q)
-            stick = -np.clip(tau - terms.nle, -bound, bound)  # Eq. (3)
+            stick = -_saturate(tau - terms.nle, bound)  # Eq. (3), saturated at tau_max
             f = np.where(band, stick, -np.sign(v) * loop.friction.tau_slip(q, v))  # Eq. (5)
         a = loop.robot.aba(q, v, tau + f)
         self.stats["rhs_evaluations"] += 1

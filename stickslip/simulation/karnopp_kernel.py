@@ -129,7 +129,7 @@ def _evaluate(parent, kind, axis, R_place, t_place, mass, lever, inertia, armatu
     for i in range(nv):
         band[i] = 1.0 if abs(vs[i]) <= S[S_DV] else 0.0
         if set_valued and band[i] != 0.0:  # Eq. (3): stiction cancels the applied torque
-            f[i] = -min(max(tau[i] - nle[i], -bound[i]), bound[i])
+            f[i] = -saturate(tau[i] - nle[i], bound[i])
         else:  # Eq. (5) (a smooth model: its slip torque everywhere)
             f[i] = f_slip[i]
         rhs[i] = tau[i] + f[i] - nle[i]
