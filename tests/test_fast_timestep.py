@@ -13,7 +13,7 @@ from stickslip import ClosedLoop, Robot, SetPoint, SimulationOptions, simulate
 from stickslip.controllers import make_controller
 from stickslip.exceptions import ParameterError
 from stickslip.friction import make_friction
-from stickslip.simulation import box_kernel
+from stickslip.simulation import lcp_kernel
 from stickslip.simulation.jit import HAVE_NUMBA, python_version
 
 needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason="numba (the 'fast' extra) not installed")
@@ -160,9 +160,9 @@ def test_the_box_solve_solves_its_problem_in_both_builds(rng):
         c = rng.standard_normal(n)
         bound = rng.uniform(0.0, 1.5, n)
         solutions = []
-        for kernel in (box_kernel.box_lcp, python_version(box_kernel.box_lcp)):
+        for kernel in (lcp_kernel.box_lcp, python_version(lcp_kernel.box_lcp)):
             f, w, held = np.empty(n), np.empty(n), np.empty(n, bool)
-            assert kernel(W, c, bound, f, w, held) == box_kernel.OK
+            assert kernel(W, c, bound, f, w, held) == lcp_kernel.OK
             residual = W @ f + c
             assert np.all(np.abs(f) <= bound) and np.all(w[held] == 0.0)
             np.testing.assert_allclose(residual[held], 0.0, atol=1e-9)

@@ -203,7 +203,7 @@ def test_the_limits_are_raised_in_the_scenario():
 
 
 def test_event_times_are_made_on_demand():
-    from stickslip.simulation.event import ControlTimes, SampleTimes
+    from stickslip.simulation.event_clock import ControlTimes, SampleTimes
 
     tracemalloc.start()
     try:

@@ -18,7 +18,7 @@ from stickslip.exceptions import ScenarioError, UnknownNameError
 from stickslip.results.summary import summarize
 from stickslip.robot.limits import STOP_ULPS
 from stickslip.scenario import Scenario
-from stickslip.simulation import box_kernel
+from stickslip.simulation import box_kernel, lcp_kernel
 from stickslip.simulation.jit import HAVE_NUMBA, python_version
 from stickslip.simulation.timestep import TimestepSimulator
 
@@ -154,9 +154,9 @@ def test_box_with_one_sided_bounds_meets_its_conditions_in_both_builds(rng):
         lo[side > 0], hi[side < 0] = -np.inf, np.inf
         free = lo < hi  # a row with b = 0 and no stop is fixed at 0: no condition
         out = []
-        for kernel in (box_kernel.box_mlcp, python_version(box_kernel.box_mlcp)):
+        for kernel in (lcp_kernel.box_mlcp, python_version(lcp_kernel.box_mlcp)):
             f, w, held = np.empty(n), np.empty(n), np.empty(n, bool)
-            assert kernel(W, c, lo, hi, f, w, held) == box_kernel.OK
+            assert kernel(W, c, lo, hi, f, w, held) == lcp_kernel.OK
             r = W @ f + c
             assert np.all(f >= lo) and np.all(f <= hi)
             np.testing.assert_allclose(r[held], 0.0, atol=1e-9)
@@ -258,11 +258,11 @@ def test_the_step_with_stops_meets_the_stop_conditions(rng):
         outs = []
         for kernel in (box_kernel.box_friction, python_version(box_kernel.box_friction)):
             v_next, f, f_stop, held = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
-            S = np.zeros((box_kernel.S_ROWS + 3 * n, n))
-            Z = np.zeros((box_kernel.Z_ROWS, n), np.int64)
+            S = np.zeros((lcp_kernel.S_ROWS + 3 * n, n))
+            Z = np.zeros((lcp_kernel.Z_ROWS, n), np.int64)
             status = kernel(Minv, q, v, v_free, f_slip, slip, bound, lower, upper, dt,
                             v_next, f, f_stop, held, S, Z, np.zeros(n))
-            assert status == box_kernel.OK
+            assert status == lcp_kernel.OK
             q_next = q + dt * v_next
             tol = 1e-9
             assert np.all(q_next <= upper + tol * dt) and np.all(q_next >= lower - tol * dt)

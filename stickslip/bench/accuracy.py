@@ -14,7 +14,7 @@ from ..friction import make_friction
 from ..reference import SetPoint
 from ..robot import Robot
 from ..simulation import ClosedLoop, SimulationOptions, simulate, solve_box_lcp
-from ..simulation.box_kernel import box_lcp
+from ..simulation.lcp_kernel import box_lcp
 from ..simulation.pin_friction import PinocchioBoxSolver
 from . import cases
 from .speed import AbaReference

@@ -24,9 +24,9 @@ import numpy as np
 from ..exceptions import ParameterError
 from ..results import BatchTrajectory
 from . import timestep_kernel as K
-from .box_kernel import MESSAGES
 from .budget import check_budget
 from .closed_loop import ClosedLoop
+from .lcp_kernel import MESSAGES
 from .options import SimulationOptions
 from .plan import check_stops, plan
 from .step_rules import divergence_error

@@ -1,6 +1,6 @@
-"""The ``timestep`` method's friction solve, as a compiled kernel (one robot, one step).
+"""The ``timestep`` method's friction and stop rows, as a compiled kernel (one robot, one step).
 
-The one box solve of every ``timestep`` loop (:mod:`.timestep`, :mod:`.timestep_kernel`),
+The friction and stop rows of every ``timestep`` loop (:mod:`.timestep`, :mod:`.timestep_kernel`),
 written in the numba subset with preallocated outputs and status codes instead of
 exceptions (plain Python without numba):
 
@@ -8,7 +8,7 @@ exceptions (plain Python without numba):
 2. the boxed joints get the friction in ``|f_i| <= tau_max_i`` that zeroes every
    velocity it can hold: the box-constrained problem ``w = W f + c``,
    ``W = dt M^-1`` (restricted to the boxed joints), solved exactly by block
-   principal pivoting (Júdice & Pires, 1994), :func:`box_lcp`;
+   principal pivoting (Júdice & Pires, 1994), :func:`~.lcp_kernel.box_pivot`;
 3. boxed joints that break away slide on with their slip friction: their box shrinks
    to ``min(tau_slip, tau_max)`` and the whole box is solved again, until no further
    joint breaks away;
@@ -17,7 +17,7 @@ exceptions (plain Python without numba):
 5. hard stops (``position_limits = "stop"``): a joint at a stop, or carried past one,
    gets the stop's one-sided impulse on the same row, so that the row's box has bounds
    ``[lo, hi]`` with an infinite side and a target velocity (:func:`_row`; the box
-   solve :func:`box_mlcp` takes any ``lo <= hi``): still one exact solve for
+   solve of :mod:`.lcp_kernel` takes any ``lo <= hi``): still one exact solve for
    friction and stops together.
 
 Held joints end the step with ``v = 0`` exactly; a joint on a stop with ``v`` that
@@ -30,205 +30,7 @@ import numpy as np
 
 from ..robot.limits import within_stop
 from .jit import njit, njit_inline
-
-OK = 0
-NOT_CONVERGED = 1
-NOT_SPD = 2
-
-MESSAGES = {
-    NOT_CONVERGED: "box-constrained friction solve did not converge",
-    NOT_SPD: "the inertia matrix is not positive definite at this state "
-             "(check the URDF's masses and inertias)",
-}
-
-
-@njit_inline
-def symmetrize_upper(A: np.ndarray) -> None:
-    """Copy the upper triangle onto the lower one in place (Pinocchio fills the upper)."""
-    n = A.shape[0]
-    for i in range(n):
-        for j in range(i):
-            A[i, j] = A[j, i]
-
-
-@njit_inline
-def cholesky(A, L, n) -> bool:
-    """``A[:n, :n] = L L^T`` into the lower triangle of ``L`` (``A`` symmetric; only its
-    lower triangle is read); False if ``A`` is not positive definite."""
-    for j in range(n):
-        s = A[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        if not s > 0.0:
-            return False
-        L[j, j] = np.sqrt(s)
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s / L[j, j]
-    return True
-
-
-@njit_inline
-def solve_spd(A, b, x, L, y) -> bool:
-    """Solve ``A x = b`` by Cholesky (``A`` symmetric positive definite, n x n; ``L`` and
-    ``y`` are work arrays of at least that size); False if ``A`` is not SPD."""
-    n = b.shape[0]
-    if n == 1:
-        if not A[0, 0] > 0.0:
-            return False
-        x[0] = b[0] / A[0, 0]
-        return True
-    if not cholesky(A, L, n):
-        return False
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= L[i, k] * y[k]
-        y[i] = s / L[i, i]
-    for i in range(n - 1, -1, -1):
-        s = y[i]
-        for k in range(i + 1, n):
-            s -= L[k, i] * x[k]
-        x[i] = s / L[i, i]
-    return True
-
-
-S_ROWS = 11  # the float work array S is (S_ROWS + 3 nv, nv): rows, then three nv blocks
-Z_ROWS = 11  # the int64 work array Z is (Z_ROWS, nv)
-
-
-@njit_inline
-def _box_solution(W, c, lo, hi, state, f, w, S, Z) -> bool:
-    """``f`` for a pivoting state (-1 at ``lo``, +1 at ``hi``, 0 free) and ``w = W f + c``."""
-    n = c.shape[0]
-    nv = S.shape[1]
-    idx = Z[6]
-    nfree = 0
-    for i in range(n):
-        f[i] = 0.0 if state[i] == 0 else (lo[i] if state[i] < 0 else hi[i])
-        if state[i] == 0:
-            idx[nfree] = i
-            nfree += 1
-    if nfree > 0:
-        A = S[S_ROWS + nv:S_ROWS + nv + nfree, :nfree]
-        rhs = S[5, :nfree]
-        for a in range(nfree):
-            i = idx[a]
-            s = c[i]
-            for j in range(n):
-                if state[j] != 0:
-                    s += W[i, j] * f[j]
-            rhs[a] = -s
-            for b in range(nfree):
-                A[a, b] = W[i, idx[b]]
-        x = S[6, :nfree]
-        if not solve_spd(A, rhs, x, S[S_ROWS + 2 * nv:S_ROWS + 2 * nv + nfree, :nfree],
-                         S[7, :nfree]):
-            return False
-        for a in range(nfree):
-            f[idx[a]] = x[a]
-    for i in range(n):
-        s = c[i]
-        for j in range(n):
-            s += W[i, j] * f[j]
-        w[i] = s
-    return True
-
-
-@njit_inline
-def _box_lcp(W, c, lo, hi, f, w, held, S, Z, max_iter, guess) -> int:
-    """Block principal pivoting from "every row at the bound ``c`` pushes it to", or free
-    where ``guess`` says or that bound is infinite (the solution is unique, ``W`` being
-    positive definite: the start changes only the number of pivots)."""
-    n = c.shape[0]
-    state, fixed, wrong = Z[3, :n], Z[4, :n], Z[5, :n]
-    cmax = 0.0
-    bmax = 0.0
-    for i in range(n):
-        fixed[i] = 1 if hi[i] <= lo[i] else 0
-        state[i] = 0
-        if guess[i] == 0:
-            if c[i] > 0 and np.isfinite(lo[i]):
-                state[i] = -1
-            elif c[i] < 0 and np.isfinite(hi[i]):
-                state[i] = 1
-        if fixed[i]:
-            state[i] = 1
-        cmax = max(cmax, abs(c[i]))
-        for b in (lo[i], hi[i]):
-            if np.isfinite(b):
-                bmax = max(bmax, abs(b))
-    scale_w = 1e-12 * (1.0 + cmax)
-    scale_f = 1e-12 * (1.0 + bmax)
-    best = n + 1
-    stalls = 0
-    for _ in range(max_iter):
-        if not _box_solution(W, c, lo, hi, state, f, w, S, Z):
-            return NOT_SPD
-        count = 0
-        last = -1
-        for i in range(n):
-            free = state[i] == 0
-            bad = (free and (f[i] > hi[i] + scale_f or f[i] < lo[i] - scale_f)) or (
-                (not free) and fixed[i] == 0 and w[i] * state[i] > scale_w)
-            wrong[i] = 1 if bad else 0
-            if bad:
-                count += 1
-                last = i
-        if count == 0:
-            for i in range(n):
-                held[i] = 1 if (state[i] == 0 and fixed[i] == 0) else 0
-                if held[i]:
-                    w[i] = 0.0
-                f[i] = min(max(f[i], lo[i]), hi[i])
-            return OK
-        if count < best:
-            best = count
-            stalls = 0
-        else:
-            stalls += 1
-            if stalls >= 3:
-                for i in range(n):
-                    wrong[i] = 1 if i == last else 0
-        for i in range(n):
-            if wrong[i]:
-                if state[i] == 0:
-                    state[i] = -1 if f[i] < lo[i] else 1
-                else:
-                    state[i] = 0
-    return NOT_CONVERGED
-
-
-@njit
-def box_mlcp(W, c, lo, hi, f, w, held, max_iter=100) -> int:
-    """The one box solve, with bounds ``lo <= f <= hi`` (``lo <= 0 <= hi`` or
-    ``lo == hi``; either may be infinite): :func:`~.stiction.solve_box_lcp` (outputs in
-    place).
-
-    Finds ``f`` with ``lo_i <= f_i <= hi_i``, ``w = W f + c``, ``w_i = 0`` where
-    ``lo_i < f_i < hi_i``, ``w_i >= 0`` where ``f_i = lo_i`` and ``w_i <= 0`` where
-    ``f_i = hi_i``; sets ``w_i = 0`` exactly and ``held_i`` (bool) on the rows strictly
-    inside their box.
-    """
-    n = c.shape[0]
-    S = np.zeros((S_ROWS + 3 * n, max(n, 1)))
-    Z = np.zeros((Z_ROWS, max(n, 1)), np.int64)
-    status = _box_lcp(W, c, lo, hi, f, w, Z[2, :n], S, Z, max_iter, Z[8, :n])
-    for i in range(n):
-        held[i] = Z[2, i] != 0
-    return status
-
-
-@njit
-def box_lcp(W, c, bound, f, w, held, max_iter=100) -> int:
-    """:func:`box_mlcp` with the symmetric box ``|f_i| <= bound_i``: ``f_i = -bound_i
-    sgn(w_i)`` where it is not held."""
-    lo = np.empty(c.shape[0])
-    for i in range(c.shape[0]):
-        lo[i] = -bound[i]
-    return box_mlcp(W, c, lo, bound, f, w, held, max_iter)
+from .lcp_kernel import NOT_CONVERGED, OK, S_ROWS, box_pivot
 
 
 @njit_inline
@@ -369,7 +171,7 @@ def _solve_boxed(Minv, q, v_free, f_slip, slip, bound, lower, upper, box, dt, v_
                 ga[a] = 1 if guess[i] != 0.0 else 0
                 for b in range(na):
                     W[a, b] = dt * Minv[i, idx[b]]
-            status = _box_lcp(W, ca, lo, hi, fa, wa, ha[:na], S, Z, 100, ga)
+            status = box_pivot(W, ca, lo, hi, fa, wa, ha[:na], S, Z, 100, ga)
             if status != OK:
                 return status
             if not break_away(ha[:na], ba, slip, bound, idx, can):
@@ -434,7 +236,7 @@ def box_friction(Minv, q, v, v_free, f_slip, slip, bound, lower, upper, dt, v_ne
             pivoting starts from them (same solution, fewer pivots), (nv,).
 
     Returns:
-        ``OK`` or an error code of :data:`MESSAGES`.
+        ``OK`` or an error code of :data:`~.lcp_kernel.MESSAGES`.
     """
     nv = v.shape[0]
     box, stop = Z[7, :nv], Z[9, :nv]

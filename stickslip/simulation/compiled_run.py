@@ -12,8 +12,8 @@ import numpy as np
 
 from ..exceptions import SimulationError
 from . import timestep_kernel as K
-from .box_kernel import MESSAGES, OK
 from .closed_loop import ClosedLoop
+from .lcp_kernel import MESSAGES, OK
 from .options import SimulationOptions
 from .recorder import Recorder
 from .step_rules import divergence_error

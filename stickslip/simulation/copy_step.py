@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .box_kernel import OK, box_friction, passes_stop, symmetrize_upper
+from .box_kernel import box_friction, passes_stop
 from .jit import njit_inline
 from .laws import control_at, friction_at
+from .lcp_kernel import OK
+from .linalg_kernel import symmetrize_upper
 from .step_rules import (
     EV_NONE,
     EV_REVERSE,

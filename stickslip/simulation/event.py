@@ -13,7 +13,7 @@ The controller is evaluated continuously (an analog controller) unless
 Hard stops (``[robot] position_limits = "stop"``): a moving joint reaching a stop is an
 event. There the impact is inelastic: the joints on their stops get the impulses
 ``M^-1``-coupled that zero their velocity into the stops (the one box solve,
-:func:`~.box_kernel.box_mlcp`, with one-sided bounds; friction, a finite torque, gives
+:func:`~.lcp_kernel.box_mlcp`, with one-sided bounds; friction, a finite torque, gives
 no impulse), every other joint's velocity changes with them, and the joint is held on
 the stop (``qdd = 0``) while its holding torque stays in ``(-inf, tau_max]`` (upper
 stop; lower: ``[-tau_max, inf)``): it is released when the torque pulls it off harder
@@ -22,18 +22,17 @@ than its friction holds (:func:`~.stiction.resolve_stuck_set` with ``hold_range`
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
-from scipy.optimize import brentq
 
 from ..exceptions import SimulationError
 from ..reference import RefSample
 from ..results.trajectory import EventKind
-from .box_kernel import OK, box_mlcp
 from .closed_loop import ClosedLoop
+from .event_clock import ControlTimes, SampleTimes, root_in_step, terminal
+from .lcp_kernel import OK, box_mlcp
 from .method import register
 from .options import SimulationOptions
 from .recorder import Recorder
@@ -135,7 +134,7 @@ class EventSimulator:
         def too_fast(t, x):
             return opts.max_velocity - np.max(np.abs(x[nv:2 * nv]))
 
-        events.append(_terminal(too_fast))
+        events.append(terminal(too_fast))
         if not loop.set_valued:
             return events
         for i in range(nv):
@@ -146,7 +145,7 @@ class EventSimulator:
                     lo, hi = self.hold_range(x[:nv], bound)
                     # the same tolerance as resolve_stuck_set, so g >= 0 after a resolve
                     return float(_HOLD_RTOL * (1.0 + bound[i]) - max(hold - hi[i], lo[i] - hold))
-                events.append(_terminal(breakaway, kind=("slip", i)))
+                events.append(terminal(breakaway, kind=("slip", i)))
             else:
                 d = float(mode.direction[i])
                 # Offset by atol: a joint just released from rest starts at v = 0, and
@@ -155,13 +154,13 @@ class EventSimulator:
 
                 def stops(t, x, i=i, d=d, band=band):
                     return float(x[nv + i] * d + band)
-                events.append(_terminal(stops, kind=("stop", i)))
+                events.append(terminal(stops, kind=("stop", i)))
                 if self.stops is not None:  # reaching a stop (a joint leaving one starts at 0)
                     for side, limit in ((1.0, self.stops[1][i]), (-1.0, self.stops[0][i])):
                         if np.isfinite(limit):
                             def reaches(t, x, i=i, side=side, limit=limit):
                                 return float(side * (limit - x[i]))
-                            events.append(_terminal(reaches, kind=("limit", i)))
+                            events.append(terminal(reaches, kind=("limit", i)))
         return events
 
     # ------------------------------------------------------------- hard stops
@@ -280,7 +279,7 @@ class EventSimulator:
             crossing = (g_old >= 0.0) & (g_new < 0.0)
             dense = solver.dense_output()
             if crossing.any():
-                roots = {k: _root(events[k], dense, t_old, t_new) for k in
+                roots = {k: root_in_step(events[k], dense, t_old, t_new) for k in
                          np.flatnonzero(crossing)}
                 t_ev = min(roots.values())
                 x_ev = dense(t_ev)
@@ -347,67 +346,6 @@ class EventSimulator:
                 self.rec.event(t, i, EventKind.SLIP)
         self.stats["event_stops"] += 1
         return new
-
-
-class SampleTimes:
-    """The recording times ``0, h, 2h, ... <= T`` (and ``T`` if not a multiple), made on
-    demand: a long run at a small ``output_dt`` allocates none of them up front."""
-
-    def __init__(self, T: float, h: float) -> None:
-        n = max(1, round(T / h))
-        self.last = n
-        self.stop = n * h  # as numpy.linspace(0, n h, n + 1) spaces them, end included
-        self.step = self.stop / n
-        self.n = n if self.stop <= T * (1 + 1e-12) else n - 1
-        self.tail = self[self.n] < T * (1 - 1e-12)  # duration not a multiple of h
-        self.T = T
-
-    def __len__(self) -> int:
-        return self.n + 1 + int(self.tail)
-
-    def __getitem__(self, k: int) -> float:
-        if k > self.n:
-            return self.T
-        return self.stop if k == self.last else k * self.step
-
-
-class ControlTimes:
-    """The zero-order hold's sampling instants ``h, 2h, ...`` up to ``T``, one at a time."""
-
-    def __init__(self, T: float, h: float) -> None:
-        self.h, self.n, self.k = h, math.ceil(T / h - 1e-9), 1
-
-    def next_after(self, t: float) -> float:
-        """The first instant after ``t`` (``inf`` past the last)."""
-        k = self.k
-        while k <= self.n and k * self.h <= t + 1e-15:
-            k += 1
-        return k * self.h if k <= self.n else math.inf
-
-    def reached(self, t: float) -> bool:
-        """Whether ``t`` reached the next instant; consume every instant reached."""
-        hit = False
-        while self.k <= self.n and t >= self.k * self.h - 1e-15:
-            self.k += 1
-            hit = True
-        return hit
-
-
-def _terminal(fn, kind=("diverged", -1)):
-    """Mark an event function: it fires when it goes from >= 0 to < 0."""
-    fn.kind = kind
-    return fn
-
-
-def _root(event, dense, t_old: float, t_new: float) -> float:
-    """Where ``event`` crosses zero within one step, on the step's dense output."""
-    g_a = event(t_old, dense(t_old))
-    g_b = event(t_new, dense(t_new))
-    if g_a < 0.0:  # the interpolant starts past zero: the event is at the step's start
-        return t_old
-    if g_b >= 0.0:
-        return t_new
-    return float(brentq(lambda s: event(s, dense(s)), t_old, t_new, xtol=1e-15, rtol=1e-15))
 
 
 _SOLVERS = {"RK45": RK45, "RK23": RK23, "DOP853": DOP853, "LSODA": LSODA, "Radau": Radau,

@@ -1,6 +1,7 @@
 """The optional compiler boundary: numba's ``njit`` when the ``fast`` extra is installed.
 
-Kernels in :mod:`.box_kernel`, :mod:`.step_rules` and :mod:`.timestep_kernel` are written
+Kernels in :mod:`.box_kernel`, :mod:`.lcp_kernel`, :mod:`.step_rules` and
+:mod:`.timestep_kernel` (and the modules they call) are written
 in the subset of Python and numpy that numba compiles. Without numba they run as plain
 Python (correct, slower): the batch path still uses them, while the single-robot
 ``timestep`` method then uses its numpy reference loop instead (:mod:`.plan`).

@@ -8,7 +8,7 @@ controller is sampled at ``dt``, as on a digital controller):
 2. If no joint is at rest and none would reach zero velocity (``v_free`` keeps the
    sign of ``v``), that is the new velocity.
 3. Otherwise the joints at rest or crossing zero get a friction torque in their box
-   ``|f_i| <= tau_max_i``, solved exactly (:func:`~.box_kernel.box_lcp`) so that
+   ``|f_i| <= tau_max_i``, solved exactly (:func:`~.lcp_kernel.box_lcp`) so that
    every joint the box can hold ends the step with ``v = 0`` exactly; those that
    break away slide on with their slip friction (their box shrinks to the slip level
    and the whole box is solved again: :func:`~.box_kernel.box_friction`). A robot
@@ -36,17 +36,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import SimulationError
-from .box_kernel import (
-    MESSAGES,
-    OK,
-    S_ROWS,
-    Z_ROWS,
-    box_friction,
-    break_away,
-    cross_zero,
-    passes_stop,
-)
+from .box_kernel import box_friction, break_away, cross_zero, passes_stop
 from .closed_loop import ClosedLoop
+from .lcp_kernel import MESSAGES, OK, S_ROWS, Z_ROWS
 from .options import SimulationOptions
 from .recorder import Recorder
 from .step_rules import (

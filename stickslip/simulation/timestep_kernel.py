@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .box_kernel import S_ROWS, Z_ROWS
 from .copy_step import (  # noqa: F401  (the layout, for the driver)
     C_ALIVE,
     C_EVENTS,
@@ -150,6 +149,7 @@ from .copy_step import (  # noqa: F401  (the layout, for the driver)
     record_time,
 )
 from .jit import borrowed, njit, njit_inline
+from .lcp_kernel import S_ROWS, Z_ROWS
 
 # global stages (where advance resumes)
 S_START, S_LAWS, S_TORQUE, S_FIRST, S_SECOND, S_FINISH = range(6)

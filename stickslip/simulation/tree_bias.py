@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .box_kernel import solve_spd
 from .jit import njit, njit_inline
+from .linalg_kernel import solve_spd
 from .tree_kernel import _mass_matrix, _place, body_at_origin
 
 

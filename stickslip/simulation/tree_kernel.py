@@ -34,8 +34,8 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from .box_kernel import cholesky
 from .jit import HAVE_NUMBA, njit, njit_inline, njit_threads, prange, use_threads
+from .linalg_kernel import cholesky
 
 REVOLUTE, PRISMATIC = 0, 1
 _TEST_ANGLE = 0.7  # [rad or m] where each joint's transform is checked against the formula
