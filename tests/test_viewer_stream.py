@@ -189,7 +189,7 @@ def test_no_server_at_the_address_fails_within_the_timeout():
 
 
 def test_cli_run_without_a_viewer_still_completes(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr("stickslip.cli.VIEWER_TIMEOUT", 0.5)
+    monkeypatch.setattr("stickslip.cli.viewer.VIEWER_TIMEOUT", 0.5)
     out = tmp_path / "run"
     assert main(["run", str(TWO_LINK), "--out", str(out), "--set", "simulation.duration=0.2",
                  "--zmq-url", f"tcp://127.0.0.1:{_free_port()}"]) == 0

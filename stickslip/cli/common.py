@@ -1,0 +1,55 @@
+"""What several commands share: one-line messages, ``--set`` overrides and the scenario
+they change, and the ``--package-dir`` option."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+
+def one_line(message: object) -> str:
+    """``message`` with every run of whitespace (newlines included) made one space."""
+    return " ".join(str(message).split())
+
+
+def add_package_dir(p) -> None:
+    p.add_argument("--package-dir", action="append", default=[], metavar="DIR",
+                   help="a folder holding the robot's ROS packages (or a package itself), "
+                        "searched first for package:// meshes; repeatable (then "
+                        "[robot] package_dirs, ROS_PACKAGE_PATH, the URDF's folder and its "
+                        "parents)")
+
+
+def declare_package_dirs(robot, dirs) -> None:
+    """Put the ``--package-dir`` folders first in ``robot``'s package folders."""
+    if dirs and robot.source is not None:
+        from ..robot.catalog import with_package_dirs
+
+        robot.source = with_package_dirs(robot.source, dirs)
+
+
+def parse_assignments(items: Sequence[str]) -> dict:
+    """``["controller.kp=40", "simulation.method=\\"timestep\\""]`` -> dotted dict."""
+    from ..exceptions import ScenarioError
+    from ..results.io import tomllib
+    from ..scenario import loads_toml
+
+    out = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise ScenarioError(f"--set {item!r}: expected TABLE.KEY=VALUE")
+        try:
+            value = loads_toml(f"v = {text}", f"--set {key.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text  # a bare word: take it as a string
+        out[key.strip()] = value
+    return out
+
+
+def load_scenario(path: str, assignments: Sequence[str]):
+    """The scenario file at ``path`` with the ``--set`` ``assignments`` applied."""
+    from ..scenario import Scenario
+
+    scenario = Scenario.from_toml(path)
+    return scenario.with_values(parse_assignments(assignments)) if assignments else scenario
+

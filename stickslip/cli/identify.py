@@ -1,0 +1,75 @@
+"""``stickslip identify``: fit friction (and the rigid-body model) to a joint log, judge
+it on a hold-out part, design a controller."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def add(sub) -> None:
+    p = sub.add_parser("identify", help="fit friction (and the rigid-body model) to a joint "
+                                        "log; judge on a hold-out part; design a controller")
+    p.add_argument("log", help="CSV (t, q_<joint>, v_<joint>, tau_<joint>) or NPZ log; "
+                               "see docs/identification.md")
+    p.add_argument("--out", required=True, help="output folder (report.json, figures, URDF)")
+    p.add_argument("--robot", metavar="NAME|URDF",
+                   help="the arm: its rigid-body torque is removed before fitting friction")
+    p.add_argument("--inertia", choices=("urdf", "identify"), default="urdf",
+                   help="rigid-body model from the URDF (default) or identified from the log")
+    p.add_argument("--models", nargs="+", metavar="MODEL",
+                   help="friction models to fit (default: every static model)")
+    p.add_argument("--holdout", type=float, default=0.3,
+                   help="fraction at the end of the log never fitted (default 0.3)")
+    p.add_argument("--window", type=float, default=0.05,
+                   help="Savitzky-Golay window [s] applied to every signal (default 0.05)")
+    p.add_argument("--design", choices=("regulator", "tracking"),
+                   help="write scenario.toml running this controller on the identified arm")
+    p.add_argument("--q-max", type=float, default=1e-2,
+                   help="--design regulator: requested final-error bound [rad]")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress line (there is none when stderr is not a terminal); "
+                        "the results are still printed")
+    p.set_defaults(func=handle)
+
+
+def handle(args) -> int:
+    from ..exceptions import ParameterError
+    from ..identification.design import design_scenario
+    from ..identification.friction_fit import STATIC_MODELS
+    from ..identification.identified_urdf import write_identified_urdf
+    from ..identification.pipeline import identify
+    from ..identification.report import write_report
+    from ..progress import wanted
+
+    if args.design and not args.robot:
+        raise ParameterError("--design needs --robot: the scenario simulates the arm")
+    result = identify(args.log, args.robot, inertia=args.inertia, holdout=args.holdout,
+                      models=tuple(args.models or STATIC_MODELS), window=args.window,
+                      progress=wanted(args.quiet))
+    out = Path(args.out)
+    report = write_report(result, out, figures=not args.no_figures)
+    print(f"identify: {len(result.joint_names)} joints; hold-out winner {result.winner}")
+    for key, value in result.torque_rms.items():
+        rms = value if isinstance(value, float) else value.get("overall", value.get("best"))
+        print(f"  hold-out RMS {key}: {rms:.4g} N·m")
+    if result.robot is not None:
+        rigid = result.rigid
+        urdf = write_identified_urdf(result.robot, None if rigid is None else rigid.pi,
+                                     out / ("identified.urdf" if rigid else "arm.urdf"))
+        print(f"  URDF -> {urdf}")
+        if "whole_arm" in report:
+            w = report["whole_arm"]
+            print(f"  whole arm: {w['holdout_rms']:.4g} N·m = {w['ratio_to_baseline']:.3g} x "
+                  f"URDF baseline; bodies consistent: {report['rigid_body']['all_consistent']}")
+        if args.design:
+            nominal = None
+            if args.design == "tracking":  # the controller's model: the URDF's inertias
+                nominal = write_identified_urdf(result.robot, None, out / "nominal.urdf")
+            text = design_scenario(result, urdf, kind=args.design, q_max=args.q_max,
+                                   nominal_urdf=nominal)
+            (out / "scenario.toml").write_text(text)
+            print(f"  scenario -> {out / 'scenario.toml'} (stickslip run it)")
+    print(f"  report -> {out / 'report.json'}")
+    return 0
+
