@@ -21,43 +21,41 @@ Any per-joint value may be a table by joint name instead of a list,
 from __future__ import annotations
 
 import copy
-import json
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .controllers import CONTROLLERS, Controller, make_controller
+from .controllers import Controller
 from .exceptions import ParameterError, ScenarioError, StickslipError, UnknownNameError
-from .friction import FRICTION_MODELS, Friction, make_friction
-from .params import Param, joint_vector, name_joint_tables
-from .reference import REFERENCES, Reference
+from .friction import Friction
+from .params import joint_vector
+from .reference import Reference
 from .results import Trajectory
 from .results.io import tomllib
 from .robot import Robot
-from .robot.catalog import with_package_dirs
-from .robot.limits import effort_limit
+from .scenario_batch import batch_inputs
+from .scenario_tables import (
+    TABLES,
+    build_controller,
+    build_effort_limit,
+    build_friction,
+    build_reference,
+    build_robot,
+    check_layout,
+    check_state,
+    set_gravity,
+    with_context,
+)
 from .simulation import ClosedLoop, SimulationOptions, simulate
 from .simulation.plan import check_stops
+from .toml_io import dumps_toml, loads_toml
 
 if TYPE_CHECKING:
     from .results import BatchTrajectory
-
-TOP_LEVEL_KEYS = {"title": str, "description": str}
-FIXED_TABLES = {
-    "robot": ("urdf", "name", "mjcf", "gravity", "package_dirs", "fixed_base", "lock",
-              "effort_limits", "position_limits"),
-    "initial": ("q", "v"),
-    "simulation": tuple(f.name for f in fields(SimulationOptions)),
-}
-TABLES = ("robot", "friction", "controller", "reference", "initial", "simulation")
-CONTROLLER_MODEL_KEYS = ("nominal_robot", "nominal_masses")
-GRAVITY_SOURCES = ("model", "estimated")
-MAX_POSITION = 1e6  # [rad or m] largest |initial.q| (a float64 angle keeps ~1e-10 rad there)
-ROBOT_SOURCES = ("urdf", "name", "mjcf")
 
 
 @dataclass
@@ -128,19 +126,19 @@ class Scenario:
                                 f"[friction], ...), got {type(data).__name__} {data!r:.80}")
         data = copy.deepcopy(dict(data))
         base = Path(base_dir) if base_dir is not None else Path.cwd()
-        _check_layout(data, where)
+        check_layout(data, where)
         section = "robot"
         try:
-            robot = _build_robot(data.get("robot", {}), base, where)
-            effort = _effort_limit(data.get("robot", {}), robot)
+            robot = build_robot(data.get("robot", {}), base, where)
+            effort = build_effort_limit(data.get("robot", {}), robot)
             section = "friction"
-            friction = _build_friction(data.get("friction", {}), robot, batched)
+            friction = build_friction(data.get("friction", {}), robot, batched)
             section = "controller"
-            controller = _build_controller(data.get("controller", {}), robot, base, friction,
+            controller = build_controller(data.get("controller", {}), robot, base, friction,
                                            batched)
-            _set_gravity(controller, data, robot, friction, base, estimates)
+            set_gravity(controller, data, robot, friction, base, estimates)
             section = "reference"
-            reference = _build_reference(data.get("reference", {}), robot)
+            reference = build_reference(data.get("reference", {}), robot)
             section = "initial"
             init = data.get("initial", {})
             q0 = joint_vector("initial", "q", init.get("q", 0.0), robot.nv, robot.joint_names)
@@ -148,14 +146,14 @@ class Scenario:
             section = "simulation"
             options = SimulationOptions(**data.get("simulation", {}))
             section = "initial"
-            _check_state(q0, v0, options, robot)
+            check_state(q0, v0, options, robot)
             section = "robot"
             try:
                 check_stops(ClosedLoop(robot, friction, controller, reference), q0, options)
             except ParameterError as exc:
                 raise ScenarioError(str(exc)) from None
         except StickslipError as exc:
-            raise _with_context(exc, f"{where}: [{section}]") from None
+            raise with_context(exc, f"{where}: [{section}]") from None
         except TypeError as exc:  # e.g. a table where a number was expected
             raise ScenarioError(f"{where}: [{section}]: {exc}") from None
         scenario = cls(data, robot, friction, controller, reference, q0, v0, options, source)
@@ -195,29 +193,8 @@ class Scenario:
         """
         from .simulation.batch import simulate_batch
 
-        nv, names = self.robot.nv, self.robot.joint_names
-        changes = _batch_params(params or {}, nv)
-        sizes = {len(v) for v in changes.values()}
-        states = {}
-        for key, value, default in (("q0", q0, self.q0), ("v0", v0, self.v0)):
-            arr = np.array(default if value is None else value, dtype=float)
-            if arr.ndim == 2:
-                sizes.add(arr.shape[0])
-            elif arr.ndim != 1:
-                raise ScenarioError(f"run_batch: '{key}' must be (B, nv) or (nv,), got shape "
-                                    f"{arr.shape}")
-            if arr.shape[-1] != nv or not np.all(np.isfinite(arr)):
-                raise ScenarioError(f"run_batch: '{key}' needs {nv} finite values per copy "
-                                    f"({', '.join(names)}), got shape {arr.shape}")
-            states[key] = arr
-        if len(sizes) != 1:
-            raise ScenarioError("run_batch: the batch size is " + (
-                "not given: pass q0 or v0 of shape (B, nv), or params arrays" if not sizes
-                else f"ambiguous: q0, v0 and params have lengths {sorted(sizes)}"))
-        B = sizes.pop()
-        if B < 1:
-            raise ScenarioError("run_batch: the batch is empty")
-        q0b, v0b = (np.broadcast_to(states[k], (B, nv)).copy() for k in ("q0", "v0"))
+        changes, q0b, v0b = batch_inputs(params or {}, q0, v0, self.q0, self.v0,
+                                         self.robot.nv, self.robot.joint_names)
         scenario = self.with_values(changes, batched=True) if changes else self
         if overrides.get("method", "timestep") != "timestep":
             raise ScenarioError(f"run_batch simulates with method = 'timestep', not "
@@ -254,273 +231,3 @@ class Scenario:
         return self.text if self.text is not None else dumps_toml(self.data)
 
 
-def _batch_params(params: Mapping[str, Any], nv: int) -> dict[str, np.ndarray]:
-    """Per-copy parameter arrays as (B, 1) or (B, nv), keyed for :meth:`Scenario.with_values`."""
-    out = {}
-    for dotted, value in params.items():
-        table, _, key = str(dotted).partition(".")
-        if table not in ("friction", "controller") or not key:
-            raise ScenarioError(f"run_batch: params key '{dotted}': per-copy values are "
-                                "possible for [friction] and [controller] parameters "
-                                "(e.g. 'controller.kp')")
-        if key in ("model", "type") + CONTROLLER_MODEL_KEYS:
-            raise ScenarioError(f"run_batch: params key '{dotted}' cannot vary per copy")
-        try:
-            arr = np.array(value, dtype=float)
-        except (TypeError, ValueError):
-            raise ScenarioError(f"run_batch: params '{dotted}' must be numbers") from None
-        if arr.ndim == 1:
-            arr = arr[:, None]
-        if arr.ndim != 2 or arr.shape[1] not in (1, nv):
-            raise ScenarioError(f"run_batch: params '{dotted}' must be (B,) or (B, {nv}), "
-                                f"got shape {np.shape(value)}")
-        out[dotted] = arr
-    return out
-
-
-# ---------------------------------------------------------------- builders
-def _check_layout(data: dict, where: str) -> None:
-    for key, value in data.items():
-        if key in TOP_LEVEL_KEYS:
-            if not isinstance(value, TOP_LEVEL_KEYS[key]):
-                raise ScenarioError(f"{where}: '{key}' must be a string")
-            continue
-        if key not in TABLES:
-            raise _with_context(UnknownNameError("table", f"[{key}]" if isinstance(value, dict)
-                                                 else key, [f"[{t}]" for t in TABLES]
-                                                 + list(TOP_LEVEL_KEYS)), where)
-        if not isinstance(value, dict):
-            raise ScenarioError(f"{where}: '{key}' must be a table [{key}], got {value!r}")
-    for table, keys in FIXED_TABLES.items():
-        for key in data.get(table, {}):
-            if key not in keys:
-                raise _with_context(UnknownNameError(f"key in [{table}]", key, keys), where)
-
-
-def _build_robot(table: dict, base: Path, where: str) -> Robot:
-    given = [k for k in ROBOT_SOURCES if k in table]
-    if len(given) != 1:
-        raise ScenarioError("give exactly one of 'urdf' (a path), 'name' (a robots/ stem or "
-                            "example-robot-data name) or 'mjcf' (a MuJoCo XML path)"
-                            + (f", not {' and '.join(given)}" if given else ""))
-    spec = table[given[0]]
-    if not isinstance(spec, str):
-        raise ScenarioError(f"'{given[0]}' must be a string, got {spec!r}")
-    dirs = table.get("package_dirs", [])
-    if isinstance(dirs, str):
-        dirs = [dirs]
-    if not isinstance(dirs, list) or not all(isinstance(d, str) for d in dirs):
-        raise ScenarioError(f"'package_dirs' must be a list of folders, got {dirs!r:.80}")
-    fixed_base = table.get("fixed_base", False)
-    if not isinstance(fixed_base, bool):
-        raise ScenarioError(f"'fixed_base' must be true or false, got {fixed_base!r}")
-    options = dict(gravity=table.get("gravity"), base_dir=base, fixed_base=fixed_base,
-                   lock=table.get("lock"))
-    if given[0] == "mjcf":
-        robot = Robot.from_mjcf(spec, **options)
-    else:
-        robot = Robot.load(spec, **options)
-    robot.set_position_limits(table.get("position_limits", "warn"))
-    if dirs:  # relative to the scenario's folder, searched before the URDF's own
-        robot.source = with_package_dirs(robot.source, dirs, base)
-    return robot
-
-
-def _effort_limit(table: dict, robot: Robot) -> np.ndarray | None:
-    """``effort_limits`` (:func:`~stickslip.robot.limits.effort_limit`), None if not given."""
-    if "effort_limits" not in table:
-        return None
-    try:
-        return effort_limit(robot, table["effort_limits"])
-    except (ParameterError, UnknownNameError) as exc:
-        raise ScenarioError(str(exc)) from None  # (the message names the key)
-
-
-def _build_friction(table: dict, robot: Robot, batched: bool = False) -> Friction:
-    params = dict(table)
-    model = params.pop("model", "none")
-    if not isinstance(model, str):
-        raise ScenarioError(f"'model' must be a string, got {model!r}")
-    if model not in FRICTION_MODELS:
-        raise UnknownNameError("friction model", model, FRICTION_MODELS)
-    _check_keys(f"key in [friction] of model '{model}':", params,
-                FRICTION_MODELS[model].params, ("model",))
-    params = name_joint_tables(f"friction '{model}'", params, FRICTION_MODELS[model].params,
-                               robot.joint_names)
-    friction = make_friction(model, robot, **params)
-    if not batched:
-        _check_not_batched(f"friction '{model}'", friction.values)
-    return friction
-
-
-def _build_controller(table: dict, robot: Robot, base: Path, friction: Friction,
-                      batched: bool = False) -> Controller:
-    params = dict(table)
-    kind = params.pop("type", "pd_gravity")
-    if not isinstance(kind, str):
-        raise ScenarioError(f"'type' must be a string, got {kind!r}")
-    if kind not in CONTROLLERS:
-        raise UnknownNameError("controller type", kind, CONTROLLERS)
-    _check_keys(f"key in [controller] of type '{kind}':", params, CONTROLLERS[kind].params,
-                ("type", "gravity", "gravity_estimation") + CONTROLLER_MODEL_KEYS)
-    model_keys = {k: params.pop(k) for k in CONTROLLER_MODEL_KEYS if k in params}
-    for key in ("gravity", "gravity_estimation"):  # read by _set_gravity
-        params.pop(key, None)
-    params = name_joint_tables(f"controller '{kind}'", params, CONTROLLERS[kind].params,
-                               robot.joint_names)
-    if params.get("friction") == "plant" and any(
-            p.name == "friction" for p in CONTROLLERS[kind].params):
-        params["friction"] = friction  # the controller believes the plant's own model
-    controller = make_controller(kind, **params)
-    if not batched:
-        _check_not_batched(f"controller '{kind}'", controller.values)
-    controller.bind(robot, model=nominal_model(robot, model_keys, base))
-    return controller
-
-
-def _set_gravity(controller: Controller, data: dict, robot: Robot, friction: Friction,
-                 base: Path, estimates: dict) -> None:
-    """``gravity = "estimated"``: the controller compensates Appendix A's estimate, built
-    on first use and shared by every scenario with the same robot, friction, nominal
-    model and estimation settings."""
-    table = data.get("controller", {})
-    gravity = table.get("gravity", "model")
-    estimation = table.get("gravity_estimation")
-    if gravity not in GRAVITY_SOURCES:
-        raise UnknownNameError("'gravity' source", gravity, GRAVITY_SOURCES)
-    if estimation is not None and gravity != "estimated":
-        raise ScenarioError("'gravity_estimation' is given but 'gravity' is not \"estimated\"")
-    if gravity == "model":
-        return
-    if not controller.uses_gravity:
-        users = sorted(k for k, c in CONTROLLERS.items() if c.uses_gravity)
-        raise ScenarioError(f"controller '{controller.name}' has no gravity term, so 'gravity' "
-                            f"does not apply; it does to {', '.join(users)}")
-    if estimation is None:
-        estimation = {}
-    if not isinstance(estimation, dict):
-        raise ScenarioError(f"'gravity_estimation' must be a table, got {estimation!r}")
-    from .identification.on_demand import OnDemandEstimate
-
-    inputs = [data.get("robot", {}), data.get("friction", {}), str(base),
-              {k: table[k] for k in CONTROLLER_MODEL_KEYS if k in table}, estimation]
-    key = json.dumps(inputs, sort_keys=True, default=repr)
-    controller.gravity_model = OnDemandEstimate(robot, friction, controller.model, estimation,
-                                                key, estimates)
-
-
-def _check_keys(what: str, params: Mapping[str, Any], specs: Sequence[Param],
-                table_keys: Sequence[str]) -> None:
-    """Every key is one of the model's parameters or one of the table's own keys."""
-    valid = [p.name for p in specs] + list(table_keys)
-    for key in params:
-        if key not in valid:
-            raise UnknownNameError(what, key, valid)
-
-
-def _check_not_batched(owner: str, values: Mapping[str, Any]) -> None:
-    """A scenario runs one arm: per-joint values are a number or a flat list, never nested."""
-    for name, value in values.items():
-        if isinstance(value, np.ndarray) and value.ndim > 1:
-            raise ParameterError(
-                f"{owner}: '{name}' must be one number or a list with one number per joint, "
-                f"got a nested list of shape {value.shape}")
-
-
-def nominal_model(robot: Robot, keys: Mapping[str, Any], base: Path | None = None) -> Robot | None:
-    """The controller's model: another URDF (``nominal_robot``) and/or other joint masses."""
-    if not keys:
-        return None
-    model = robot
-    if "nominal_robot" in keys:
-        spec = keys["nominal_robot"]
-        if not isinstance(spec, str):
-            raise ScenarioError(f"'nominal_robot' must be a string, got {spec!r}")
-        model = Robot.load(spec, gravity=robot.gravity, base_dir=base,  # the plant's joints
-                           fixed_base=robot.fixed_base is not None,
-                           lock=robot.locked_joints or None)
-        if model.nv != robot.nv:
-            raise ScenarioError(f"'nominal_robot' {spec!r} has nv = {model.nv}, the plant has "
-                                f"nv = {robot.nv}")
-    if "nominal_masses" in keys:
-        masses = joint_vector("controller", "nominal_masses", keys["nominal_masses"], robot.nv,
-                              robot.joint_names)
-        model = model.with_joint_masses(masses)
-    return model
-
-
-def _check_state(q0: np.ndarray, v0: np.ndarray, options: SimulationOptions,
-                 robot: Robot) -> None:
-    """An initial state the dynamics can compute with: ``|q| <= MAX_POSITION`` (beyond, a
-    float64 angle has lost its digits and gains times errors overflow) and ``|v| <=
-    max_velocity`` (else the run would count as diverged before its first step)."""
-    for key, values, limit, why in (
-            ("q", q0, MAX_POSITION, "the largest joint position stickslip computes with"),
-            ("v", v0, options.max_velocity, "[simulation] max_velocity")):
-        worst = int(np.argmax(np.abs(values)))
-        if abs(values[worst]) > limit:
-            raise ScenarioError(f"'{key}' of joint '{robot.joint_names[worst]}' is "
-                                f"{values[worst]:g}, beyond {limit:g} ({why})")
-
-
-def _build_reference(table: dict, robot: Robot) -> Reference:
-    params = dict(table)
-    kind = params.pop("type", "setpoint")
-    cls = REFERENCES.get(kind) if isinstance(kind, str) else None
-    if cls is None:
-        raise UnknownNameError("reference type", kind, REFERENCES)
-    _check_keys(f"key in [reference] of type '{kind}':", params, cls.params, ("type",))
-    params = name_joint_tables(f"reference '{kind}'", params, cls.params, robot.joint_names)
-    return cls(robot.nv, robot.joint_names, **params)
-
-
-def _with_context(exc: StickslipError, where: str) -> StickslipError:
-    exc.args = (f"{where}: {exc}",) + exc.args[1:]
-    return exc
-
-
-# --------------------------------------------------------------- TOML input
-def loads_toml(text: str, where: str) -> dict:
-    """``tomllib.loads``, with values nested too deeply to parse a :class:`ScenarioError`.
-
-    Raises:
-        tomllib.TOMLDecodeError: malformed TOML.
-        ScenarioError: arrays or tables nested too deeply (``RecursionError`` inside
-            the parser), naming ``where`` the text came from.
-    """
-    try:
-        return tomllib.loads(text)
-    except RecursionError:
-        raise ScenarioError(f"{where}: values nested too deeply to parse (arrays or tables "
-                            "inside each other hundreds of levels deep)") from None
-
-
-# -------------------------------------------------------------- TOML output
-def dumps_toml(data: Mapping[str, Any]) -> str:
-    """Minimal TOML writer for scenario data (scalars, strings, lists, one level of tables)."""
-    lines = [f"{k} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
-    for table, values in data.items():
-        if isinstance(values, dict):
-            lines += ["", f"[{table}]"]
-            lines += [f"{k} = {_toml_value(v)}" for k, v in values.items()]
-    return "\n".join(lines).lstrip("\n") + "\n"
-
-
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):  # JSON's escapes (\n, \", \uXXXX) are valid TOML; DEL is not
-        return json.dumps(value, ensure_ascii=False).replace("\x7f", "\\u007f")
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    if isinstance(value, dict):
-        return "{" + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + "}"
-    if hasattr(value, "tolist"):
-        return _toml_value(value.tolist())
-    if isinstance(value, float):
-        if value != value:
-            return "nan"
-        if value in (float("inf"), float("-inf")):
-            return "inf" if value > 0 else "-inf"
-        return repr(value)
-    return str(value)

@@ -15,7 +15,7 @@ import pytest
 from stickslip import ClosedLoop, Scenario, StickslipWarning
 from stickslip.exceptions import ScenarioError
 from stickslip.results.summary import summarize
-from stickslip.scenario import loads_toml
+from stickslip.toml_io import loads_toml
 from stickslip.simulation.jit import HAVE_NUMBA, python_version
 from stickslip.simulation.step_rules import saturate
 

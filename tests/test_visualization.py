@@ -293,12 +293,12 @@ def test_read_run_rebuilds_robot_and_trajectory(ur5_run):
 
 def test_scenario_copy_with_overrides_stays_valid_toml(ur5_run):
     """--set rewrites the copy from its tables; the multi-line description survives."""
-    from stickslip.scenario import tomllib
+    from stickslip.results.io import tomllib
 
     data = tomllib.loads((ur5_run / "scenario.toml").read_text(encoding="utf-8"))
     assert data["simulation"]["duration"] == 0.5
     assert "\n" in data["description"]
-    from stickslip.scenario import dumps_toml
+    from stickslip.toml_io import dumps_toml
 
     odd = {"title": 'a "b" \\ c\td\x7fe\x01', "robot": {"name": "ur5"}}
     assert tomllib.loads(dumps_toml(odd)) == odd

@@ -31,7 +31,7 @@ def parse_assignments(items: Sequence[str]) -> dict:
     """``["controller.kp=40", "simulation.method=\\"timestep\\""]`` -> dotted dict."""
     from ..exceptions import ScenarioError
     from ..results.io import tomllib
-    from ..scenario import loads_toml
+    from ..toml_io import loads_toml
 
     out = {}
     for item in items:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 if sys.version_info >= (3, 11):  # the TOML reader of scenario files and run folders
-    import tomllib  # noqa: F401  (re-exported: scenario, run_dir, cli)
+    import tomllib  # noqa: F401  (re-exported: toml_io, scenario, run_dir, cli)
 else:  # pragma: no cover
     import tomli as tomllib  # noqa: F401
 

@@ -38,7 +38,7 @@ def batch_reason(scenario: Any, grid: Any) -> str | None:
         grid: a :class:`~.grid.Grid` or anything :meth:`~.grid.Grid.build` takes.
     """
     grid = Grid.build(grid)
-    from ..scenario import CONTROLLER_MODEL_KEYS
+    from ..scenario_tables import CONTROLLER_MODEL_KEYS
     from ..simulation.plan import plan
 
     reason = plan(scenario.loop, scenario.options, batch=max(1, len(grid))).refusal

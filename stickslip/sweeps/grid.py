@@ -197,7 +197,7 @@ class Grid:
 
 def check_key(key: Any) -> None:
     """``table.key`` with a known table, else :class:`SweepError` naming it."""
-    from ..scenario import TABLES
+    from ..scenario_tables import TABLES
 
     table, _, name = str(key).partition(".")
     if not isinstance(key, str) or not name or table not in TABLES:
@@ -272,7 +272,7 @@ def _spacing(key: str, name: str, args: str, max_points: int) -> list[float]:
 
 def _literals(key: str, text: str) -> list[Any]:
     from ..results.io import tomllib
-    from ..scenario import loads_toml
+    from ..toml_io import loads_toml
 
     try:
         return list(loads_toml(f"v = [{text}]", f"--grid {key}")["v"])
