@@ -20,15 +20,14 @@ from typing import Any
 
 import numpy as np
 
-from .io import atomic_path
-from .trajectory import EVENT_KINDS, Event, Trajectory
+from .io import atomic_path, json_default
+from .trajectory import ARRAYS, EVENT_KINDS, Event, Samples, Trajectory
 
-BATCH_ARRAYS = ("t", "q", "v", "tau", "tau_friction", "stuck", "q_ref", "v_ref", "n_samples",
-                "success")
+BATCH_ARRAYS = ARRAYS + ("n_samples", "success")
 
 
 @dataclass
-class BatchTrajectory:
+class BatchTrajectory(Samples):
     """B simulated copies (see the module docstring for shapes).
 
     Attributes:
@@ -47,14 +46,6 @@ class BatchTrajectory:
         stats: counters (``steps``, ``friction_solves`` per copy, ``wall_time_s``, ...).
     """
 
-    t: np.ndarray
-    q: np.ndarray
-    v: np.ndarray
-    tau: np.ndarray
-    tau_friction: np.ndarray
-    stuck: np.ndarray
-    q_ref: np.ndarray
-    v_ref: np.ndarray
     n_samples: np.ndarray
     success: np.ndarray
     message: list[str] = field(default_factory=list)
@@ -78,11 +69,6 @@ class BatchTrajectory:
 
     def __len__(self) -> int:
         return self.B
-
-    @property
-    def error(self) -> np.ndarray:
-        """Tracking error ``q - q_ref``, (B, N, nv)."""
-        return self.q - self.q_ref
 
     @property
     def final_q(self) -> np.ndarray:
@@ -120,7 +106,7 @@ class BatchTrajectory:
         arrays = {name: getattr(self, name) for name in BATCH_ARRAYS}
         arrays.update({f"param:{k}": np.asarray(v) for k, v in self.params.items()})
         with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-            np.savez_compressed(fh, meta=json.dumps(meta, default=_json_default),
+            np.savez_compressed(fh, meta=json.dumps(meta, default=json_default),
                                 event_copy=self.event_copy, event_t=self.event_t,
                                 event_joint=self.event_joint, event_kind=self.event_kind,
                                 **arrays)
@@ -138,10 +124,3 @@ class BatchTrajectory:
                    joint_names=tuple(meta["joint_names"]), method=meta["method"],
                    control=meta["control"], params=params, stats=meta["stats"])
 
-
-def _json_default(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"not JSON serializable: {type(value).__name__}")

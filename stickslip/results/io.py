@@ -77,3 +77,12 @@ def to_jsonable(value: Any) -> Any:
     if isinstance(value, float) and not np.isfinite(value):
         return None
     return value
+
+
+def json_default(value: Any) -> Any:
+    """``json.dumps``'s ``default`` for NumPy scalars and arrays (NaN stays NaN)."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serializable: {type(value).__name__}")

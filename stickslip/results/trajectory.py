@@ -10,20 +10,51 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .events import EVENT_KINDS, Event, EventKind  # noqa: F401  (re-exported)
-from .io import atomic_path
-
-ARRAYS = ("t", "q", "v", "tau", "tau_friction", "stuck", "q_ref", "v_ref")
+from .io import atomic_path, json_default
 
 
 @dataclass
-class Trajectory:
+class Samples:
+    """The arrays a run records at each sample, shared by :class:`Trajectory` (each
+    ``(N, nv)``) and :class:`~.batch_trajectory.BatchTrajectory` (``(B, N, nv)``, the
+    reference ``(N, nv)``); ``t`` is ``(N,)`` in both.
+
+    Attributes:
+        t: sample times [s].
+        q, v: joint positions [rad or m] and velocities.
+        tau, tau_friction: applied (controller) torque [N·m] and the friction torque on
+            each joint (the holding torque while stuck).
+        stuck: whether each joint is stuck at each sample (bool).
+        q_ref, v_ref: the reference at each sample.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    tau_friction: np.ndarray
+    stuck: np.ndarray
+    q_ref: np.ndarray
+    v_ref: np.ndarray
+
+    @property
+    def error(self) -> np.ndarray:
+        """Tracking error ``q - q_ref``, the shape of ``q``."""
+        return self.q - self.q_ref
+
+
+ARRAYS = tuple(f.name for f in fields(Samples))
+
+
+@dataclass
+class Trajectory(Samples):
     """A simulated run.
 
     Attributes:
@@ -42,14 +73,6 @@ class Trajectory:
         stats: counters (``steps``, ``rhs_evaluations``, ``wall_time_s``, ...).
     """
 
-    t: np.ndarray
-    q: np.ndarray
-    v: np.ndarray
-    tau: np.ndarray
-    tau_friction: np.ndarray
-    stuck: np.ndarray
-    q_ref: np.ndarray
-    v_ref: np.ndarray
     events: list[Event] = field(default_factory=list)
     joint_names: tuple[str, ...] = ()
     method: str = ""
@@ -65,11 +88,6 @@ class Trajectory:
 
     def __len__(self) -> int:
         return self.t.shape[0]
-
-    @property
-    def error(self) -> np.ndarray:
-        """Tracking error ``q - q_ref``, shape (N, nv)."""
-        return self.q - self.q_ref
 
     def events_of(self, joint: int, kind: str | None = None) -> list[Event]:
         return [e for e in self.events if e.joint == joint and (kind is None or e.kind == kind)]
@@ -112,7 +130,7 @@ class Trajectory:
             "control": self.control, "success": self.success, "message": self.message,
             "stats": self.stats,
         }
-        arrays["meta"] = np.array(json.dumps(meta, default=_json_default))
+        arrays["meta"] = np.array(json.dumps(meta, default=json_default))
         with atomic_path(path) as tmp:
             with open(tmp, "wb") as fh:
                 np.savez_compressed(fh, **arrays)
@@ -131,10 +149,3 @@ class Trajectory:
                    method=meta["method"], control=meta["control"], success=meta["success"],
                    message=meta["message"], stats=meta["stats"])
 
-
-def _json_default(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"not JSON serializable: {type(value).__name__}")
