@@ -10,6 +10,22 @@ from ..params import Param
 from .friction import Friction
 
 
+def ripple(amplitude, frequency, phase, q):  # type: ignore[no-untyped-def]
+    """``amplitude sin(frequency q + phase)``: the position ripple of Table I and of
+    Eqs. (47)-(48) [N·m], elementwise (compiled with the laws that call it)."""
+    return amplitude * np.sin(frequency * q + phase)
+
+
+def check_amplitudes(model: Friction, pairs: tuple[tuple[str, str], ...], why: str) -> None:
+    """Each ripple ``amplitude`` at most its ``mean`` (``pairs`` of parameter names), else
+    a :class:`ParameterError` naming both, ending with ``why``."""
+    for amp, mean in pairs:
+        if np.any(model.values[amp] > model.values[mean]):
+            raise ParameterError(
+                f"friction '{model.name}': '{amp}' ({model.values[amp].tolist()}) must not "
+                f"exceed '{mean}' ({model.values[mean].tolist()}){why}")
+
+
 class PositionDependent(Friction):
     """Position-dependent model (Table I): ``tau_slip = a + b sin(c q + theta)``, a > b.
 
@@ -28,16 +44,13 @@ class PositionDependent(Friction):
     )
 
     def validate(self) -> None:
-        if np.any(self.p.b > self.p.a):
-            raise ParameterError(
-                f"friction '{self.name}': 'b' ({self.p.b.tolist()}) must not exceed 'a' "
-                f"({self.p.a.tolist()}) (Table I requires a > b, so slip friction stays >= 0)"
-            )
+        check_amplitudes(self, (("b", "a"),),
+                         " (Table I requires a > b, so slip friction stays >= 0)")
 
     @staticmethod
     def law(q, v, a, b, c, theta, tau_max):  # type: ignore[no-untyped-def]
-        ripple = a + b * np.sin(c * q + theta)
-        return ripple, select(np.isnan(tau_max), ripple, tau_max)
+        slip = a + ripple(b, c, theta, q)
+        return slip, select(np.isnan(tau_max), slip, tau_max)
 
 
 class CaiSongCase2(Friction):
@@ -66,18 +79,13 @@ class CaiSongCase2(Friction):
     )
 
     def validate(self) -> None:
-        for amp, mean in (("a0", "tau_m0"), ("a", "tau_b")):
-            if np.any(self.values[amp] > self.values[mean]):
-                raise ParameterError(
-                    f"friction '{self.name}': '{amp}' ({self.values[amp].tolist()}) must not "
-                    f"exceed '{mean}' ({self.values[mean].tolist()}), or friction turns negative"
-                )
+        check_amplitudes(self, (("a0", "tau_m0"), ("a", "tau_b")), ", or friction turns negative")
 
     @staticmethod
     def law(q, v, tau_m0, a0, b0, theta0, tau_b, tau_a, qdot0, k_v, a, b,  # type: ignore[no-untyped-def]
             theta):
         speed = np.abs(v)
-        tau_max = tau_m0 + a0 * np.sin(b0 * q + theta0)  # (47)
+        tau_max = tau_m0 + ripple(a0, b0, theta0, q)  # (47)
         slip = (tau_b + tau_a * (1.0 - np.exp(-speed / qdot0)) + k_v * speed
-                + a * np.sin(b * q + theta))  # (48)
+                + ripple(a, b, theta, q))  # (48)
         return slip, tau_max
