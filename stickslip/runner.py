@@ -19,7 +19,7 @@ from .exceptions import OutputError, StickslipWarning
 from .out_dir import Claim, check_out, temp_patterns
 from .results import Trajectory
 from .results.io import write_json, write_text
-from .results.metrics import limit_message, saturation_message
+from .results.limit_metrics import limit_message, saturation_message
 from .results.summary import summarize
 from .scenario import Scenario
 

@@ -7,13 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from .metrics import (
-    controller_metrics,
-    limit_violations,
-    run_metrics,
-    saturation,
-    time_at_stops,
-)
+from .limit_metrics import limit_violations, saturation, time_at_stops
+from .metrics import controller_metrics, run_metrics
 from .trajectory import Trajectory
 
 
@@ -32,13 +27,13 @@ def summarize(traj: Trajectory, controller: Any = None, robot: Any = None,
     ``control_effort``, ``event_counts``) and, given the ``controller`` and the plant
     ``robot``, those of :func:`~stickslip.results.metrics.controller_metrics` (``regulator``,
     ``sliding``); given the ``robot``, ``limits``: per joint the time beyond the file's
-    position, velocity and effort limits (:func:`~stickslip.results.metrics.limit_violations`;
+    position, velocity and effort limits (:func:`~stickslip.results.limit_metrics.limit_violations`;
     :func:`~stickslip.runner.run_to_dir` warns about them, sweeps keep them in the table);
     with the run's ``reference``, Theorem 2's ``theorem2``; for a run with effort limits,
     ``saturation``: per joint the limit applied and how long the torque sat at it
-    (:func:`~stickslip.results.metrics.saturation`); with hard stops (``[robot]
+    (:func:`~stickslip.results.limit_metrics.saturation`); with hard stops (``[robot]
     position_limits = "stop"``), ``time_at_stop_s``: per joint the time spent at a stop
-    (:func:`~stickslip.results.metrics.time_at_stops`).
+    (:func:`~stickslip.results.limit_metrics.time_at_stops`).
     """
     last = -1
     summary: dict[str, Any] = {

@@ -8,7 +8,7 @@ joints, and what files use for "none"), and a velocity or effort limit of 0 (URD
 write 0 when they do not know).
 
 They are recorded and warned about after a run
-(:func:`~stickslip.results.metrics.limit_violations`); by default the simulation does not
+(:func:`~stickslip.results.limit_metrics.limit_violations`); by default the simulation does not
 stop at them. The actuators' torque saturates at effort limits only when a run asks for it
 (:func:`effort_limit`: ``[robot] effort_limits = "urdf"`` or per-joint values; the rule
 is :func:`~stickslip.simulation.step_rules.saturate`). With ``[robot] position_limits =
