@@ -455,7 +455,7 @@ def test_a_million_point_grid_starts_at_once_in_bounded_memory(engine, axes, sli
     """No point is made before it is handed to the engine: the first record comes after
     the validation's few builds, the memory is the axes' values (not 10^6 dictionaries),
     sweep.json holds the axes (not every point), and a second run resumes."""
-    from stickslip.sweeps.grid import parse_axes
+    from stickslip.sweeps.axis_syntax import parse_axes
 
     out = tmp_path / "sweep"
     argv = ["sweep", str(slider), "--out", str(out), "--engine", engine, "--workers", "1",

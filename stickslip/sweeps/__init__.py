@@ -5,8 +5,9 @@ and its syntax are in :mod:`.grid`, the table's columns in :mod:`.table`, the ou
 folder and resuming in :mod:`.store`, the engines in :mod:`.engine`.
 """
 
+from .axis_syntax import parse_axes, parse_axis
 from .engines import ENGINES, batch_reason
-from .grid import Axis, Grid, parse_axes, parse_axis
+from .grid import Axis, Grid
 from .sweep import sweep
 from .table import METRIC_KEYS, SweepResult
 
