@@ -17,9 +17,10 @@ The viewer only observes the simulation loop (``on_start``, ``on_sample``,
 """
 
 from .animation import Frames, build_animation, frames_of
-from .connection import Connection, MeshcatServer, Recording, require_meshcat
+from .connection import Connection, Recording, require_meshcat
 from .html import HtmlExport, export_html, html_document, record_playback, write_html
 from .scene import RobotScene
+from .server import MeshcatServer
 from .viewer import MeshcatViewer, ViewerWarning
 from .visuals import visual_model
 

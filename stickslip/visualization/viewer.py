@@ -20,8 +20,9 @@ from ..exceptions import ParameterError, ViewerError
 from ..results import Trajectory
 from ..robot import Robot
 from .animation import build_animation, check_fps, frames_of, send_animation
-from .connection import DEFAULT_TIMEOUT, Connection, MeshcatServer, require_meshcat
+from .connection import DEFAULT_TIMEOUT, Connection, require_meshcat
 from .scene import ROOT, RobotScene
+from .server import MeshcatServer
 
 
 def _empty_animation() -> Any:
