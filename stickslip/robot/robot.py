@@ -1,12 +1,5 @@
-"""A fixed-base robot arm loaded into Pinocchio: M(q), C(q, v), G(q) for any n.
-
-The plant of Eq. (4) of Cai & Song (1994),
-
-    M(q) qdd + C(q, qd) qd + G(q) = tau_appl + tau_fric,
-
-with every term computed by Pinocchio: ``M`` by CRBA, ``C`` by
-``computeCoriolisMatrix`` (the factorisation for which ``Mdot - 2C`` is skew, Eq. 13),
-``G`` by ``computeGeneralizedGravity``, ``nle = C qd + G`` by RNEA.
+"""A fixed-base robot arm loaded into Pinocchio, for any n: the plant of Eq. (4) of
+Cai & Song (1994), whose terms M(q), C(q, v), G(q) Pinocchio computes (:mod:`.dynamics`).
 
 Joints must have one degree of freedom (revolute, continuous, prismatic). Continuous
 joints are loaded as unbounded revolute joints, so that ``q`` is always an angle and
@@ -30,15 +23,15 @@ import pinocchio as pin
 from ..exceptions import ParameterError, StickslipWarning, UnknownNameError, URDFError
 from .build import Built, build
 from .catalog import RobotSource, locate
+from .dynamics import Dynamics
 from .joints import Mimic, mimic_joints_of, mimic_map
 from .limits import JointLimits
-from .terms import Terms
 
 #: what ``[robot] position_limits`` may say (docs/robots.md)
 POSITION_LIMITS = ("warn", "stop")
 
 
-class Robot:
+class Robot(Dynamics):
     """A fixed-base arm with 1-DOF joints, its Pinocchio model and dynamics terms.
 
     Args:
@@ -179,28 +172,6 @@ class Robot:
                          f"(fixed_base = true): {self.fixed_base}")
         return notes
 
-    def check_inertia(self, q: np.ndarray | None = None, where: str | None = None) -> None:
-        """Raise :class:`URDFError` if ``M(q)`` (default: q = 0) is not positive definite,
-        naming the joints that move no mass or inertia."""
-        q = self.neutral() if q is None else q
-        M = self.M(q)
-        try:
-            if not np.all(np.isfinite(M)):
-                raise np.linalg.LinAlgError
-            np.linalg.cholesky(M)
-        except np.linalg.LinAlgError:
-            diag = np.diag(M)
-            weak = [self.joint_names[i] for i in np.flatnonzero(
-                ~(diag > 1e-12 * max(1.0, float(np.nanmax(np.abs(diag))))))]
-            culprit = (f"joint(s) {', '.join(repr(j) for j in weak)} move no mass or inertia "
-                       f"(lock them: [robot] lock = [{', '.join(repr(j) for j in weak)}], or "
-                       "give their links mass); " if weak else "")
-            raise URDFError(
-                f"{where or self.name}: the inertia matrix M(q) is not positive definite at "
-                f"q = {np.round(q, 6).tolist()}: {culprit}check the <inertial> elements "
-                "(mass and inertia) of the links"
-            ) from None
-
     def set_gravity(self, gravity: Sequence[float]) -> None:
         """Set the gravity vector [m/s^2] in the world frame, shape (3,)."""
         from ..params import as_float_array
@@ -251,10 +222,6 @@ class Robot:
     @property
     def nq(self) -> int:
         return self.model.nq
-
-    @property
-    def nv(self) -> int:
-        return self.model.nv
 
     @cached_property
     def joint_names(self) -> tuple[str, ...]:
@@ -335,80 +302,6 @@ class Robot:
     def neutral(self) -> np.ndarray:
         """The zero configuration, shape (nq,)."""
         return pin.neutral(self.model)
-
-    # ----------------------------------------------------------------- dynamics
-    def M(self, q: np.ndarray) -> np.ndarray:
-        """Joint-space inertia matrix (CRBA), symmetric, shape (nv, nv)."""
-        return self._symmetric(pin.crba(self.model, self.data, q))
-
-    def Minv(self, q: np.ndarray) -> np.ndarray:
-        """Inverse of the inertia matrix (Pinocchio's computeMinverse), shape (nv, nv).
-
-        With mimic joints (which ``computeMinverse`` and ``aba`` do not support in
-        Pinocchio 4.1) it is inverted from CRBA's ``M`` (symmetrised)."""
-        if self.mimic_joints:
-            Minv = np.linalg.inv(self.M(q))
-            return 0.5 * (Minv + Minv.T)
-        return self._symmetric(pin.computeMinverse(self.model, self.data, q))
-
-    def _symmetric(self, upper: np.ndarray) -> np.ndarray:
-        """A symmetric copy of a matrix of which Pinocchio filled the upper triangle."""
-        full = upper.copy()
-        full[self._lower] = full.T[self._lower]
-        return full
-
-    @cached_property
-    def _lower(self) -> tuple[np.ndarray, np.ndarray]:
-        return np.tril_indices(self.nv, -1)
-
-    def C(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Coriolis/centrifugal matrix with ``Mdot - 2C`` skew, shape (nv, nv).
-
-        With mimic joints: ``Gm^T C_full(Gm q + b, Gm v) Gm`` on the unconstrained model
-        (``q_full = Gm q + b``), whose ``Mdot - 2C`` is skew as ``M = Gm^T M_full Gm`` is."""
-        if self._unconstrained is not None:
-            Gm = self._Gm
-            full = pin.computeCoriolisMatrix(self._unconstrained, self._udata,
-                                             Gm @ np.asarray(q, float) + self._b,
-                                             Gm @ np.asarray(v, float))
-            return Gm.T @ full @ Gm
-        return pin.computeCoriolisMatrix(self.model, self.data, q, v).copy()
-
-    def G(self, q: np.ndarray) -> np.ndarray:
-        """Generalized gravity torques [N·m], shape (nv,)."""
-        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
-
-    def nle(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Nonlinear effects ``C(q, v) v + G(q)`` [N·m], shape (nv,)."""
-        return pin.nonLinearEffects(self.model, self.data, q, v).copy()
-
-    def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """Inverse dynamics ``M a + C v + G`` [N·m], shape (nv,)."""
-        return pin.rnea(self.model, self.data, q, v, a).copy()
-
-    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Forward dynamics ``M^-1 (tau - C v - G)`` [rad/s^2], shape (nv,) (with mimic
-        joints: solved with CRBA's ``M``, as in :meth:`Minv`)."""
-        if self.mimic_joints:
-            return np.linalg.solve(self.M(q), np.asarray(tau, float) - self.nle(q, v))
-        return pin.aba(self.model, self.data, q, v, tau).copy()
-
-    def torque_regressor(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """``Y`` with ``rnea(q, v, a) = Y pi``, ``pi`` the 10 dynamic parameters of each body
-        in joint order (Pinocchio's ``computeJointTorqueRegressor``), shape
-        (nv, 10 (njoints - 1)); with mimic joints, ``Gm^T Y_full(Gm q + b, Gm v, Gm a)``."""
-        if self._unconstrained is not None:
-            Gm = self._Gm
-            full = pin.computeJointTorqueRegressor(
-                self._unconstrained, self._udata, Gm @ np.asarray(q, float) + self._b,
-                Gm @ np.asarray(v, float), Gm @ np.asarray(a, float))
-            return Gm.T @ full
-        return pin.computeJointTorqueRegressor(self.model, self.data, np.asarray(q, float),
-                                               np.asarray(v, float), np.asarray(a, float)).copy()
-
-    def terms(self, q: np.ndarray, v: np.ndarray) -> Terms:
-        """A per-step cache of this robot's dynamics terms at ``(q, v)``."""
-        return Terms(self, q, v)
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nv={self.nv})"
