@@ -15,9 +15,9 @@ import pytest
 from stickslip import ClosedLoop, Scenario, StickslipWarning
 from stickslip.exceptions import ScenarioError
 from stickslip.results.summary import summarize
-from stickslip.toml_io import loads_toml
 from stickslip.simulation.jit import HAVE_NUMBA, python_version
 from stickslip.simulation.step_rules import saturate
+from stickslip.toml_io import loads_toml
 
 needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason="numba (the 'fast' extra) not installed")
 
