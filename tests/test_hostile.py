@@ -203,7 +203,7 @@ def test_the_limits_are_raised_in_the_scenario():
 
 
 def test_event_times_are_made_on_demand():
-    from stickslip.simulation.event import ControlTimes, SampleTimes
+    from stickslip.simulation.event_clock import ControlTimes, SampleTimes
 
     tracemalloc.start()
     try:
@@ -455,7 +455,7 @@ def test_a_million_point_grid_starts_at_once_in_bounded_memory(engine, axes, sli
     """No point is made before it is handed to the engine: the first record comes after
     the validation's few builds, the memory is the axes' values (not 10^6 dictionaries),
     sweep.json holds the axes (not every point), and a second run resumes."""
-    from stickslip.sweeps.grid import parse_axes
+    from stickslip.sweeps.axis_syntax import parse_axes
 
     out = tmp_path / "sweep"
     argv = ["sweep", str(slider), "--out", str(out), "--engine", engine, "--workers", "1",

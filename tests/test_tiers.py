@@ -133,7 +133,7 @@ def test_the_interpreted_rules_give_the_compiled_loops_trajectory():
     plain = TimestepSimulator(loop, options, Recorder(loop.robot.joint_names),
                               interpreted=True)
     assert not hasattr(plain.rules.box_friction, "overloads")
-    assert not hasattr(plain.rules.box_friction.__globals__["box_lcp"], "overloads")
+    assert not hasattr(plain.rules.box_friction.__globals__["box_pivot"], "overloads")
     q0 = np.array([0.3, -0.2])
     fast = simulate(loop, q0, np.zeros(2), options.with_(loop="fast"))
     general = simulate(loop, q0, np.zeros(2), options.with_(loop="general"))

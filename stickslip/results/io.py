@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 if sys.version_info >= (3, 11):  # the TOML reader of scenario files and run folders
-    import tomllib  # noqa: F401  (re-exported: scenario, run_dir, cli)
+    import tomllib  # noqa: F401  (re-exported: toml_io, scenario, run_dir, cli)
 else:  # pragma: no cover
     import tomli as tomllib  # noqa: F401
 
@@ -77,3 +77,12 @@ def to_jsonable(value: Any) -> Any:
     if isinstance(value, float) and not np.isfinite(value):
         return None
     return value
+
+
+def json_default(value: Any) -> Any:
+    """``json.dumps``'s ``default`` for NumPy scalars and arrays (NaN stays NaN)."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serializable: {type(value).__name__}")
