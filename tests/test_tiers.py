@@ -198,3 +198,21 @@ def test_a_new_install_runs_numpy_first_and_the_compiled_loop_after_compile(tmp_
     after, err = run("after")
     assert after["loop"] == "fast" and "loop_note" not in after and COMPILE_LINE not in err
     np.testing.assert_allclose(after["final_q"], first["final_q"], rtol=0, atol=1e-9)
+
+
+def test_compile_for_builds_once_what_parallel_runs_would_each_compile(monkeypatch):
+    """paper's workers load from the cache what the parent compiled (no two side by side)."""
+    from stickslip.simulation import precompile
+
+    loop, q0, v0 = arm(), np.full(2, 0.3), np.zeros(2)
+    long_karnopp = SimulationOptions(method="karnopp", dt=1e-4, duration=100.0)  # compiles
+    event = SimulationOptions(method="event", duration=1.0)
+    ran = []
+    real = precompile.simulate
+    monkeypatch.setattr(precompile, "simulate", lambda *a: ran.append(a[3]) or real(*a))
+    assert precompile.compile_for([(loop, q0, v0, event)]) == []
+    built = precompile.compile_for([(loop, q0, v0, long_karnopp)] * 2)
+    chosen = plan(loop, long_karnopp)
+    assert chosen.loop == "fast" and tiers.missing(loop, long_karnopp, chosen.laws) == []
+    assert built in ([], ["karnopp"])  # [] if an earlier test built it in this process
+    assert len(ran) == len(built) and all(o.loop == "fast" and o.duration < 1e-2 for o in ran)

@@ -109,6 +109,9 @@ def run_variants(data: Mapping[str, Any], variants: list[Variant],
                 results[v.name] = _run_here(scenarios[v.name])
                 bar.update(failed=not results[v.name][0].success, note=v.name)
         else:
+            from ..simulation.precompile import compile_for
+
+            compile_for([(s.loop, s.q0, s.v0, s.options) for s in scenarios.values()])
             with ProcessPoolExecutor(max_workers=workers) as pool:
                 futures = {pool.submit(_run, data, v.changes): v.name for v in variants}
                 for future in as_completed(futures):

@@ -29,7 +29,9 @@ from .jit import HAVE_NUMBA, INSTALL_HINT, silence_notice
 from .law_compile import compiled
 from .laws import CONTROL_SIG, FRICTION_SIG
 from .options import SimulationOptions
+from .plan import plan
 from .simulator import simulate
+from .tiers import missing
 
 STEPS = 5  # steps of each loop's short run
 BATCH = 8  # copies of the batch run (enough for the threaded kernels at 2 threads)
@@ -117,3 +119,29 @@ def compile_ahead(loops: Sequence[tuple[ClosedLoop, np.ndarray, np.ndarray]] = (
         say(f"  {name}: {outcome} ({seconds:.1f} s)")
         done.append((name, seconds, outcome))
     return done
+
+
+def compile_for(runs: Sequence[tuple[ClosedLoop, np.ndarray, np.ndarray, SimulationOptions]]
+                ) -> list[str]:
+    """Compile here, once, what the single runs ``(loop, q0, v0, options)`` would each
+    compile, before they go to worker processes: the workers then load the kernels from
+    the disk cache instead of compiling the same code side by side (two workers on two
+    cores took twice as long, each printing the notice).
+
+    A run compiles when :func:`~.plan.plan` gives it the compiled loop and a kernel it
+    needs is not built (:func:`~.tiers.missing`); its compiled loop then runs here for a
+    few steps (:data:`STEPS`), its results dropped. Returns the methods compiled for.
+    """
+    built = []
+    for loop, q0, v0, options in runs:
+        if options.method not in ("timestep", "karnopp"):
+            continue
+        chosen = plan(loop, options)
+        if chosen.loop != "fast" or not missing(loop, options, chosen.laws):
+            continue
+        short = options.with_(loop="fast", duration=STEPS * options.dt)
+        with warnings.catch_warnings():  # of a few steps whose results are dropped
+            warnings.simplefilter("ignore", StickslipWarning)
+            simulate(loop, q0, v0, short)
+        built.append(options.method)
+    return built
