@@ -8,7 +8,8 @@ per-copy gains, Coulomb + viscous friction with per-copy levels), every step's t
 recorded, one thread. Each repeat runs, interleaved (all timed in CPU time),
 ``abaInParallel`` over the batch for the same number of steps, the batch with compiled
 laws (``simulation.loop = "fast"``), with Python laws (``"general"``), and with compiled
-laws but Pinocchio instead of the tree kernels of :mod:`stickslip.simulation.tree_kernel`
+laws but Pinocchio instead of the tree kernels (:mod:`stickslip.simulation.tree_gravity`,
+:mod:`stickslip.simulation.tree_inertia`)
 (``M^-1`` by ``computeMinverse`` per copy, ``G`` by ``rneaInParallel(q, 0, 0)``); and
 the two kernels alone against those Pinocchio calls on the same configurations. The least
 disturbed (minimum) time of each counts. Printed: the times and their ratios.
@@ -34,7 +35,9 @@ from stickslip.bench.speed import ParallelAbaReference, batch_loop  # noqa: E402
 from stickslip.bench.timing import clock  # noqa: E402
 from stickslip.simulation import SimulationOptions, simulate_batch  # noqa: E402
 from stickslip.simulation.batch_terms import Pools  # noqa: E402
-from stickslip.simulation.tree_kernel import gravity_rows, inverse_inertia_many, pack_tree  # noqa: E402
+from stickslip.simulation.tree_gravity import gravity_rows  # noqa: E402
+from stickslip.simulation.tree_inertia import inverse_inertia  # noqa: E402
+from stickslip.simulation.tree_kernel import pack_tree  # noqa: E402
 
 
 def kernels(robot: Robot, B: int, rng: np.random.Generator) -> dict[str, callable]:
@@ -43,11 +46,11 @@ def kernels(robot: Robot, B: int, rng: np.random.Generator) -> dict[str, callabl
     pack = pack_tree(model)
     Q = rng.uniform(-np.pi, np.pi, (B, robot.nv))
     rows = np.sort(rng.choice(B, B // 5, replace=False))  # ~ the copies needing a box
-    out_m, ok = np.empty((rows.size, robot.nv, robot.nv)), np.empty(rows.size, bool)
+    out_m = np.empty((B * robot.nv, robot.nv))
     out_g, zero = np.empty((B, robot.nv)), np.zeros((B, robot.nv))
     pool = pin.ModelPool(model, 1)
     return {
-        "M^-1, tree kernel": lambda: inverse_inertia_many(*pack, Q, rows, out_m, ok),
+        "M^-1, tree kernel": lambda: inverse_inertia(pack, Q, rows, out_m),
         "M^-1, computeMinverse per copy": lambda: [pin.computeMinverse(model, data, Q[b])
                                                   for b in rows],
         "G, tree kernel": lambda: gravity_rows(pack, model.gravity.linear, Q, out_g),

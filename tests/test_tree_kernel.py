@@ -1,5 +1,5 @@
-"""The compiled G(q) and M(q)^-1 kernels against Pinocchio (the oracle):
-computeGeneralizedGravity, crba and computeMinverse."""
+"""The compiled G(q) and M(q)^-1 kernels (tree_gravity, tree_inertia, on tree_kernel's pack)
+against Pinocchio (the oracle): computeGeneralizedGravity, crba and computeMinverse."""
 
 from __future__ import annotations
 
@@ -13,7 +13,9 @@ from conftest import ROBOT_NAMES, load_robot
 from stickslip import Robot
 from stickslip.robot.chain import write_chain_urdf
 from stickslip.simulation.batch_terms import Pools
-from stickslip.simulation.tree_kernel import gravity_rows, inverse_inertia_many, pack_tree
+from stickslip.simulation.tree_gravity import add_gravity, gravity_rows
+from stickslip.simulation.tree_inertia import inverse_inertia
+from stickslip.simulation.tree_kernel import JOINT, REVOLUTE, REVOLUTE_X, UNROTATED, pack_tree
 
 # a revolute and a prismatic joint about tilted axes, with off-centre, rotated inertias
 TILTED = Path(__file__).parent / "data" / "tilted.urdf"
@@ -98,9 +100,13 @@ def _inverse_inertia(model: pin.Model, Q: np.ndarray, rows=None) -> tuple[np.nda
     pack = pack_tree(model)
     assert pack is not None
     rows = np.arange(len(Q)) if rows is None else np.asarray(rows)
-    Minv, ok = np.empty((len(rows), model.nv, model.nv)), np.zeros(len(rows), bool)
-    inverse_inertia_many(*pack, Q, rows, Minv, ok)
-    return Minv, ok
+    nv = model.nv
+    out = np.full((len(Q) * nv, nv), 7.0)  # rows not asked for must stay as they are
+    inverse_inertia(pack, Q, rows, out)
+    others = np.setdiff1d(np.arange(len(Q)), rows)
+    assert (out.reshape(len(Q), nv, nv)[others] == 7.0).all()
+    Minv = out.reshape(len(Q), nv, nv)[rows]
+    return Minv, ~np.isnan(Minv).any(axis=(1, 2))
 
 
 def _pinocchio_minv(model: pin.Model, Q: np.ndarray) -> np.ndarray:
@@ -151,3 +157,57 @@ def test_a_massless_configuration_is_reported_not_inverted(rng):
         model.inertias[i] = pin.Inertia.Zero()
     Minv, ok = _inverse_inertia(model, _configurations(model, rng, 3))
     assert not ok.any()
+
+
+def test_the_cheaper_joint_formulas_give_the_general_ones_numbers(rng):
+    """Joints about their frame's own axis and placements without rotation take shorter
+    formulas; marked as general joints, the same tree gives the same G and M^-1."""
+    model = load_robot("ur5").model
+    pack = pack_tree(model)
+    # UR5: about z, y, y, y, z, y; the shoulder and the wrist 1 placements are rotated
+    assert [k & JOINT for k in pack.kind[1:]] == [REVOLUTE_X + a for a in (2, 1, 1, 1, 2, 1)]
+    assert [bool(k & UNROTATED) for k in pack.kind[1:]] == [True, False, True, False, True,
+                                                            True]
+    general = pack._replace(kind=np.full_like(pack.kind, REVOLUTE))
+    Q = _configurations(model, rng, 500)
+    G, G_general = (gravity_rows(p, model.gravity.linear, Q, np.empty((500, 6)))
+                    for p in (pack, general))
+    np.testing.assert_allclose(G, G_general, rtol=0, atol=1e-13 * np.abs(G).max())
+    M, M_general = (inverse_inertia(p, Q, np.arange(500), np.empty((500 * 6, 6)))
+                    for p in (pack, general))
+    np.testing.assert_allclose(M, M_general, rtol=0, atol=1e-12 * np.abs(M).max())
+
+
+def test_add_gravity_reads_and_writes_every_step_th_row_of_one_array(rng):
+    """The recorded torques' layout: configurations and torques interleaved in one
+    buffer; G is added in place to the torque rows only."""
+    model = load_robot("ur5").model
+    pack = pack_tree(model)
+    n, step = 40, 3  # rows 3j + 1: configurations, 3j + 2: torques, 3j: untouched
+    buf = rng.standard_normal((n * step + 2, 6))
+    before = buf.copy()
+    add_gravity(pack, model.gravity.linear, buf, buf, n, q_first=1, o_first=2, step=step)
+    Q = before[1::step][:n]
+    np.testing.assert_array_equal(buf[2::step][:n], before[2::step][:n] + gravity_rows(
+        pack, model.gravity.linear, Q, np.empty((n, 6))))
+    untouched = np.ones(len(buf), bool)
+    untouched[2::step] = False
+    untouched[2 + n * step:] = True
+    assert np.array_equal(buf[untouched], before[untouched])
+    # on two threads: the same rows, the same numbers
+    buf2 = before.copy()
+    add_gravity(pack, model.gravity.linear, buf2, buf2, n, q_first=1, o_first=2, step=step,
+                threads=2)
+    assert np.array_equal(buf2, buf)
+
+
+def test_inverse_inertia_reads_every_step_th_row(rng):
+    model = load_robot("ur5").model
+    pack = pack_tree(model)
+    Q = _configurations(model, rng, 12)
+    buf = np.full((5 + 4 * 12, 6), np.nan)
+    buf[5::4] = Q  # copy b's configuration at row 5 + 4 b
+    rows = np.array([3, 0, 11])
+    out = inverse_inertia(pack, buf, rows, np.zeros((12 * 6, 6)), q_first=5, q_step=4)
+    np.testing.assert_array_equal(out.reshape(12, 6, 6)[rows],
+                                  _inverse_inertia(model, Q, rows)[0])

@@ -256,6 +256,19 @@ def advance(F, IB, acc, nle, mat) -> int:
                 return REQ_FLUSH  # the driver empties the buffers (and may take a Ctrl-C)
 
 
+@njit
+def waiting_copies(IB, need, rows) -> int:
+    """The live copies whose step waits for the quantity ``need`` (a ``NEED_*`` bit) into
+    ``rows`` (B,) int, in order; returns how many (what the driver answers for)."""
+    C = IB[IB[O_C]:IB[O_C] + N_C * IB[I_B]]
+    n = 0
+    for c in range(IB[I_B]):
+        if C[c * N_C + C_ALIVE] and NEEDS[C[c * N_C + C_STAGE]] & need:
+            rows[n] = c
+            n += 1
+    return n
+
+
 @njit_inline
 def stage_aba_input(X, F, first, B, nv) -> None:
     """``q``, ``v`` and ``tau + f_slip`` of every copy into rows ``first ..`` of ``F``,

@@ -5,14 +5,16 @@ calls Pinocchio directly, one call per request: ``aba`` when a joint moves,
 ``computeGeneralizedGravity`` to hold a robot at rest (none when the controller cancels
 ``G``), ``computeMinverse`` for a box solve. A batch answers the same requests for all
 copies at once: ``abaInParallel`` over a ``pin.ModelPool``, and ``G`` and ``M^-1`` of
-the copies that need them by :mod:`.tree_kernel` where the tree packs, else Pinocchio
-per copy. The laws are compiled (:mod:`.laws`) or, for a batch whose laws have
-no compiled version, evaluated by the Python classes on ``(B, nv)`` arrays
-(``REQ_LAWS``).
+the copies that need them by :mod:`.tree_gravity` and :mod:`.tree_inertia` where the
+tree packs (:mod:`.tree_kernel`), else Pinocchio per copy. The laws are compiled
+(:mod:`.laws`) or, for a batch whose laws have no compiled version, evaluated by the
+Python classes on ``(B, nv)`` arrays (``REQ_LAWS``).
 
 When the controller compensates gravity with the plant's own model, ``G`` cancels: the
 copies run on a gravity-free copy of the model, and ``G`` is added to the recorded
-torques at each flush, in one call (:meth:`~.batch_terms.Pools.gravity`). Not with
+torques at each flush, in one call over the kernel's sample buffer, in place
+(:func:`~.tree_gravity.add_gravity`; :meth:`~.batch_terms.Pools.gravity` where the tree
+does not pack). Not with
 effort limits (``loop.saturates``): the whole torque ``u + G`` is saturated
 (:func:`~.step_rules.saturate`, row ``R_LIM``), so ``G`` is computed each step.
 """
@@ -29,7 +31,8 @@ from .batch_terms import BatchTerms, Pools
 from .closed_loop import ClosedLoop
 from .laws import Kernel, cancels_gravity, controller_kernel, friction_kernel, without_gravity
 from .options import SimulationOptions
-from .tree_kernel import inverse_inertia_many
+from .tree_gravity import add_gravity
+from .tree_inertia import inverse_inertia
 
 EVENT_CAPACITY = 4096
 ROWS = 1 << 14  # recorded samples (and reference steps) held between flushes
@@ -126,14 +129,17 @@ class CompiledTimestep:
         cap = int(IB[K.I_RECCAP])
         self.REC = _block(F, IB[K.O_REC], cap * B, K.N_REC).reshape(
             cap, B, K.N_REC, w)[..., :nv].transpose(2, 0, 1, 3)
-        self.REC[:] = np.nan  # copies that stop early keep NaN rows
+        # NaN rows for the copies that stop early: the kernel writes every later row of
+        # every copy (NaN once it stopped), but the first only for the copies alive at
+        # the end of step 0
+        self.REC[:, 0] = np.nan
         self.TREC = _block(F, IB[K.O_TREC], cap, 3)
         self.EV = F[IB[K.O_EV]:IB[K.O_EV] + IB[K.I_EVCAP], :4]
         self.REF = _block(F, IB[K.O_REF], self.n_ref, 2)
         self._fill_reference(0)
         IB[K.I_DIRECT] = int(not batch)
         self.acc, self.nle, self.mat = np.zeros(B * nv), np.zeros(B * nv), np.zeros((B * nv, nv))
-        self._needs = np.array(K.NEEDS, np.int64)
+        self._rows = np.zeros(B, np.int64)  # the copies waiting for a quantity
 
     def _fill_reference(self, k0: int) -> None:
         """``q_ref, v_ref`` for steps ``k0 .. k0 + n_ref - 1`` (one pair for a set-point)."""
@@ -196,15 +202,14 @@ class CompiledTimestep:
     # ---------------------------------------------------------------- answers
     def _answer(self, need: int) -> None:
         """A batch's answers, for the copies that wait for each quantity."""
-        C, B, nv = self.C, self.B, self.nv
-        waiting = self._needs[C[K.C_STAGE]] * (C[K.C_ALIVE] != 0)
+        B, nv, IB, rows = self.B, self.nv, self.IB, self._rows
         if need & K.NEED_ABA:  # every copy at once: abaInParallel
-            q, v, tau = _block(self.F, self.IB[K.O_ABA], 3, B)[:, :, :nv]  # (kernel-staged)
+            q, v, tau = _block(self.F, IB[K.O_ABA], 3, B)[:, :, :nv]  # (kernel-staged)
             self.pools.aba(self.model, q, v, tau, self.acc.reshape(B, nv))
         if need & K.NEED_NLE:  # (in a batch only copies at rest ask: nle = G)
-            self._gravity(self.model, np.flatnonzero(waiting & K.NEED_NLE))
+            self._gravity(self.model, rows[:K.waiting_copies(IB, K.NEED_NLE, rows)])
         if need & K.NEED_MINV:
-            self._minv(np.flatnonzero(waiting & K.NEED_MINV))
+            self._minv(rows[:K.waiting_copies(IB, K.NEED_MINV, rows)])
 
     def _gravity(self, model: pin.Model, rows: np.ndarray) -> np.ndarray:
         """``G`` of copies ``rows`` into ``nle``."""
@@ -215,17 +220,14 @@ class CompiledTimestep:
     def _minv(self, rows: np.ndarray) -> None:
         """``M^-1`` of copies ``rows``: the compiled tree kernel where the model packs,
         else ``computeMinverse`` per copy."""
-        nv = self.nv
-        out = self.mat.reshape(self.B, nv, nv)
-        Q = self.X[K.R_Q][rows]
-        if self.tree is not None:
-            block, ok = np.empty((rows.size, nv, nv)), np.empty(rows.size, bool)
-            inverse_inertia_many(*self.tree, Q, np.arange(rows.size), block, ok)
-            block[~ok] = np.nan  # the box solve reports the matrix is not positive definite
-            out[rows] = block
+        if self.tree is not None:  # read from the copies' rows of F, into mat (NaN where
+            # M is not positive definite: the box solve reports it)
+            inverse_inertia(self.tree, self.F, rows, self.mat, self.IB[K.O_X] + K.R_Q, K.N_X)
         else:
-            for i, b in enumerate(rows):
-                out[b] = pin.computeMinverse(self.model, self.data, Q[i])
+            nv = self.nv
+            out, Q = self.mat.reshape(self.B, nv, nv), self.X[K.R_Q]
+            for b in rows:
+                out[b] = pin.computeMinverse(self.model, self.data, Q[b])
 
     def _laws(self) -> None:
         """The Python laws of every copy at once, on ``(B, nv)`` arrays."""
@@ -264,18 +266,28 @@ class CompiledTimestep:
         (n, B, nv; views of the kernel's buffer unless ``copy``) and ``q_ref, v_ref``
         (n, nv), with ``G`` added to ``TAU`` where it cancelled (call once per rows)."""
         n, nv = int(self.IB[K.I_ROW]), self.nv
-        Q, V, TAU, F, STUCK, QSTEP = (self.REC[r, :n].copy() if copy else self.REC[r, :n]
-                                      for r in range(K.N_REC))
         if self.cancel and self.record_torques and n:
-            valid = ~np.isnan(QSTEP[..., 0])
-            model = self.loop.robot.model
-            if valid.all():
-                TAU += self.pools.gravity(model, QSTEP.reshape(-1, nv)).reshape(TAU.shape)
-            elif valid.any():
-                TAU[valid] += self.pools.gravity(model, QSTEP[valid])
+            self._add_gravity(n)
+        Q, V, TAU, F, STUCK = (self.REC[r, :n].copy() if copy else self.REC[r, :n]
+                               for r in (K.REC_Q, K.REC_V, K.REC_TAU, K.REC_F, K.REC_STUCK))
         T = self.TREC[:n]
         return (T[:, 0, 0].copy(), Q, V, TAU, F, STUCK == 1.0, T[:, 1, :nv].copy(),
                 T[:, 2, :nv].copy())
+
+    def _add_gravity(self, n: int) -> None:
+        """``G`` added to the torques of the first ``n`` recorded rows, in the buffer, at
+        the positions they were computed at (NaN rows stay NaN)."""
+        model, B = self.loop.robot.model, self.B
+        pack = self.pools.tree(model)
+        if pack is not None:  # row (s B + c) N_REC + REC_* of the block: sample s, copy c
+            first = int(self.IB[K.O_REC])
+            add_gravity(pack, model.gravity.linear, self.F, self.F, n * B, first + K.REC_QSTEP,
+                        first + K.REC_TAU, K.N_REC, self.pools.threads)
+            return
+        QSTEP, TAU = self.REC[K.REC_QSTEP, :n], self.REC[K.REC_TAU, :n]
+        valid = ~np.isnan(QSTEP[..., 0])
+        if valid.any():
+            TAU[valid] += self.pools.gravity(model, QSTEP[valid])
 
     def last_state(self) -> tuple[np.ndarray, ...]:
         """Copy 0 before the step that failed: ``q, v`` and the torques of the step that

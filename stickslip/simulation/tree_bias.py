@@ -13,7 +13,7 @@ spatial vectors at the world origin (those of :mod:`.tree_kernel`: a twist is
 - backward: ``nle_i = S_i . F_i``, and ``F_i`` is added to its parent's.
 
 :func:`forward_dynamics` then solves ``M(q) a = tau - nle`` with CRBA's ``M``
-(:mod:`.tree_kernel`, armature included) by Cholesky. Tests check ``nle`` against
+(:mod:`.tree_inertia`, armature included) by Cholesky. Tests check ``nle`` against
 Pinocchio's ``nonLinearEffects`` and the acceleration against its ``aba``.
 """
 
@@ -23,7 +23,8 @@ import numpy as np
 
 from .box_kernel import solve_spd
 from .jit import njit, njit_inline
-from .tree_kernel import _mass_matrix, _place, body_at_origin
+from .tree_inertia import mass_matrix_of_bodies
+from .tree_kernel import _place, body_at_origin
 
 
 @njit
@@ -36,7 +37,8 @@ def dynamics_work(nj: int, nv: int):
     return (R, np.zeros((nj, 3)), np.zeros((3, 3)), np.zeros((3, 3)), np.zeros(3),
             np.zeros(nj), np.zeros((nj, 3)), np.zeros((nj, 3, 3)), np.zeros((nj, 6)),
             np.zeros((nj, 6)), np.zeros((nj, 6)), np.zeros((nj, 6)), np.zeros((nv, nv)),
-            np.zeros((nv, nv)), np.zeros(nv), np.zeros((nj, 6)))
+            np.zeros((nv, nv)), np.zeros(nv), np.zeros((nj, 6)), np.zeros((nj, 2)),
+            np.zeros((nj, 3)))
 
 
 @njit
@@ -47,13 +49,14 @@ def bias_forces(parent, kind, axis, R_place, t_place, mass, lever, inertia, idx_
     alone) (``W``: :func:`dynamics_work`)."""
     R, p, A, Rj, t, m, h, J, S, V, Acc, F, Fg = W[0], W[1], W[2], W[3], W[4], W[5], W[6], \
         W[7], W[8], W[9], W[10], W[11], W[15]
+    cs, w = W[16], W[17]
     nj = parent.shape[0]
-    _place(parent, kind, axis, R_place, t_place, q, idx_q, R, p, A, Rj, t)
+    _place(parent, kind, axis, R_place, t_place, q, idx_q, R, p, w, A, Rj, cs)
     for r in range(6):
         V[0, r] = 0.0
         Acc[0, r] = 0.0 if r < 3 else -gravity[r - 3]
     for i in range(1, nj):
-        body_at_origin(i, kind, axis, mass, lever, inertia, R, p, m, h, J, S, A, t)
+        body_at_origin(i, kind, mass, lever, inertia, R, p, w, m, h, J, S, A, t)
         lam, qd = parent[i], v[idx_v[i]]
         for r in range(6):
             V[i, r] = V[lam, r] + S[i, r] * qd
@@ -114,9 +117,11 @@ def forward_dynamics(parent, kind, axis, R_place, t_place, mass, lever, inertia,
                      idx_q, idx_v, q, tau_minus_nle, a, W) -> bool:
     """``a = M(q)^-1 tau_minus_nle`` (nv,); False if ``M`` is not positive definite."""
     R, p, A, Rj, t, m, h, J, S = W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7], W[8]
-    M, L, y = W[12], W[13], W[14]
-    _mass_matrix(parent, kind, axis, R_place, t_place, mass, lever, inertia, armature,
-                 idx_q, idx_v, q, M, R, p, A, Rj, t, m, h, J, S)
+    M, L, y, cs, w = W[12], W[13], W[14], W[16], W[17]
+    _place(parent, kind, axis, R_place, t_place, q, idx_q, R, p, w, A, Rj, cs)
+    for i in range(1, parent.shape[0]):
+        body_at_origin(i, kind, mass, lever, inertia, R, p, w, m, h, J, S, A, t)
+    mass_matrix_of_bodies(parent, idx_v, armature, m, h, J, S, M)
     return solve_spd(M, tau_minus_nle, a, L, y)
 
 
