@@ -11,8 +11,12 @@ laws (``simulation.loop = "fast"``), with Python laws (``"general"``), and with 
 laws but Pinocchio instead of the tree kernels (:mod:`stickslip.simulation.tree_gravity`,
 :mod:`stickslip.simulation.tree_inertia`)
 (``M^-1`` by ``computeMinverse`` per copy, ``G`` by ``rneaInParallel(q, 0, 0)``); and
-the two kernels alone against those Pinocchio calls on the same configurations. The least
-disturbed (minimum) time of each counts. Printed: the times and their ratios.
+the two kernels alone against those Pinocchio calls on the same configurations; and, in
+the run with compiled laws, where a robot-step's time goes (``abaInParallel``, the
+compiled step kernel, ``M^-1`` of the copies that solve a box, ``G`` of the recorded
+torques, the rest: the driver in Python and the set-up), each part timed around its
+call. The least disturbed (minimum) time of each counts. Printed: the times and their
+ratios.
 """
 
 from __future__ import annotations
@@ -33,11 +37,17 @@ from stickslip import Robot  # noqa: E402
 from stickslip.bench import cases  # noqa: E402
 from stickslip.bench.speed import ParallelAbaReference, batch_loop  # noqa: E402
 from stickslip.bench.timing import clock  # noqa: E402
-from stickslip.simulation import SimulationOptions, simulate_batch  # noqa: E402
+from stickslip.simulation import SimulationOptions, simulate_batch, timestep_kernel  # noqa: E402
 from stickslip.simulation.batch_terms import Pools  # noqa: E402
+from stickslip.simulation.timestep_loop import CompiledTimestep  # noqa: E402
 from stickslip.simulation.tree_gravity import gravity_rows  # noqa: E402
 from stickslip.simulation.tree_inertia import inverse_inertia  # noqa: E402
 from stickslip.simulation.tree_kernel import pack_tree  # noqa: E402
+
+#: the parts of a batch run timed by :func:`parts`: (owner, attribute)
+PARTS = {"abaInParallel": (Pools, "aba"), "the step kernel": (timestep_kernel, "advance"),
+         "M^-1 of the box copies": (CompiledTimestep, "_minv"),
+         "G of the recorded torques": (CompiledTimestep, "_add_gravity")}
 
 
 def kernels(robot: Robot, B: int, rng: np.random.Generator) -> dict[str, callable]:
@@ -57,6 +67,37 @@ def kernels(robot: Robot, B: int, rng: np.random.Generator) -> dict[str, callabl
         "G, rneaInParallel(q, 0, 0)": lambda: pin.rneaInParallel(1, pool, Q.T, zero.T,
                                                                    zero.T, out_g.T),
     }
+
+
+def _timed(fn, name: str, spent: dict[str, float], now):
+    """``fn``, adding its CPU time to ``spent[name]``."""
+    def timed(*args, **kwargs):
+        start = now()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            spent[name] += now() - start
+    return timed
+
+
+def parts(run) -> dict[str, float]:
+    """CPU time [s] of each of :data:`PARTS` in one call of ``run`` (which returns the
+    total), and ``"rest"``."""
+    spent = dict.fromkeys(PARTS, 0.0)
+    now = clock(1)
+    patches = []
+    for name, (owner, attr) in PARTS.items():
+        patches.append(mock.patch.object(owner, attr, _timed(getattr(owner, attr), name,
+                                                             spent, now)))
+    for patch in patches:
+        patch.start()
+    try:
+        total = run()
+    finally:
+        for patch in patches:
+            patch.stop()
+    spent["rest"] = total - sum(spent.values())
+    return spent
 
 
 def main() -> int:
@@ -102,6 +143,8 @@ def main() -> int:
             for _ in range(10):
                 fn()
             best[name] = min(best.get(name, np.inf), (now() - start) / 10)
+        for name, t in parts(lambda: run("compiled laws", runs["compiled laws"][0], None)).items():
+            best[f"part: {name}"] = min(best.get(f"part: {name}", np.inf), t)
     aba = best["abaInParallel"]
     print(f"{args.robot}, B = {B}, {steps} steps, 1 thread, every step's torques recorded; "
           f"best of {args.repeats}")
@@ -116,6 +159,11 @@ def main() -> int:
         print(f"| {kernel} ({B // 5 if 'M' in kernel else B} configurations) | "
               f"{best[kernel] * 1e3:.3f} | {best[pinocchio] / best[kernel]:.2f} |")
         print(f"| {pinocchio} | {best[pinocchio] * 1e3:.3f} | |")
+    print("| part of a robot-step (compiled laws) | [us] | / abaInParallel |")
+    print("|---|---|---|")
+    for name in (*PARTS, "rest"):
+        t = best[f"part: {name}"]
+        print(f"| {name} | {t / (B * steps) * 1e6:.3f} | {t / aba:.3f} |")
     if args.out:
         Path(args.out).write_text(json.dumps({"robot": args.robot, "B": B, "steps": steps,
                                               "repeats": args.repeats, "best_s": best},
