@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .box_kernel import cholesky
 from .jit import borrowed, njit, njit_inline
+from .linalg_kernel import cholesky
 from .tree_kernel import TreePack, _place, body_at_origin
 
 
