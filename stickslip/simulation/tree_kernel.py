@@ -19,7 +19,6 @@ product). Tests check the kernels against ``computeGeneralizedGravity``, ``crba`
 ``computeMinverse``, ``nonLinearEffects`` and ``aba``.
 """
 
-
 from __future__ import annotations
 
 import functools
@@ -102,8 +101,8 @@ def _axis_of(S: bytes, rotation: bytes, translation: bytes) -> tuple[int, tuple]
 def _cheaper_kind(kind: int, axis: np.ndarray, R_place: np.ndarray) -> int:
     """``kind`` with what spares work: ``REVOLUTE_X + k`` for a revolute joint about
     exactly ``e_k``, plus ``UNROTATED`` for an exactly identity placement rotation (the
-    cheaper formulas give the same numbers: the general ones then multiply by exact
-    zeros and ones)."""
+    cheaper formulas give the general ones' numbers to rounding: those then multiply by
+    exact zeros and ones)."""
     if kind == REVOLUTE:
         for k in range(3):
             if axis[k] == 1.0 and np.count_nonzero(axis) == 1:
@@ -225,10 +224,9 @@ def _place(parent, kind, axis, R_place, t_place, q, idx_q, R, p, w, A, Rj, cs) -
 @njit_inline
 def body_at_origin(i, kind, mass, lever, inertia, R, p, w, m, h, J, S, A, c) -> None:
     """Body ``i`` at the world origin, from its joint frame ``R[i]``, ``p[i]`` and world
-    axis ``w[i]`` (:func:`_place`): mass
-    ``m[i]``, first moment ``h[i]`` (3,), rotational inertia ``J[i]`` (3, 3) about the
-    origin, and its joint's unit twist ``S[i] = (angular, linear)`` there (``A`` (3, 3),
-    ``c`` (3,): work)."""
+    axis ``w[i]`` (:func:`_place`): mass ``m[i]``, first moment ``h[i]`` (3,), rotational
+    inertia ``J[i]`` (3, 3) about the origin, and its joint's unit twist ``S[i] =
+    (angular, linear)`` there (``A`` (3, 3), ``c`` (3,): work)."""
     for r in range(3):  # the body's centre of mass in the world
         c[r] = p[i, r] + R[i, r, 0] * lever[i, 0] + R[i, r, 1] * lever[i, 1] \
             + R[i, r, 2] * lever[i, 2]
