@@ -27,7 +27,8 @@ from .closed_loop import ClosedLoop
 from .kernel_state import argument_types, is_built
 from .laws import gravity_cancels
 from .options import SimulationOptions
-from .tree_kernel import compiled_tree, gravity_many, pack_tree
+from .tree_gravity import gravity_add
+from .tree_kernel import compiled_tree, pack_tree
 
 #: [s] per step of the numpy reference, step rules interpreted, by joint count (nv: s):
 #: CPU time of the benchmark's closed loop (:mod:`stickslip.bench.cases`: PD + gravity,
@@ -42,9 +43,9 @@ _GROWTH = 3.0
 
 #: [s] to compile each kernel a run needs: CPU time on the same machine, 2026-12-16,
 #: with an empty numba cache (:mod:`.precompile`'s stages: the timestep loop 41 s, split
-#: between ``advance`` and ``gravity_many`` as their compile events' wall times, 73.5 s
+#: between ``advance`` and ``gravity_add`` as their compile events' wall times, 73.5 s
 #: and 4.9 s in one run; the karnopp loop 13.6 s; a law 0.2-0.5 s)
-COMPILE_S = {"advance": 38.0, "gravity_many": 2.5, "karnopp_steps": 13.0, "law": 0.3}
+COMPILE_S = {"advance": 38.0, "gravity_add": 2.5, "karnopp_steps": 13.0, "law": 0.3}
 
 _SPENT = [0.0]  # [s] estimated numpy time this process ran in place of a compilation
 
@@ -84,10 +85,10 @@ def needed(loop: ClosedLoop, options: SimulationOptions, laws: tuple) -> list[tu
     F, IB = K.layout(1, nv, 1, 1, 1, 1, 1)
     out.append(("advance", K.advance, argument_types(K.advance, F, IB, vec, vec, mat)))
     pack = compiled_tree(loop.robot.model) if gravity_cancels(loop) else None
-    if pack is not None:  # G added to the recorded torques (timestep_loop: Pools.gravity)
-        rows = np.zeros((1, nv))
-        out.append(("gravity_many", gravity_many,
-                    argument_types(gravity_many, *pack, np.zeros(3), rows, rows)))
+    if pack is not None:  # G added to the recorded torques in the buffer F
+        # (timestep_loop: _add_gravity, through tree_gravity.add_gravity, one thread)
+        out.append(("gravity_add", gravity_add,
+                    argument_types(gravity_add, *pack, np.zeros(3), F, 0, F, 0, 1, 0, 1)))
     return out
 
 
