@@ -632,7 +632,7 @@ def _cmd_identify(args) -> int:
     from .identification.friction_fit import STATIC_MODELS
     from .identification.identified_urdf import write_identified_urdf
     from .identification.pipeline import identify
-    from .identification.report import write_report
+    from .identification.report import add_design, write_report
     from .progress import wanted
 
     if args.design and not args.robot:
@@ -659,10 +659,11 @@ def _cmd_identify(args) -> int:
             nominal = None
             if args.design == "tracking":  # the controller's model: the URDF's inertias
                 nominal = write_identified_urdf(result.robot, None, out / "nominal.urdf")
-            text = design_scenario(result, urdf, kind=args.design, q_max=args.q_max,
-                                   nominal_urdf=nominal)
-            (out / "scenario.toml").write_text(text)
-            print(f"  scenario -> {out / 'scenario.toml'} (stickslip run it)")
+            design = design_scenario(result, urdf, kind=args.design, q_max=args.q_max,
+                                     nominal_urdf=nominal)
+            (out / "scenario.toml").write_text(design.text)
+            add_design(out, design.record)
+            print(f"  scenario -> {out / 'scenario.toml'} ({design.summary}; stickslip run it)")
     print(f"  report -> {out / 'report.json'}")
     return 0
 

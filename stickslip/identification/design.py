@@ -13,21 +13,56 @@ the friction model that won on the hold-out part.
   times ``1 + margin``: ``beta1 >= ||M - Mhat||``, ``beta2 >= ||C - Chat|| / ||qdot||``,
   ``beta3 >= ||G - Ghat||``, and ``xi1 = xi0 + xi_v ||qdot||`` bounds the friction's norm
   (``xi0`` from the breakaway bounds). The summary reports the sliding variable.
+
+Every designed scenario is then put through the simulation's own guards
+(:func:`~stickslip.simulation.guards.check_run`) for the method and step it writes. The
+regulator's ``alpha`` must stay within the sampled-control limit the guard applies
+(:func:`~stickslip.controllers.sampled_alpha_limit`, per joint), with the design's
+margin: if it does not at the requested ``dt``, the largest step of :func:`dt_ladder`
+at which it does (and the guards are quiet) is chosen, and below :data:`DT_MIN` the
+``event`` method (analog control: no sampling limit). What was chosen and why is the
+design's ``record`` (``report.json``'s ``design`` section) and a warning.
 """
 
 from __future__ import annotations
 
+import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..controllers.regulator import design_regulator
-from ..exceptions import ParameterError
+from ..controllers.regulator import design_regulator, q_max as regulator_q_max, \
+    sampled_alpha_limit
+from ..exceptions import ParameterError, StickslipWarning
 from ..robot import Robot
 from .pipeline import IdentificationResult
 
 DESIGNS = ("regulator", "tracking")
 BOUND_SAMPLES = 300  # logged states over which the tracking bounds are taken
+DT_MIN = 1e-5  # [s] smallest timestep dt designed: a 2 s run is then 2e5 steps
+_MANTISSAS = (5.0, 2.0, 1.0)  # the steps dt_ladder offers in each decade
+
+
+@dataclass(frozen=True)
+class Design:
+    """A designed scenario.
+
+    Attributes:
+        text: the scenario's TOML text.
+        record: what was designed and why (JSON-ready): method, step, and for the
+            regulator ``alpha`` against the sampled-control limit per joint; the guard
+            messages left (empty when the guards are quiet).
+    """
+
+    text: str
+    record: dict
+
+    @property
+    def summary(self) -> str:
+        """One line: the method and step chosen."""
+        r = self.record
+        return r["method"] + (f", dt = {r['dt']:g} s" if r.get("dt") else "")
 
 
 def regulator_bound(result: IdentificationResult, margin: float) -> np.ndarray:
@@ -63,8 +98,9 @@ def tracking_bounds(result: IdentificationResult, plant: Robot, margin: float) -
 def design_scenario(result: IdentificationResult, urdf: str | Path, *, kind: str = "regulator",
                     nominal_urdf: str | Path | None = None, q_max: float = 1e-2,
                     omega: float = 10.0, margin: float = 0.2, step: float = 0.1,
-                    duration: float = 2.0, dt: float = 1e-3) -> str:
-    """The TOML text of a scenario that runs the designed controller on the identified arm.
+                    duration: float = 2.0, dt: float = 1e-3) -> Design:
+    """A scenario that runs the designed controller on the identified arm, checked by the
+    simulation's guards (see the module docstring).
 
     Args:
         result: an identification with a robot.
@@ -79,10 +115,14 @@ def design_scenario(result: IdentificationResult, urdf: str | Path, *, kind: str
         step: regulator: the set-point's distance [rad]; tracking: the sinusoid's
             amplitude [rad], on every joint.
         duration: simulated time [s].
-        dt: regulator: step of the ``timestep`` method [s] (its velocity-level stick/slip
-            solve holds a stuck joint exactly; the event method is much slower on a
-            7-joint arm). The tracking scenario uses the event method (LSODA): its loop
-            is too stiff for a fixed step.
+        dt: regulator: the step of the ``timestep`` method asked for [s] (its
+            velocity-level stick/slip solve holds a stuck joint exactly; the event method
+            is much slower on a 7-joint arm); a smaller one is chosen if the guards need
+            it. The tracking scenario uses the event method (LSODA): its loop is too stiff
+            for a fixed step.
+
+    Returns:
+        the scenario's text and the record of the design (:class:`Design`).
     """
     if kind not in DESIGNS:
         raise ParameterError(f"design {kind!r}: valid designs are {', '.join(DESIGNS)}")
@@ -98,14 +138,9 @@ def design_scenario(result: IdentificationResult, urdf: str | Path, *, kind: str
             "", "[robot]", f'urdf = "{Path(urdf).name}"', "", "[friction]",
             f'model = "{friction.name}"']
     head += [f"{k} = {_toml(v)}" for k, v in friction.values.items() if v is not None]
-    if kind == "regulator":
-        tau_max = regulator_bound(result, margin)
-        params = design_regulator(q_max, tau_max, m * omega**2, 2.0 * m * omega,
-                                  eps=np.maximum(0.5 * tau_max, 1e-3))
-        body = ["", "[controller]", 'type = "cai_song_regulator"']
-        body += [f"{k} = {_toml(v)}" for k, v in params.items()]
-        body += ["", "[reference]", f"q = {_toml(q0 + step)}"]
-    else:
+    tail = ["", "[initial]", f"q = {_toml(q0)}", "", "[simulation]", f"duration = {duration:g}"]
+    base = Path(urdf).resolve().parent
+    if kind == "tracking":
         if nominal_urdf is None:
             raise ParameterError("design 'tracking' needs the nominal model's URDF")
         bounds = tracking_bounds(result, plant, margin)
@@ -115,13 +150,104 @@ def design_scenario(result: IdentificationResult, urdf: str | Path, *, kind: str
         body += [f"{k} = {v:.6g}" for k, v in bounds.items()]
         body += ["", "[reference]", 'type = "sinusoid"', f"amplitude = {step:g}",
                  "frequency = 0.2", f"offset = {_toml(q0)}"]
-    # the tracking loop is stiff (gain rho0 (a + b t) on light wrist joints): a fixed step
-    # diverges, LSODA (the event method) is stiff-aware; the regulator runs on timestep
-    method = ['method = "timestep"', f"dt = {dt:g}"] if kind == "regulator" else [
-        'method = "event"']
-    tail = ["", "[initial]", f"q = {_toml(q0)}", "", "[simulation]",
-            f"duration = {duration:g}", *method]
-    return "\n".join(head + body + tail) + "\n"
+        # the tracking loop is stiff (gain rho0 (a + b t) on light wrist joints): a fixed
+        # step diverges, LSODA (the event method) is stiff-aware; continuous control
+        text = "\n".join(head + body + tail + ['method = "event"']) + "\n"
+        messages = guard_messages(text, base)
+        record = dict(kind=kind, method="event", control_dt=None, guard_messages=messages,
+                      why="continuous (analog) control: the loop is too stiff for a fixed "
+                          "step; without control_dt no sampled-control limit applies")
+        return _finish(Design(text, record))
+    tau_max = regulator_bound(result, margin)
+    params = design_regulator(q_max, tau_max, m * omega**2, 2.0 * m * omega,
+                              eps=np.maximum(0.5 * tau_max, 1e-3))
+    body = ["", "[controller]", 'type = "cai_song_regulator"']
+    body += [f"{k} = {_toml(v)}" for k, v in params.items()]
+    body += ["", "[reference]", f"q = {_toml(q0 + step)}"]
+    return _finish(_regulator_step("\n".join(head + body + tail), params, dt, margin, base,
+                                   result.joint_names))
+
+
+def dt_ladder(dt: float) -> list[float]:
+    """The steps a regulator design tries [s], largest first: ``dt``, then the round
+    values ``5, 2, 1 x 10^k`` below it, down to :data:`DT_MIN`."""
+    steps = [dt] + [c * 10.0**k for k in range(1, -13, -1) for c in _MANTISSAS]
+    return sorted({h for h in steps if DT_MIN * (1 - 1e-9) <= h <= dt}, reverse=True)
+
+
+def alpha_fits(params: dict, dt: float, margin: float) -> tuple[bool, np.ndarray]:
+    """Whether every joint's ``alpha``, times ``1 + margin``, is within the limit a
+    controller sampled every ``dt`` resolves (:func:`sampled_alpha_limit`, the rule the
+    simulation's guard applies), and that limit per joint [1/rad]."""
+    limit = sampled_alpha_limit(params["kp"], params["kv"], params["tau_max"] + params["eps"],
+                                dt)
+    return bool(np.all((1.0 + margin) * params["alpha"] <= limit)), limit
+
+
+def guard_messages(text: str, base: Path) -> list[str]:
+    """The warnings the simulation's guards (:func:`~stickslip.simulation.guards.check_run`)
+    issue for the scenario ``text`` whose relative paths start at ``base``."""
+    from ..scenario import Scenario, loads_toml
+    from ..simulation.guards import check_run
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        scenario = Scenario.from_dict(loads_toml(text, "designed scenario"), base_dir=base)
+        return check_run(scenario.loop, scenario.q0, scenario.v0, scenario.options)
+
+
+def _regulator_step(text: str, params: dict, dt: float, margin: float, base: Path,
+                    names: tuple[str, ...]) -> Design:
+    """The regulator's scenario at the largest step of :func:`dt_ladder` at which ``alpha``
+    fits (:func:`alpha_fits`) and the guards are quiet, or on the event method."""
+    _, limit0 = alpha_fits(params, dt, margin)
+    alpha = params["alpha"]
+    record = dict(kind="regulator", requested_dt=dt, margin=margin,
+                  alpha=alpha.tolist(), q_max=regulator_q_max(params["tau_max"], params["eps"],
+                                                              alpha).tolist(),
+                  alpha_limit_at_requested_dt=limit0.tolist())
+    over = ", ".join(f"{n}: {1 + margin:g} alpha = {(1 + margin) * a:.3g} > {lim:.3g}"
+                     for n, a, lim in zip(names, alpha, limit0, strict=True)
+                     if (1 + margin) * a > lim)
+    refused = []
+    for h in dt_ladder(dt):
+        fits, limit = alpha_fits(params, h, margin)
+        if not fits:
+            continue
+        candidate = text + f'\nmethod = "timestep"\ndt = {h:g}\n'
+        messages = guard_messages(candidate, base)
+        if messages:
+            refused.append(f"dt = {h:g} s: {messages[0]}")
+            continue
+        why = (f"Eq. (8)'s alpha is within the sampled-control limit with the {margin:.0%} "
+               f"margin at the requested dt = {dt:g} s" if h == dt else
+               f"at the requested dt = {dt:g} s Eq. (8)'s alpha exceeds the sampled-control "
+               f"limit with the {margin:.0%} margin ({over}); dt = {h:g} s is the largest "
+               "round step at which every joint's alpha fits and the guards are quiet")
+        record.update(method="timestep", dt=h, alpha_limit=limit.tolist(), why=why,
+                      guard_messages=[])
+        return Design(candidate, record)
+    candidate = text + '\nmethod = "event"\n'
+    record.update(method="event", dt=None, alpha_limit=None,
+                  guard_messages=guard_messages(candidate, base),
+                  why=(f"Eq. (8)'s alpha exceeds the sampled-control limit at dt = {dt:g} s "
+                       f"({over}) and no timestep dt >= {DT_MIN:g} s passes"
+                       + (f" ({refused[-1]})" if refused else "")
+                       + ": analog control on the event method (no sampling limit; slower)"))
+    return Design(candidate, record)
+
+
+def _finish(design: Design) -> Design:
+    """Say on stderr (a warning) what a design changed or what its guards still say."""
+    r = design.record
+    if r.get("requested_dt") is not None and r.get("dt") != r["requested_dt"]:
+        chosen = f"dt = {r['dt']:g} s" if r.get("dt") else f"method {r['method']!r}"
+        warnings.warn(f"design {r['kind']}: {chosen} instead of the requested timestep dt = "
+                      f"{r['requested_dt']:g} s: {r['why']}", StickslipWarning, stacklevel=3)
+    for message in r["guard_messages"]:
+        warnings.warn(f"design {r['kind']}: the designed scenario still fails a guard: "
+                      f"{message}", StickslipWarning, stacklevel=3)
+    return design
 
 
 def _toml(value) -> str:

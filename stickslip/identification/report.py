@@ -93,6 +93,15 @@ def write_report(result: IdentificationResult, out: str | Path, figures: bool = 
     return report
 
 
+def add_design(out: str | Path, record: dict) -> None:
+    """Add a design's record (:class:`~stickslip.identification.design.Design`) to the
+    ``report.json`` in ``out``, as its ``design`` section."""
+    path = Path(out) / "report.json"
+    report = json.loads(path.read_text())
+    report["design"] = record
+    path.write_text(json.dumps(report, indent=2))
+
+
 def _figures(result: IdentificationResult, out: Path) -> None:
     try:
         import matplotlib
