@@ -38,7 +38,7 @@ def test_friction_on_the_urdf_residual_beats_coulomb_viscous_or_says_why():
     assert report["log"]["holdout_time"][0] > report["log"]["fit_time"][1]
 
 
-def test_whole_arm_identification_and_designed_regulator(tmp_path):
+def test_whole_arm_identification_and_designed_regulator(tmp_path, capsys):
     out = tmp_path / "ident"
     assert LOG.is_file(), f"the Panda log is missing: {LOG}"
     code = main(["identify", str(LOG), "--out", str(out), "--robot", "panda", "--inertia",
@@ -46,6 +46,15 @@ def test_whole_arm_identification_and_designed_regulator(tmp_path):
                  "exponential", "--no-figures"])
     assert code == 0
     report = json.loads((out / "report.json").read_text())
+    # Eq. (8)'s alpha is beyond the sampled-control limit at the asked dt = 1e-3 s on the
+    # light wrist joints: the design takes a smaller step, says so, and fits it there
+    design = report["design"]
+    alpha = np.asarray(design["alpha"])
+    assert np.any(alpha > np.asarray(design["alpha_limit_at_requested_dt"]))
+    assert design["method"] == "timestep" and design["dt"] < design["requested_dt"]
+    assert np.all((1 + design["margin"]) * alpha <= np.asarray(design["alpha_limit"]))
+    assert design["guard_messages"] == []
+    assert f"dt = {design['dt']:g} s instead of the requested" in capsys.readouterr().err
     whole = report["whole_arm"]
     assert whole["holdout_rms"] <= 0.6
     assert whole["holdout_rms"] <= whole["urdf_baseline_rms"] / 3.0
@@ -58,6 +67,8 @@ def test_whole_arm_identification_and_designed_regulator(tmp_path):
     # the designed regulator ends within its requested q_max under the identified friction
     assert main(["run", str(out / "scenario.toml"), "--out", str(tmp_path / "run"),
                  "--quiet"]) == 0
+    err = capsys.readouterr().err  # the guards are quiet on the designed scenario
+    assert "unstable" not in err and "stable step" not in err and "tanh band" not in err, err
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert all(summary["regulator"]["within_q_max"])
     assert np.all(np.abs(summary["final_error"]) <= summary["regulator"]["q_max"])
@@ -79,8 +90,10 @@ def test_tracking_design_bounds_the_identified_vs_nominal_mismatch(tmp_path):
     assert 0.0 < np.linalg.norm(plant.G(q) - nominal.G(q)) <= bounds["beta3"] * (1 + 1e-12)
     assert np.linalg.norm(plant.M(q) - nominal.M(q), 2) <= bounds["beta1"] * (1 + 1e-12)
     assert bounds["xi0"] > 0 and bounds["beta2"] > 0
-    text = design_scenario(res, plant_urdf, kind="tracking", nominal_urdf=nominal_urdf)
-    (tmp_path / "scenario.toml").write_text(text)
+    design = design_scenario(res, plant_urdf, kind="tracking", nominal_urdf=nominal_urdf)
+    # continuous control on the event method: the guards of the scenario are quiet
+    assert design.record["method"] == "event" and design.record["guard_messages"] == []
+    (tmp_path / "scenario.toml").write_text(design.text)
     scenario = Scenario.from_toml(tmp_path / "scenario.toml")
     assert scenario.controller.name == "cai_song_tracking"
     assert scenario.controller.p.beta3 == pytest.approx(1.2 * bounds["beta3"], rel=1e-5)

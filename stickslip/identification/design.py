@@ -164,8 +164,8 @@ def design_scenario(result: IdentificationResult, urdf: str | Path, *, kind: str
     body = ["", "[controller]", 'type = "cai_song_regulator"']
     body += [f"{k} = {_toml(v)}" for k, v in params.items()]
     body += ["", "[reference]", f"q = {_toml(q0 + step)}"]
-    return _finish(_regulator_step("\n".join(head + body + tail), params, dt, margin, base,
-                                   result.joint_names))
+    return regulator_step("\n".join(head + body + tail), params, dt, margin, base,
+                          result.joint_names)
 
 
 def dt_ladder(dt: float) -> list[float]:
@@ -196,10 +196,20 @@ def guard_messages(text: str, base: Path) -> list[str]:
         return check_run(scenario.loop, scenario.q0, scenario.v0, scenario.options)
 
 
-def _regulator_step(text: str, params: dict, dt: float, margin: float, base: Path,
-                    names: tuple[str, ...]) -> Design:
+def regulator_step(text: str, params: dict, dt: float, margin: float, base: Path,
+                   names: tuple[str, ...]) -> Design:
     """The regulator's scenario at the largest step of :func:`dt_ladder` at which ``alpha``
-    fits (:func:`alpha_fits`) and the guards are quiet, or on the event method."""
+    fits (:func:`alpha_fits`) and the guards are quiet, or on the event method; a warning
+    says what changed (or what a guard still says).
+
+    Args:
+        text: the scenario without its method, ending in its ``[simulation]`` table.
+        params: the regulator's parameters (:func:`design_regulator`), (nv,) each.
+        dt: the step asked for [s].
+        margin: ``alpha`` times ``1 + margin`` must fit the limit.
+        base: the folder the scenario's relative paths start at.
+        names: the joints' names, (nv,).
+    """
     _, limit0 = alpha_fits(params, dt, margin)
     alpha = params["alpha"]
     record = dict(kind="regulator", requested_dt=dt, margin=margin,
@@ -226,7 +236,7 @@ def _regulator_step(text: str, params: dict, dt: float, margin: float, base: Pat
                "round step at which every joint's alpha fits and the guards are quiet")
         record.update(method="timestep", dt=h, alpha_limit=limit.tolist(), why=why,
                       guard_messages=[])
-        return Design(candidate, record)
+        return _finish(Design(candidate, record))
     candidate = text + '\nmethod = "event"\n'
     record.update(method="event", dt=None, alpha_limit=None,
                   guard_messages=guard_messages(candidate, base),
@@ -234,7 +244,7 @@ def _regulator_step(text: str, params: dict, dt: float, margin: float, base: Pat
                        f"({over}) and no timestep dt >= {DT_MIN:g} s passes"
                        + (f" ({refused[-1]})" if refused else "")
                        + ": analog control on the event method (no sampling limit; slower)"))
-    return Design(candidate, record)
+    return _finish(Design(candidate, record))
 
 
 def _finish(design: Design) -> Design:
@@ -243,10 +253,10 @@ def _finish(design: Design) -> Design:
     if r.get("requested_dt") is not None and r.get("dt") != r["requested_dt"]:
         chosen = f"dt = {r['dt']:g} s" if r.get("dt") else f"method {r['method']!r}"
         warnings.warn(f"design {r['kind']}: {chosen} instead of the requested timestep dt = "
-                      f"{r['requested_dt']:g} s: {r['why']}", StickslipWarning, stacklevel=3)
+                      f"{r['requested_dt']:g} s: {r['why']}", StickslipWarning, stacklevel=4)
     for message in r["guard_messages"]:
         warnings.warn(f"design {r['kind']}: the designed scenario still fails a guard: "
-                      f"{message}", StickslipWarning, stacklevel=3)
+                      f"{message}", StickslipWarning, stacklevel=4)
     return design
 
 
