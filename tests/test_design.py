@@ -10,10 +10,10 @@ import pytest
 from stickslip.controllers.regulator import design_regulator
 from stickslip.identification.design import (
     DT_MIN,
-    regulator_step,
     alpha_fits,
     dt_ladder,
     guard_messages,
+    regulator_step,
 )
 
 MASS = 1.0  # [kg] the slider of robots/slider_1dof.urdf

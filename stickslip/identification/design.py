@@ -32,8 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..controllers.regulator import design_regulator, q_max as regulator_q_max, \
-    sampled_alpha_limit
+from ..controllers.regulator import design_regulator, sampled_alpha_limit
+from ..controllers.regulator import q_max as regulator_q_max
 from ..exceptions import ParameterError, StickslipWarning
 from ..robot import Robot
 from .pipeline import IdentificationResult
