@@ -21,11 +21,10 @@ OMEGA = 10.0  # [rad/s]
 TAU_MAX = 1.0  # [N]
 
 
-def _slider(q_max: float) -> tuple[str, dict]:
+def _slider(q_max: float, kv: float = 2 * MASS * OMEGA) -> tuple[str, dict]:
     """A regulator designed as ``design_scenario`` does, on the 1 kg slider, and its
     scenario without the [simulation] method."""
-    params = design_regulator(q_max, [TAU_MAX], [MASS * OMEGA**2], [2 * MASS * OMEGA],
-                              eps=[TAU_MAX / 2])
+    params = design_regulator(q_max, [TAU_MAX], [MASS * OMEGA**2], [kv], eps=[TAU_MAX / 2])
     text = "\n".join([
         "[robot]", 'name = "slider_1dof"', "", "[friction]", 'model = "coulomb"',
         f"tau_max = {TAU_MAX}", f"a = {0.8 * TAU_MAX}", "", "[controller]",
@@ -78,3 +77,14 @@ def test_no_round_step_fits_so_the_event_method_is_chosen_and_said(tmp_path):
     assert 'method = "event"' in design.text
     assert np.all(np.asarray(design.record["alpha_limit_at_requested_dt"])
                   < np.asarray(design.record["alpha"]))
+
+
+def test_a_step_the_step_guard_refuses_is_not_kept_though_alpha_fits(tmp_path):
+    # kv = 2500 N·s/m on 1 kg: alpha fits at 1e-3 s, but kv dt = 2.5 > 2 m (Jury's other
+    # condition, the step guard's): the first step it accepts is 5e-4 s
+    text, params = _slider(1e-2, kv=2500.0)
+    assert alpha_fits(params, 1e-3, 0.2)[0]
+    with pytest.warns(UserWarning, match="a guard warns"):
+        design = regulator_step(text, params, 1e-3, 0.2, tmp_path, ("slider",))
+    assert design.record["dt"] == pytest.approx(5e-4)
+    assert design.record["guard_messages"] == []

@@ -229,22 +229,27 @@ def regulator_step(text: str, params: dict, dt: float, margin: float, base: Path
         if messages:
             refused.append(f"dt = {h:g} s: {messages[0]}")
             continue
-        why = (f"Eq. (8)'s alpha is within the sampled-control limit with the {margin:.0%} "
-               f"margin at the requested dt = {dt:g} s" if h == dt else
-               f"at the requested dt = {dt:g} s Eq. (8)'s alpha exceeds the sampled-control "
-               f"limit with the {margin:.0%} margin ({over}); dt = {h:g} s is the largest "
-               "round step at which every joint's alpha fits and the guards are quiet")
+        why = (f"Eq. (8)'s alpha fits the sampled-control limit with the {margin:.0%} margin "
+               f"at the requested dt = {dt:g} s" if h == dt else
+               f"{_refusal(dt, over, refused)}; dt = {h:g} s is the largest round step at "
+               "which every joint's alpha fits and the guards are quiet")
         record.update(method="timestep", dt=h, alpha_limit=limit.tolist(), why=why,
                       guard_messages=[])
         return _finish(Design(candidate, record))
     candidate = text + '\nmethod = "event"\n'
     record.update(method="event", dt=None, alpha_limit=None,
                   guard_messages=guard_messages(candidate, base),
-                  why=(f"Eq. (8)'s alpha exceeds the sampled-control limit at dt = {dt:g} s "
-                       f"({over}) and no timestep dt >= {DT_MIN:g} s passes"
-                       + (f" ({refused[-1]})" if refused else "")
-                       + ": analog control on the event method (no sampling limit; slower)"))
+                  why=f"{_refusal(dt, over, refused)}, and no timestep dt >= {DT_MIN:g} s "
+                      "passes: analog control on the event method (no sampling limit; slower)")
     return _finish(Design(candidate, record))
+
+
+def _refusal(dt: float, over: str, refused: list[str]) -> str:
+    """Why the requested step was not kept: ``alpha`` beyond its limit, or a guard."""
+    if over:
+        return (f"at the requested dt = {dt:g} s Eq. (8)'s alpha exceeds the sampled-control "
+                f"limit with the margin ({over})")
+    return f"at the requested step a guard warns ({refused[0]})"
 
 
 def _finish(design: Design) -> Design:
