@@ -42,6 +42,7 @@ from .stiction import Mode, held_dynamics, resolve_stuck_set
 
 _ZENO_LIMIT = 200  # events in a row without time advancing
 _HOLD_RTOL = 1e-10  # relative tolerance on the breakaway bound
+_STALL_LIMIT = 10  # solver steps in a row that leave time where it was
 
 
 @dataclass
@@ -266,6 +267,7 @@ class EventSimulator:
             rtol=opts.rtol, atol=opts.atol, max_step=opts.max_step, first_step=first)
         self.stats["segments"] += 1
         g_old = np.array([g(t0, x0) for g in events])
+        stalled = 0
         while solver.status == "running":
             t_old = solver.t
             message = solver.step()
@@ -274,6 +276,14 @@ class EventSimulator:
                                       f"t = {solver.t:.6g} s: {message}")
             self.stats["steps"] += 1
             t_new, x_new = solver.t, solver.y
+            stalled = stalled + 1 if t_new <= t_old and solver.status == "running" else 0
+            if stalled >= _STALL_LIMIT:  # scipy's LSODA can return steps of length 0
+                raise SimulationError(
+                    f"integrator {self.integrator} makes no progress at t = {t_new:.6g} s "
+                    f"(towards {t_bound:.6g} s): {stalled} steps in a row did not advance "
+                    "time; try another integrator or larger rtol/atol/duration")
+            if stalled:
+                continue
             if t_new < t_bound:  # the last step is cut short by t_bound
                 self.last_step = t_new - t_old
             g_new = np.array([g(t_new, x_new) for g in events])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import sys
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
@@ -15,6 +16,15 @@ FRICTION_SOLVERS = ("exact", "pgs", "admm")
 KARNOPP_CONTROLS = ("stage", "hold")
 _STRING_FIELDS = ("method", "integrator", "loop", "friction_solver", "karnopp_control")
 INTEGRATORS = ("RK45", "DOP853", "LSODA", "Radau", "BDF", "RK23")
+_TIME_FIELDS = ("duration", "dt", "output_dt", "control_dt", "max_step")
+# The shortest time [s] a run may name, ~1e-146 s: the step h whose square still resolves
+# a relative change of one machine epsilon as a normal float64 (h^2 eps >= smallest
+# normal). The integrators' error norms and step-size updates square steps; below it
+# scipy's LSODA takes steps of length 0 for ever (measured from ~1e-149 s down).
+TIME_FLOOR = math.sqrt(sys.float_info.min / sys.float_info.epsilon)
+# The tolerances scipy's solve_ivp integrators accept: rtol below 100 machine epsilons is
+# raised to it with a warning (scipy.integrate._ivp.common.validate_tol).
+RTOL_FLOOR = 100 * sys.float_info.epsilon
 
 
 @dataclass(frozen=True)
@@ -106,6 +116,17 @@ class SimulationOptions:
             if math.isnan(value) or value <= 0 or (math.isinf(value) and f.name != "max_step"):
                 raise ParameterError(f"simulation: '{f.name}' must be a positive finite number, "
                                      f"got {value!r}")
+        for name in _TIME_FIELDS:
+            value = getattr(self, name)
+            if value is not None and value < TIME_FLOOR:
+                raise ParameterError(
+                    f"simulation: '{name}' = {value!r} s is below the shortest time a run "
+                    f"can resolve, {TIME_FLOOR:.3g} s (the square of a shorter step "
+                    "underflows float64's precision in the integrators' error norms)")
+        if self.rtol < RTOL_FLOOR:
+            raise ParameterError(f"simulation: 'rtol' = {self.rtol!r} is below "
+                                 f"{RTOL_FLOOR:.3g} (100 machine epsilons), the smallest "
+                                 "relative tolerance the integrators can meet")
         if self.method != "event" and self.dt > self.duration:
             raise ParameterError(f"simulation: 'dt' ({self.dt:g} s) exceeds the duration "
                                  f"({self.duration:g} s)")
