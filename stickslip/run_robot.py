@@ -59,8 +59,20 @@ def run_robot(summary: dict, scenario: dict, path: Path, summary_file: Path,
         else:
             return Robot.from_urdf(source.urdf, name=source.name, source=source, **options)
     raise URDFNotFoundError(f"{path}: the run's URDF {message_clip(str(urdf))!r} (summary.json "
-                            "robot.urdf) no longer exists and the scenario names no robot "
-                            "to load instead")
+                            f"robot.urdf) no longer exists and {_fallback(table)}: put the file "
+                            "back, or run the scenario again with its new path")
+
+
+def _fallback(table: dict) -> str:
+    """Why the scenario's ``[robot]`` gives no other robot to load (the message's end)."""
+    name = table.get("name")
+    if isinstance(name, str):
+        return f"the scenario's robot name {message_clip(name)!r} is not a known robot name"
+    for key in ("urdf", "mjcf"):
+        if isinstance(table.get(key), str):
+            return (f"the scenario names the robot only by that file ([robot] {key} = "
+                    f"{message_clip(table[key])!r}), not by a name to look up instead")
+    return "the scenario names no robot to load instead"
 
 
 def _build_options(info: dict, summary_file: Path) -> dict[str, Any]:

@@ -42,7 +42,7 @@ def run_to_dir(scenario: Scenario, out_dir: str | os.PathLike,
     """
     source = scenario.robot.source
     inputs = [scenario.source, source.urdf if source else None]
-    out = check_out(out_dir, OUTPUTS, inputs)
+    out = check_out(out_dir, OUTPUTS, inputs, own_only=True)
     claim = Claim(out, temp_patterns(OUTPUTS))
     try:
         traj = scenario.run(observers=[claim, *observers])
@@ -63,7 +63,7 @@ def _write(scenario: Scenario, traj: Trajectory, out: Path) -> dict:
     try:
         (out / "summary.json").unlink(missing_ok=True)
         traj.save(out / "trajectory.npz")
-        write_text(out / "scenario.toml", scenario.to_toml())
+        write_text(out / "scenario.toml", scenario.to_toml(portable=True))
         summary = summarize(traj, scenario.controller, scenario.robot, scenario.reference)
         source = scenario.robot.source
         summary["robot"] = {

@@ -40,6 +40,7 @@ from .robot import Robot
 from .scenario_batch import batch_inputs
 from .scenario_tables import (
     TABLES,
+    absolute_paths,
     build_controller,
     build_effort_limit,
     build_friction,
@@ -226,8 +227,17 @@ class Scenario:
         return Scenario.from_dict(data, base_dir=base, source=self.source, batched=batched,
                                   estimates=self.estimates)
 
-    def to_toml(self) -> str:
-        """The scenario as TOML: the original file's text if unchanged, else its tables."""
+    def to_toml(self, *, portable: bool = False) -> str:
+        """The scenario as TOML: the original file's text if unchanged, else its tables.
+
+        ``portable``: with its relative file paths made absolute (a run folder's copy,
+        which must run from there), the tables rewritten if any path changed.
+        """
+        if portable:
+            base = self.source.resolve().parent if self.source else Path.cwd()
+            data = absolute_paths(self.data, base)
+            if data != self.data:
+                return dumps_toml(data)
         return self.text if self.text is not None else dumps_toml(self.data)
 
 

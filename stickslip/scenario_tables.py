@@ -35,6 +35,36 @@ CONTROLLER_MODEL_KEYS = ("nominal_robot", "nominal_masses")
 GRAVITY_SOURCES = ("model", "estimated")
 MAX_POSITION = 1e6  # [rad or m] largest |initial.q| (a float64 angle keeps ~1e-10 rad there)
 ROBOT_SOURCES = ("urdf", "name", "mjcf")
+# The keys that name files, taken relative to the scenario's folder: (table, key, always a
+# path). "name" and "nominal_robot" are paths only where such a file exists (else names).
+FILE_KEYS = (("robot", "urdf", True), ("robot", "mjcf", True), ("robot", "package_dirs", True),
+             ("robot", "name", False), ("controller", "nominal_robot", False))
+
+
+def absolute_paths(data: dict, base: Path) -> dict:
+    """A copy of the scenario's tables with every relative path of :data:`FILE_KEYS` made
+    absolute from ``base`` (the scenario's folder), so that it runs from any folder."""
+    out = {k: dict(v) if isinstance(v, dict) else v for k, v in data.items()}
+    for table, key, always in FILE_KEYS:
+        value = out.get(table, {}).get(key) if isinstance(out.get(table), dict) else None
+        if isinstance(value, str):
+            out[table][key] = _absolute(value, base, always)
+        elif isinstance(value, list):
+            out[table][key] = [_absolute(v, base, always) if isinstance(v, str) else v
+                               for v in value]
+    return out
+
+
+def _absolute(text: str, base: Path, always: bool) -> str:
+    path = Path(text).expanduser()
+    if path.is_absolute():
+        return text
+    try:
+        if always or (base / path).is_file():
+            return str((base / path).resolve())
+    except OSError:  # a name too long to be a path: a name
+        pass
+    return text
 
 
 def check_layout(data: dict, where: str) -> None:

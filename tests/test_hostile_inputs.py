@@ -83,3 +83,66 @@ def test_an_rtol_below_what_the_integrators_meet_is_refused(rtol, tmp_path, caps
                  "--set", f"simulation.rtol={rtol}"])
     line = one_error(capsys.readouterr().err)
     assert code == 2 and "'rtol'" in line and f"{RTOL_FLOOR:.3g}" in line, line
+
+
+# ------------------------------------------- a run folder runs again
+ARM_SCENARIO = """
+[robot]
+urdf = "arm2.urdf"
+package_dirs = ["."]
+[friction]
+model = "coulomb"
+a = 0.1
+[controller]
+type = "pd"
+kp = 10.0
+kv = 2.0
+[initial]
+q = [0.3, -0.2]
+[simulation]
+duration = 0.05
+"""
+
+
+@pytest.fixture
+def arm_run(tmp_path, capsys) -> Path:
+    """A run of a scenario naming its URDF and package folder relative to itself."""
+    robot_dir = tmp_path / "robot"
+    robot_dir.mkdir()
+    (robot_dir / "arm2.urdf").write_text((ROOT / "robots" / "cai_song_2link.urdf").read_text())
+    (robot_dir / "arm.toml").write_text(ARM_SCENARIO)
+    out = tmp_path / "out"
+    assert main(["run", str(robot_dir / "arm.toml"), "--out", str(out), "--quiet"]) == 0
+    capsys.readouterr()
+    return out
+
+
+def test_a_run_folders_scenario_runs_again_from_anywhere(arm_run, tmp_path, capsys,
+                                                         monkeypatch):
+    monkeypatch.chdir(tmp_path)  # neither the robot's folder nor the run's
+    copy = Scenario.from_toml(arm_run / "scenario.toml")
+    assert copy.robot.source.urdf == (tmp_path / "robot" / "arm2.urdf").resolve()
+    assert (tmp_path / "robot").resolve() in copy.robot.source.package_dirs
+    code = main(["run", str(arm_run / "scenario.toml"), "--out", str(tmp_path / "rerun"),
+                 "--quiet"])
+    assert code == 0, capsys.readouterr().err
+
+
+def test_a_scenario_without_relative_paths_is_copied_as_written(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", str(EXAMPLE), "--out", str(out), "--quiet",
+                 "--set", "simulation.duration=0.01"]) == 0
+    copy = (out / "scenario.toml").read_text()
+    assert 'name = "cai_song_2link"' in copy  # a name stays a name
+
+
+def test_a_moved_robot_is_blamed_truly(arm_run, tmp_path):
+    from stickslip.exceptions import URDFNotFoundError
+    from stickslip.run_dir import read_run
+
+    (tmp_path / "robot").rename(tmp_path / "moved")
+    with pytest.raises(URDFNotFoundError) as info:
+        read_run(arm_run)
+    message = str(info.value)
+    assert "names no robot" not in message
+    assert "only by that file ([robot] urdf = " in message, message
