@@ -5,6 +5,8 @@ The rules every command that writes a folder follows (``run``, ``paper``, ``swee
 - the folder is checked first, without writing: an empty name, an existing file, or an
   output file that would replace one of the run's own input files (the scenario, the
   URDF) is an :class:`~stickslip.exceptions.OutputError` naming it;
+- a command with named outputs (``run``) writes into a new folder, an empty one or one of
+  its previous outputs (a folder holding one of those names), never among other files;
 - nothing in it is touched until the run has validated and can start (:class:`Claim`);
 - while a run writes it, it holds a lock file (:data:`LOCK_NAME`, an ``flock`` released
   by the kernel when the process dies): a second run into the same folder fails with a
@@ -16,6 +18,7 @@ The rules every command that writes a folder follows (``run``, ``paper``, ``swee
 
 from __future__ import annotations
 
+import fnmatch
 import os
 from collections.abc import Iterable
 from pathlib import Path
@@ -32,7 +35,8 @@ def temp_patterns(names: Iterable[str]) -> tuple[str, ...]:
 
 
 def check_out(out: str | os.PathLike | None, outputs: Iterable[str] = (),
-              inputs: Iterable[str | os.PathLike | None] = (), what: str = "--out") -> Path:
+              inputs: Iterable[str | os.PathLike | None] = (), what: str = "--out", *,
+              own_only: bool = False) -> Path:
     """Check that ``out`` can be a folder of outputs named ``outputs``; write nothing.
 
     Args:
@@ -40,11 +44,14 @@ def check_out(out: str | os.PathLike | None, outputs: Iterable[str] = (),
         outputs: the file names the command writes into it.
         inputs: files the command reads (None entries are ignored); none may be replaced.
         what: how the folder is named in messages.
+        own_only: refuse an existing folder that holds files but none of ``outputs``
+            (not a previous output folder of the command: the user's own files).
 
     Raises:
-        OutputError: ``out`` is empty, is (or lies under) a file, or an output would
-            replace an input file.
+        OutputError: ``out`` is empty, is (or lies under) a file, an output would
+            replace an input file, or (``own_only``) it is someone else's folder.
     """
+    outputs = tuple(outputs)
     if out is None or not str(out).strip():
         raise OutputError(f"{what} is empty: name an output folder (e.g. {what} runs/a)")
     path = Path(out)
@@ -61,7 +68,29 @@ def check_out(out: str | os.PathLike | None, outputs: Iterable[str] = (),
             also = "" if Path(mine[target]).name == name else f" (as its {name})"
             raise OutputError(f"{what} {path}: the run would overwrite its own input file "
                               f"{mine[target]}{also}; choose another folder")
+    if own_only and path.is_dir():
+        _check_own(path, outputs, what)
     return path
+
+
+def _check_own(path: Path, outputs: tuple[str, ...], what: str) -> None:
+    """Refuse a folder with visible files none of which is one of ``outputs``."""
+    others = []
+    try:
+        for entry in os.scandir(path):
+            if any(fnmatch.fnmatchcase(entry.name, name) for name in outputs):
+                return  # a previous output folder: written over as before
+            if not entry.name.startswith("."):  # a lock, temporaries, .DS_Store
+                others.append(entry.name)
+    except OSError as exc:
+        raise OutputError(f"cannot read the output folder {path} ({what}): "
+                          f"{exc.strerror or exc}") from None
+    if others:
+        shown = ", ".join(sorted(others)[:3]) + (", ..." if len(others) > 3 else "")
+        raise OutputError(f"{what} {path} is a folder of other files ({shown}), not a previous "
+                          f"run's: name a new or empty folder (e.g. {what} "
+                          f"{path / 'run1'}) so that {', '.join(outputs)} are not written "
+                          "among them")
 
 
 class OutLock:

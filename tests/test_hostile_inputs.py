@@ -146,3 +146,25 @@ def test_a_moved_robot_is_blamed_truly(arm_run, tmp_path):
     message = str(info.value)
     assert "names no robot" not in message
     assert "only by that file ([robot] urdf = " in message, message
+
+
+# ------------------------------------------- --out among the user's files
+def test_out_into_a_folder_of_other_files_is_refused(tmp_path, capsys):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("my notes")
+    code = main(["run", str(EXAMPLE), "--out", str(mine), "--set", "simulation.duration=0.01"])
+    line = one_error(capsys.readouterr().err)
+    assert code == 2 and "notes.txt" in line and "new or empty folder" in line, line
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]  # nothing written
+
+
+def test_out_into_a_previous_run_or_an_empty_folder_is_fine(tmp_path, capsys):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    (empty / ".DS_Store").write_text("")  # hidden files do not make it someone's folder
+    for _ in range(2):  # the second time over the first run's outputs
+        code = main(["run", str(EXAMPLE), "--out", str(empty), "--quiet",
+                     "--set", "simulation.duration=0.01"])
+        assert code == 0, capsys.readouterr().err
+    assert (empty / "summary.json").is_file()
