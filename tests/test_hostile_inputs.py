@@ -168,3 +168,29 @@ def test_out_into_a_previous_run_or_an_empty_folder_is_fine(tmp_path, capsys):
                      "--set", "simulation.duration=0.01"])
         assert code == 0, capsys.readouterr().err
     assert (empty / "summary.json").is_file()
+
+
+# ------------------------------------------- third-party warnings
+def test_joint_names_the_font_cannot_draw_are_one_warning(tmp_path):
+    import dataclasses
+    import warnings
+
+    from stickslip.exceptions import StickslipWarning
+    from stickslip.results.plot import plot_trajectory
+
+    scenario = Scenario.from_toml(EXAMPLE)
+    traj = scenario.run(duration=0.01)
+    traj = dataclasses.replace(traj, joint_names=("肩関節", "elbow"))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        plot_trajectory(traj, tmp_path / "plot.png")
+    assert (tmp_path / "plot.png").stat().st_size > 0
+    # one warning, ours (none where a font with these glyphs is installed)
+    assert [w.category for w in caught] in ([StickslipWarning], []), \
+        [str(w.message) for w in caught]
+    if not caught:
+        return
+    message = str(caught[0].message)
+    assert "'肩関節'" in message and "elbow" not in message, message
+    for char in "肩関節":
+        assert char in message.split("'")[1]

@@ -12,14 +12,16 @@ with the Agg backend (no display needed).
 from __future__ import annotations
 
 import os
+import re
 import textwrap
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..exceptions import OptionalDependencyError, ParameterError
+from ..exceptions import OptionalDependencyError, ParameterError, StickslipWarning
 from .io import atomic_path
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -103,6 +105,35 @@ def plot_trajectory(traj: Trajectory, path: str | os.PathLike | None = None, *,
     bound = None if q_max is None else _bound(q_max, traj.nv)
     fig, axes = plt.subplots(len(rows), len(COLUMNS), figsize=(15, 1.9 * len(rows) + 1.1),
                              sharex=True, squeeze=False)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        _draw(fig, axes, traj, rows, bound, _title(traj, title, note), path)
+    missing = _missing_glyphs(caught)
+    if missing:
+        labels = [x for x in (*traj.joint_names, title or "") if set(x) & set(missing)]
+        warnings.warn(f"plot: the font has no glyph for {''.join(missing)!r}, drawn as boxes "
+                      f"in {', '.join(repr(x) for x in labels) or 'the labels'}",
+                      StickslipWarning, stacklevel=2)
+    return fig
+
+
+def _missing_glyphs(caught: Sequence[warnings.WarningMessage]) -> list[str]:
+    """The characters of matplotlib's "Glyph N (...) missing from font(s)" warnings
+    (re-issuing any other warning)."""
+    missing: list[str] = []
+    for w in caught:
+        found = re.match(r"Glyph (\d+) ", str(w.message))
+        if found and "missing from" in str(w.message):
+            char = chr(int(found.group(1)))
+            if char not in missing:
+                missing.append(char)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return missing
+
+
+def _draw(fig: Any, axes: Any, traj: Trajectory, rows: list[int], bound: np.ndarray | None,
+          title: str, path: str | os.PathLike | None) -> None:
     for row, j in zip(axes, rows, strict=True):
         _draw_joint(row, traj, j, _joint_name(traj, j), None if bound is None else bound[j])
     for ax, heading in zip(axes[0], COLUMNS, strict=True):
@@ -113,13 +144,12 @@ def plot_trajectory(traj: Trajectory, path: str | os.PathLike | None = None, *,
     axes[0][2].legend(fontsize=7, loc="best")
     if bound is not None:
         axes[0][1].legend(fontsize=7, loc="best")
-    fig.suptitle(_title(traj, title, note), fontsize=10)
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     if path is not None:
         path = Path(path)
         with atomic_path(path) as tmp:
             fig.savefig(tmp, dpi=100, format="png")
-    return fig
 
 
 def _draw_joint(row: Sequence[Any], traj: Trajectory, j: int, name: str,
