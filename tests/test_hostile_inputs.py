@@ -194,3 +194,35 @@ def test_joint_names_the_font_cannot_draw_are_one_warning(tmp_path):
     assert "'肩関節'" in message and "elbow" not in message, message
     for char in "肩関節":
         assert char in message.split("'")[1]
+
+
+# ------------------------------------------- file:// URIs (RFC 8089)
+@pytest.fixture
+def resolver(tmp_path):
+    from stickslip.robot.packages import PackageResolver
+
+    robot = tmp_path / "my robot"
+    (robot / "meshes").mkdir(parents=True)
+    (robot / "meshes" / "link.obj").write_text("v 0 0 0\n")
+    (robot / "arm.urdf").write_text("<robot name='a'/>")
+    (tmp_path / "secret.txt").write_text("not the robot's")
+    return PackageResolver(robot / "arm.urdf", env={})
+
+
+@pytest.mark.parametrize("prefix", ["file://localhost", "file://LOCALHOST", "file://", "file:"])
+def test_a_local_file_uri_is_the_absolute_path(resolver, tmp_path, prefix):
+    mesh = (tmp_path / "my robot" / "meshes" / "link.obj").resolve()
+    uri = prefix + str(mesh).replace(" ", "%20")
+    assert resolver.resolve(uri) == mesh
+
+
+def test_a_file_uri_relative_to_the_urdf_still_resolves(resolver, tmp_path):
+    mesh = (tmp_path / "my robot" / "meshes" / "link.obj").resolve()
+    assert resolver.resolve("file://meshes/link.obj") == mesh
+
+
+def test_a_localhost_uri_outside_the_robot_is_still_refused(resolver, tmp_path):
+    from stickslip.robot.packages import MeshLookupError
+
+    with pytest.raises(MeshLookupError, match="outside the robot's folders"):
+        resolver.resolve("file://localhost" + str((tmp_path / "secret.txt").resolve()))

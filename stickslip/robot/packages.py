@@ -27,6 +27,7 @@ import os
 import warnings
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from urllib.parse import unquote
 
 from ..exceptions import MeshWarning
 
@@ -127,7 +128,7 @@ class PackageResolver:
             raise MeshLookupError(filename, f"not found (package '{package}': {where}; "
                                             f"URDF folder {self.urdf_dir}); give its folder "
                                             "with [robot] package_dirs or --package-dir")
-        path = Path(filename[len("file://"):] if filename.startswith("file://") else filename)
+        path = Path(file_uri_path(filename))
         candidate = path if path.is_absolute() else self.urdf_dir / path
         if not _is_file(candidate):
             raise MeshLookupError(filename, f"not found (looked for {candidate})")
@@ -145,6 +146,26 @@ class PackageResolver:
         raise MeshLookupError(name or os.fspath(path),
                               f"resolves to {resolved}, outside the robot's folders "
                               f"({', '.join(str(r) for r in self.roots)}); refused")
+
+
+def file_uri_path(name: str) -> str:
+    """The path a URDF's file name stands for: a ``file:`` URI (RFC 8089) read as a path.
+
+    ``file:///abs``, ``file://localhost/abs`` and ``file:/abs`` are the local ``/abs``
+    (percent escapes decoded); ``file://NAME/rest`` with another host, written by many
+    URDFs for a path relative to them, is read as ``NAME/rest``. Any other name is
+    returned as it is. (Where it may be read from is :meth:`PackageResolver.confined`'s
+    decision, not this one's.)
+    """
+    if not name.startswith("file:/"):
+        return name
+    rest = name[len("file:"):]
+    if rest.startswith("//"):
+        host, slash, path = rest[2:].partition("/")
+        if host.lower() not in ("", "localhost"):
+            return unquote(f"{host}/{path}" if slash else host)
+        rest = "/" + path
+    return unquote(rest)
 
 
 def _is_file(path: Path) -> bool:

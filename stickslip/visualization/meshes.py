@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import MeshWarning
-from ..robot.packages import MeshLookupError, PackageResolver
+from ..robot.packages import MeshLookupError, PackageResolver, file_uri_path
 
 COLLADA_NS = "{http://www.collada.org/2005/11/COLLADASchema}"
 #: a 1x1 grey PNG, drawn in place of a texture that may not be read
@@ -69,7 +69,7 @@ def collada_mesh(path: str | Path, resolver: PackageResolver) -> Any:
 
 def _texture_uri(name: str, dae: Path, resolver: PackageResolver) -> str:
     """``name`` (an ``<init_from>`` of ``dae``) as a data URI, or the grey pixel."""
-    local = name[len("file://"):] if name.startswith("file://") else name
+    local = file_uri_path(name)
     candidate = Path(local) if Path(local).is_absolute() else dae.parent / local
     try:
         found = resolver.confined(candidate, name)
