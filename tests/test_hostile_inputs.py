@@ -226,3 +226,41 @@ def test_a_localhost_uri_outside_the_robot_is_still_refused(resolver, tmp_path):
 
     with pytest.raises(MeshLookupError, match="outside the robot's folders"):
         resolver.resolve("file://localhost" + str((tmp_path / "secret.txt").resolve()))
+
+
+# ------------------------------------------- view interrupted
+class _FakeViewer:
+    """MeshCat stand-in: serves (``server`` set) without opening a socket."""
+
+    url, server = "http://127.0.0.1:0/static/", object()
+
+    def __init__(self, *args, **kwargs):
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def play(self, *args, **kwargs):
+        pass
+
+
+def test_view_interrupted_exits_130(tmp_path, capsys, monkeypatch):
+    import time
+
+    import stickslip.visualization as viz
+
+    out = tmp_path / "out"
+    assert main(["run", str(EXAMPLE), "--out", str(out), "--quiet",
+                 "--set", "simulation.duration=0.01"]) == 0
+
+    def ctrl_c(seconds):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(viz, "MeshcatViewer", _FakeViewer)
+    monkeypatch.setattr(time, "sleep", ctrl_c)
+    capsys.readouterr()
+    assert main(["view", str(out)]) == 130
+    assert "interrupted" in capsys.readouterr().err

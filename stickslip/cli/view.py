@@ -70,6 +70,6 @@ def handle(args) -> int:
             viewer.open()
         if viewer.server is not None:
             print("MeshCat: serving until Ctrl-C", flush=True)
-            hold()
+            return hold()  # 130: the README's exit code of an interrupt
     return 0
 

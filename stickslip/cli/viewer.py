@@ -85,12 +85,20 @@ def report_viewer(viewer, args) -> None:
         hold()
 
 
-def hold() -> None:
-    """Sleep until Ctrl-C (or SIGTERM), keeping a viewer's server alive."""
+def hold() -> int:
+    """Sleep until Ctrl-C (or SIGTERM), keeping a viewer's server alive.
+
+    Returns:
+        the exit code of an interrupt: 130 (Ctrl-C; 128 + SIGINT, as the README says)
+        or 143 (SIGTERM).
+    """
     import signal
     import time
 
+    received = [signal.SIGINT]
+
     def stop(signum, frame):
+        received[0] = signum
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, stop)
@@ -98,7 +106,8 @@ def hold() -> None:
         while True:
             time.sleep(3600)
     except KeyboardInterrupt:
-        pass
+        print("stickslip: interrupted: viewer stopped", file=sys.stderr)
     finally:
         signal.signal(signal.SIGTERM, previous)
+    return 128 + int(received[0])
 
