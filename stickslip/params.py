@@ -218,12 +218,22 @@ def named_joint_values(owner: str, name: str, raw: Mapping[str, Any],
     Returns:
         Float array, shape (nv,). Unknown names and joints left without a value (and no
         ``default``) are :class:`ParameterError` / :class:`UnknownNameError` naming them.
+
+    A robot with a joint literally named ``default`` has no catch-all: there the key
+    names that joint, and every joint must be named (a joint left out is an error
+    saying so, never silently given the ``default`` joint's value).
     """
+    catch_all = DEFAULT_KEY not in joint_names
     for key in raw:
-        if key != DEFAULT_KEY and key not in joint_names:
+        if key not in joint_names and not (catch_all and key == DEFAULT_KEY):
             raise UnknownNameError(f"joint in {owner} '{name}'", key,
-                                   list(joint_names) + [DEFAULT_KEY])
+                                   list(joint_names) + [DEFAULT_KEY] * catch_all)
     missing = [j for j in joint_names if j not in raw]
+    if missing and not catch_all:
+        raise ParameterError(f"{owner}: '{name}' gives no value for joint(s) "
+                             f"{', '.join(missing)}; the robot has a joint named "
+                             f"'{DEFAULT_KEY}', so '{DEFAULT_KEY} = ...' names that joint, "
+                             "not the others: name every joint or give a list in joint order")
     if missing and DEFAULT_KEY not in raw:
         raise ParameterError(f"{owner}: '{name}' gives no value for joint(s) "
                              f"{', '.join(missing)}; name them or add 'default = ...'")

@@ -264,3 +264,30 @@ def test_view_interrupted_exits_130(tmp_path, capsys, monkeypatch):
     capsys.readouterr()
     assert main(["view", str(out)]) == 130
     assert "interrupted" in capsys.readouterr().err
+
+
+# ------------------------------------------- a joint named "default"
+def test_a_joint_named_default_has_no_catch_all():
+    from stickslip.params import named_joint_values
+
+    names = ("j1", "default", "j2")
+    with pytest.raises(ParameterError, match="joint named 'default'") as info:
+        named_joint_values("controller", "kp", {"default": 1.0, "j2": 3.0}, names)
+    assert "j1" in str(info.value)  # the joint that would have been filled silently
+    values = named_joint_values("controller", "kp", {"j1": 2.0, "default": 1.0, "j2": 3.0},
+                                names)
+    assert values.tolist() == [2.0, 1.0, 3.0]
+    # without such a joint, 'default' is the catch-all as before
+    assert named_joint_values("controller", "kp", {"default": 1.0, "j2": 3.0},
+                              ("j1", "j2")).tolist() == [1.0, 3.0]
+
+
+def test_a_scenario_on_a_robot_with_a_default_joint_is_one_line(tmp_path, capsys):
+    urdf = (ROOT / "robots" / "cai_song_2link.urdf").read_text()
+    assert urdf.count('name="joint1"') == 1
+    (tmp_path / "arm.urdf").write_text(urdf.replace('name="joint1"', 'name="default"'))
+    (tmp_path / "arm.toml").write_text(ARM_SCENARIO.replace("arm2.urdf", "arm.urdf")
+                                       .replace("kp = 10.0", "kp = {default = 10.0}"))
+    code = main(["run", str(tmp_path / "arm.toml"), "--out", str(tmp_path / "out")])
+    line = one_error(capsys.readouterr().err)
+    assert code == 2 and "'kp'" in line and "joint2" in line, line
