@@ -173,8 +173,9 @@ HUGE = [
     ("event output_dt=1e-12", ["simulation.output_dt=1e-12"], "output_dt"),
     ("event control_dt=1e-7", ["simulation.control_dt=1e-7"], "control_dt"),
     ("duration=1e30", ["simulation.duration=1e30"], "duration"),
-    ("output_dt=1e-300", ["simulation.output_dt=1e-300"], "output_dt"),
-    ("dt=5e-324", ['simulation.method="timestep"', "simulation.dt=5e-324"], "dt"),
+    # (below ~1e-146 s a time is refused by its floor first: test_hostile_inputs.py)
+    ("output_dt=1e-140", ["simulation.output_dt=1e-140"], "output_dt"),
+    ("dt=1e-140", ['simulation.method="timestep"', "simulation.dt=1e-140"], "dt"),
 ]
 
 

@@ -41,7 +41,7 @@ def one_error(err: str) -> str:
 
 
 # ------------------------------------------------------- tiny times
-@pytest.mark.parametrize("value", ["1e-300", "1e-200", "1e-290", "1e-305", "1e-150"])
+@pytest.mark.parametrize("value", ["1e-300", "1e-200", "1e-290", "1e-305", "1e-150", "5e-324"])
 @pytest.mark.parametrize("key", ["duration", "dt", "output_dt", "control_dt", "max_step"])
 @pytest.mark.parametrize("method", ["event", "timestep", "karnopp"])
 def test_a_time_below_the_float_floor_is_refused_naming_it(method, key, value, tmp_path,
