@@ -89,16 +89,16 @@ def hold() -> int:
     """Sleep until Ctrl-C (or SIGTERM), keeping a viewer's server alive.
 
     Returns:
-        the exit code of an interrupt: 130 (Ctrl-C; 128 + SIGINT, as the README says)
-        or 143 (SIGTERM).
+        the exit code: 130 after Ctrl-C (128 + SIGINT, the README's code of an
+        interrupt), 0 after SIGTERM (the orderly stop of a server run in the background).
     """
     import signal
     import time
 
-    received = [signal.SIGINT]
+    code = [130]
 
     def stop(signum, frame):
-        received[0] = signum
+        code[0] = 0
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, stop)
@@ -106,8 +106,9 @@ def hold() -> int:
         while True:
             time.sleep(3600)
     except KeyboardInterrupt:
-        print("stickslip: interrupted: viewer stopped", file=sys.stderr)
+        if code[0]:
+            print("stickslip: interrupted: viewer stopped", file=sys.stderr)
     finally:
         signal.signal(signal.SIGTERM, previous)
-    return 128 + int(received[0])
+    return code[0]
 
