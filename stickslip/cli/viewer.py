@@ -85,12 +85,20 @@ def report_viewer(viewer, args) -> None:
         hold()
 
 
-def hold() -> None:
-    """Sleep until Ctrl-C (or SIGTERM), keeping a viewer's server alive."""
+def hold() -> int:
+    """Sleep until Ctrl-C (or SIGTERM), keeping a viewer's server alive.
+
+    Returns:
+        the exit code: 130 after Ctrl-C (128 + SIGINT, the README's code of an
+        interrupt), 0 after SIGTERM (the orderly stop of a server run in the background).
+    """
     import signal
     import time
 
+    code = [130]
+
     def stop(signum, frame):
+        code[0] = 0
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, stop)
@@ -98,7 +106,9 @@ def hold() -> None:
         while True:
             time.sleep(3600)
     except KeyboardInterrupt:
-        pass
+        if code[0]:
+            print("stickslip: interrupted: viewer stopped", file=sys.stderr)
     finally:
         signal.signal(signal.SIGTERM, previous)
+    return code[0]
 
