@@ -22,6 +22,7 @@ test it with ``np.isnan``.
 
 from __future__ import annotations
 
+import functools
 import inspect
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
@@ -39,6 +40,7 @@ def select(condition: Any, if_true: Any, if_false: Any) -> Any:
     return np.where(condition, if_true, if_false)
 
 
+@functools.cache  # a class's law is fixed when it is defined; the numpy loops ask per call
 def law_of(cls: type) -> Callable[..., Any] | None:
     """The plain function of a class's ``law`` (a staticmethod), or None if it has none."""
     law = inspect.getattr_static(cls, "law", None)
@@ -83,5 +85,9 @@ def law_values(names: Sequence[str], values: Mapping[str, Any]) -> list[Any]:
 def broadcast(value: Any, *like: Any) -> np.ndarray:
     """``value`` as a float array of the broadcast shape of itself and ``like``."""
     value = np.asarray(value, dtype=float)
-    shape = np.broadcast_shapes(value.shape, *(np.shape(x) for x in like))
+    shape = value.shape
+    for x in like:  # the common case, every shape () or value's, without broadcast_shapes
+        if (x.shape if type(x) is np.ndarray else np.shape(x)) not in (shape, ()):
+            shape = np.broadcast_shapes(value.shape, *(np.shape(x) for x in like))
+            break
     return value if value.shape == shape else value + np.zeros(shape)
