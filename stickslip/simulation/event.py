@@ -36,7 +36,7 @@ from .lcp_kernel import OK, box_mlcp
 from .method import register
 from .options import SimulationOptions
 from .recorder import Recorder
-from .step_rules import FINE, diverged, divergence_error
+from .step_rules import FINE, diverged_arrays, divergence_error
 from .stiction import Mode, held_dynamics, resolve_stuck_set
 
 _ZENO_LIMIT = 200  # events in a row without time advancing
@@ -102,7 +102,7 @@ class EventSimulator:
                 a = loop.robot.aba(q, v, tau + f)
         xdot = np.concatenate([np.where(mode.stuck, 0.0, v), a, zdot,
                                loop.controller_rate(t, q, v, ref, xc)])
-        check = diverged(xdot, tau, f, np.inf)  # the one check: finite state and torques
+        check = diverged_arrays(xdot, tau, f, np.inf)  # the one check: finite state and torques
         if check != FINE:
             raise divergence_error(t, check, self.opts.max_velocity)
         result = _Eval(tau, ref, a, f, xdot)

@@ -26,7 +26,6 @@ offered (``SimulationOptions.karnopp_control``):
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np
@@ -37,7 +36,7 @@ from .closed_loop import ClosedLoop
 from .jit import python_version
 from .options import SimulationOptions
 from .recorder import Recorder
-from .step_rules import FINE, diverged, divergence_error, saturate
+from .step_rules import FINE, diverged_arrays, divergence_error, saturate
 
 _saturate = python_version(saturate)  # on (nv,) arrays
 
@@ -142,17 +141,12 @@ class KarnoppSimulator:
             k3 = evaluate(t + half, x + half * k2, held)[0]
             k4 = evaluate(t + dt, x + dt * k3, held)[0]
             x_next = x + sixth * (k1 + 2 * k2 + 2 * k3 + k4)
-            # all finite (a finite sum has no inf or NaN term) and within max_velocity:
-            # FINE without the per-element checks, which otherwise say what went wrong
-            if not (math.isfinite(x_next.sum() + tau.sum() + f.sum())
-                    and np.abs(x_next[nv:2 * nv]).max(initial=0.0) <= max_velocity):
-                check = diverged(x_next[nv:2 * nv], tau, f, max_velocity)
-                if check == FINE:  # the rest of the state too (q, LuGre's z, a controller's)
-                    check = diverged(x_next, tau, f, np.inf)
-                if check != FINE:
-                    if k % record_every:  # keep the last finite state
-                        rec.sample(t, x[:nv], x[nv:2 * nv], tau, f, stuck, ref.q, ref.v)
-                    raise divergence_error(t + dt, check, max_velocity)
+            # the speed, and the rest of the state too (q, LuGre's z, a controller's)
+            check = diverged_arrays(x_next[nv:2 * nv], tau, f, max_velocity, x_next)
+            if check != FINE:
+                if k % record_every:  # keep the last finite state
+                    rec.sample(t, x[:nv], x[nv:2 * nv], tau, f, stuck, ref.q, ref.v)
+                raise divergence_error(t + dt, check, max_velocity)
             x = x_next
             stats["steps"] += 1
         return True, ""

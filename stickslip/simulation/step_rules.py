@@ -9,7 +9,7 @@ with numba when it is installed (:mod:`.jit`) and run as plain Python otherwise.
 - the box solve itself is :func:`~.box_kernel.box_friction`;
 - :func:`step_events`: stick, slip and reversal events of the step (codes of
   :class:`~stickslip.results.trajectory.EventKind`);
-- :func:`diverged`: the divergence check;
+- :func:`diverged`: the divergence check (:func:`diverged_arrays`: the numpy loops' call);
 - :func:`advance_state`: the semi-implicit Euler update ``q += dt v_next``;
 - :func:`saturate`: the actuators' effort limit on the applied torque (every method's
   torque passes through it, :meth:`~.closed_loop.ClosedLoop.control` and
@@ -18,6 +18,8 @@ with numba when it is installed (:mod:`.jit`) and run as plain Python otherwise.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -93,6 +95,20 @@ def diverged(v_next, tau, f, max_velocity) -> float:
             return np.nan
         speed = max(speed, abs(v_next[i]))
     return FINE if speed <= max_velocity else speed
+
+
+def diverged_arrays(v_next: np.ndarray, tau: np.ndarray, f: np.ndarray, max_velocity: float,
+                    state: np.ndarray | None = None) -> float:
+    """:func:`diverged` for the numpy loops, and of the whole new ``state`` (finite) when
+    given: :data:`FINE` after one all-finite test (a finite sum has no infinite or NaN
+    term) in the common case, else what :func:`diverged`, element by element, says."""
+    total = tau.sum() + f.sum() + (v_next.sum() if state is None else state.sum())
+    if math.isfinite(total) and np.abs(v_next).max(initial=0.0) <= max_velocity:
+        return FINE
+    check = diverged(v_next, tau, f, max_velocity)
+    if check == FINE and state is not None:
+        check = diverged(state, tau, f, np.inf)
+    return check
 
 
 def divergence_error(t: float, check: float, max_velocity: float) -> DivergenceError:
