@@ -34,9 +34,10 @@ from ..friction.friction import Friction
 from ..results.trajectory import EventKind
 from .closed_loop import ClosedLoop
 from .jit import python_version
+from .kernel_state import interpreted as _interpreted
 from .options import SimulationOptions
 from .recorder import Recorder
-from .step_rules import FINE, diverged_arrays, divergence_error, saturate
+from .step_rules import FINE, diverged, diverged_arrays, divergence_error, saturate
 
 _saturate = python_version(saturate)  # on (nv,) arrays
 
@@ -60,10 +61,15 @@ class KarnoppSimulator:
 
     The loop looks every method and constant up once, here: an evaluation costs the
     arithmetic of Eqs. (3)-(5), the Pinocchio calls and the models' laws, little more.
+
+    ``interpreted``: its one kernel, the divergence check, runs as plain Python
+    (:func:`~.kernel_state.interpreted`): nothing compiles (:mod:`.tiers`).
     """
 
-    def __init__(self, loop: ClosedLoop, options: SimulationOptions, recorder: Recorder) -> None:
+    def __init__(self, loop: ClosedLoop, options: SimulationOptions, recorder: Recorder,
+                 interpreted: bool = False) -> None:
         self.loop, self.opts, self.rec = loop, options, recorder
+        self.diverged = _interpreted(diverged) if interpreted else diverged
         self.stats = {"steps": 0, "rhs_evaluations": 0, "events": 0}
         nv = loop.nv
         self.slices = (slice(0, nv), slice(nv, 2 * nv), slice(2 * nv, 2 * nv + loop.nz),
@@ -142,7 +148,8 @@ class KarnoppSimulator:
             k4 = evaluate(t + dt, x + dt * k3, held)[0]
             x_next = x + sixth * (k1 + 2 * k2 + 2 * k3 + k4)
             # the speed, and the rest of the state too (q, LuGre's z, a controller's)
-            check = diverged_arrays(x_next[nv:2 * nv], tau, f, max_velocity, x_next)
+            check = diverged_arrays(x_next[nv:2 * nv], tau, f, max_velocity, x_next,
+                                    rule=self.diverged)
             if check != FINE:
                 if k % record_every:  # keep the last finite state
                     rec.sample(t, x[:nv], x[nv:2 * nv], tau, f, stuck, ref.q, ref.v)

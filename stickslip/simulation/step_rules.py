@@ -20,6 +20,7 @@ with numba when it is installed (:mod:`.jit`) and run as plain Python otherwise.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -98,16 +99,18 @@ def diverged(v_next, tau, f, max_velocity) -> float:
 
 
 def diverged_arrays(v_next: np.ndarray, tau: np.ndarray, f: np.ndarray, max_velocity: float,
-                    state: np.ndarray | None = None) -> float:
+                    state: np.ndarray | None = None, rule: Any = None) -> float:
     """:func:`diverged` for the numpy loops, and of the whole new ``state`` (finite) when
     given: :data:`FINE` after one all-finite test (a finite sum has no infinite or NaN
-    term) in the common case, else what :func:`diverged`, element by element, says."""
+    term) in the common case, else what ``rule`` (:func:`diverged` or its interpreted
+    twin, :func:`~.kernel_state.interpreted`), element by element, says."""
+    rule = diverged if rule is None else rule
     total = tau.sum() + f.sum() + (v_next.sum() if state is None else state.sum())
     if math.isfinite(total) and np.abs(v_next).max(initial=0.0) <= max_velocity:
         return FINE
-    check = diverged(v_next, tau, f, max_velocity)
+    check = rule(v_next, tau, f, max_velocity)
     if check == FINE and state is not None:
-        check = diverged(state, tau, f, np.inf)
+        check = rule(state, tau, f, np.inf)
     return check
 
 
