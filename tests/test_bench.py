@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -139,3 +141,49 @@ def test_cold_start_scenario_is_the_benchmarks_ur5_loop(tmp_path):
     ctrl = scenario.loop.controller
     assert ctrl.name == "pd_gravity"
     assert {k: float(v) for k, v in ctrl.values.items()} == cases.GAINS
+
+
+def test_quick_bench_keeps_the_bars_and_leaves_the_rest_to_the_full_bench():
+    from stickslip.bench.accuracy import oscillator_settings
+
+    assert "ur5" in cases.ROBOTS_QUICK  # the bars' robot
+    assert set(cases.ROBOTS_QUICK) < set(cases.ROBOTS_FULL)
+    quick, full = oscillator_settings(True), oscillator_settings(False)
+    assert all(run in full for run in quick) and len(quick) < len(full)
+    assert {method for method, _ in quick} == {method for method, _ in full}
+
+
+def test_compile_clock_counts_compilations_only():
+    numba = pytest.importorskip("numba")
+    from stickslip.bench.timing import compiling
+
+    @numba.njit(cache=False)
+    def twice(x):
+        return 2.0 * x
+
+    with compiling() as spent:
+        twice(1.0)  # compiles
+    assert spent[0] > 0.0
+    with compiling() as spent:
+        twice(2.0)  # already compiled
+    assert spent[0] == 0.0
+
+
+def test_one_signature_of_the_compiled_box_solve():
+    # the bench's timing of the exact solve and its reference call the kernel alike:
+    # a second signature compiled it twice (~15-30 s on this machine)
+    from stickslip.simulation.jit import HAVE_NUMBA
+    from stickslip.simulation.stiction import box_lcp  # the kernel solve_box_lcp calls
+
+    if not HAVE_NUMBA:
+        pytest.skip("numba is not installed or disabled: nothing compiles")
+    single_solves(Robot.load("ur5"), n_problems=2, calls=1)
+    assert box_lcp.signatures and all(len(sig) == 7 for sig in box_lcp.signatures)
+
+
+def test_process_age_is_known_on_linux():
+    from stickslip.bench.suite import _process_age
+
+    age = _process_age()
+    if Path("/proc/self/stat").exists():
+        assert age is not None and 0.0 < age < 24 * 3600

@@ -14,7 +14,6 @@ from ..friction import make_friction
 from ..reference import SetPoint
 from ..robot import Robot
 from ..simulation import ClosedLoop, SimulationOptions, simulate, solve_box_lcp
-from ..simulation.box_kernel import box_lcp
 from ..simulation.pin_friction import PinocchioBoxSolver
 from . import cases
 from .speed import AbaReference
@@ -43,16 +42,23 @@ def spring_loop() -> ClosedLoop:
     return ClosedLoop(robot, fr, ctrl, SetPoint(1, robot.joint_names))
 
 
-def oscillator_runs(quick: bool) -> dict[str, Any]:
-    """Every method and step size against :func:`coulomb_oscillator`."""
-    x_end, t_end = coulomb_oscillator(SPRING["x0"], SPRING["k"], SPRING["F"])
+def oscillator_settings(quick: bool) -> list[tuple[str, dict[str, float]]]:
+    """The oscillator's runs: (method, options); ``quick`` leaves out dt = 1e-4 and the
+    event method at rtol = 1e-6 (each event run takes seconds)."""
     runs = [("timestep", {"dt": dt}) for dt in ((1e-2, 1e-3) if quick else (1e-2, 1e-3, 1e-4))]
     runs += [("karnopp", {"dt": dt, "zero_velocity_band": 1e-3})
              for dt in ((1e-3,) if quick else (1e-3, 1e-4))]
-    runs += [("event", {"rtol": rtol, "atol": rtol * 1e-2}) for rtol in (1e-6, 1e-9)]
+    runs += [("event", {"rtol": rtol, "atol": rtol * 1e-2})
+             for rtol in ((1e-9,) if quick else (1e-6, 1e-9))]
+    return runs
+
+
+def oscillator_runs(quick: bool) -> dict[str, Any]:
+    """Every method and step size against :func:`coulomb_oscillator`."""
+    x_end, t_end = coulomb_oscillator(SPRING["x0"], SPRING["k"], SPRING["F"])
     loop = spring_loop()
     rows = []
-    for method, extra in runs:
+    for method, extra in oscillator_settings(quick):
         opts = SimulationOptions(duration=SPRING_DURATION, method=method, **extra)
         traj = simulate(loop, [SPRING["x0"]], [0.0], opts)
         t_stick = traj.stick_times()[0]
@@ -122,7 +128,8 @@ def single_solves(robot: Robot, n_problems: int = 40, calls: int = 50) -> dict[s
         problems.append((A, 0.02 * rng.standard_normal(active.size),
                          rng.uniform(0.3, 2.0, active.size), active))
     solvers = {
-        "exact (compiled)": lambda A, c, b, act: _compiled(dt * A, c, b),
+        # the reference's own call: one signature of the compiled box solve, compiled once
+        "exact (compiled)": lambda A, c, b, act: solve_box_lcp(dt * A, c, b)[0],
         "pgs": _pin_solver(robot, "pgs", dt),
         "admm": _pin_solver(robot, "admm", dt),
     }
@@ -139,13 +146,6 @@ def single_solves(robot: Robot, n_problems: int = 40, calls: int = 50) -> dict[s
             elapsed += (now() - start) / calls
         out[name] = {"time_s": elapsed / n_problems, "max_f_error": err}
     return out
-
-
-def _compiled(W: np.ndarray, c: np.ndarray, bound: np.ndarray) -> np.ndarray:
-    n = c.size
-    f, w, held = np.empty(n), np.empty(n), np.empty(n, bool)
-    box_lcp(W, c, bound, f, w, held)
-    return f
 
 
 def _pin_solver(robot: Robot, kind: str, dt: float):

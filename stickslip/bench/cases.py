@@ -27,7 +27,18 @@ DT = 1e-3
 
 ROBOTS_FULL = ("cai_song_2link", "ur5", "panda", "chain2", "chain4", "chain8", "chain16",
                "chain32")
-ROBOTS_QUICK = ("cai_song_2link", "ur5", "panda", "chain8", "chain32")
+ROBOTS_QUICK = ("cai_song_2link", "ur5", "chain16")
+#: what ``bench --quick`` leaves to the full bench (none of it is a bar): the same
+#: measures on more robots, and longer or repeated ones
+QUICK_LEAVES_OUT = (
+    "the Panda, chain2, chain4, chain8 and chain32 (quick: the 2-link arm, UR5, chain16)",
+    "every run on two threads (run_batch, abaInParallel, mujoco.rollout): wall time, "
+    "meaningless on a loaded machine",
+    "7 repeats (quick: 3, 2 for batch and rollout runs)",
+    "the oscillator at dt = 1e-4 (timestep, karnopp, MuJoCo) and the event method at "
+    "rtol = 1e-6 (quick: rtol = 1e-9)",
+    "the first runs with an empty numba cache (cold_start)",
+)
 #: joints locked on load, by robot
 LOCK = {"panda": ["panda_finger_joint1"]}
 

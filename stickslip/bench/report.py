@@ -160,9 +160,15 @@ def markdown(results: dict[str, Any], title: bool = True, figure: bool = True) -
                   f"- `stickslip run` with `loop = \"fast\"`, another empty cache (compiling "
                   f"and running): {cold['cold_fast']['wall_s']:.1f} s (compile line: "
                   f"{said['cold_fast']})"]
-    elif results["quick"]:
-        lines += ["", "(`--quick` leaves out the first run with an empty numba cache: it "
-                  "compiles every kernel afresh; the full `stickslip bench` measures it.)"]
+    if results["quick"]:
+        left_out = results["settings"].get("left_out", [])
+        lines += ["", "`--quick` measures every bar as the full `stickslip bench` does; it "
+                  "leaves to the full bench (none of it a bar):", "",
+                  *(f"- {item}" for item in left_out)]
+    compiled = results.get("section_compile_s") or {}
+    if compiled:
+        lines += ["", "numba compiled during this run (wall time, in the total): " + "; ".join(
+            f"{label} {seconds:.1f} s" for label, seconds in compiled.items()) + "."]
     if figure and results.get("figure"):
         lines += ["", f"![cost per step vs n]({Path(results['figure']).name})"]
     return "\n".join(lines) + "\n"

@@ -18,9 +18,13 @@ from ..exceptions import StickslipWarning
 from ..results.io import write_json, write_text
 from . import accuracy, cases, speed
 from .report import markdown, plot
+from .timing import compiling
 
 BARS = {"timestep_ur5": 2.5, "batch_ur5": 1.6, "case1_wall_s": 5.0, "quick_wall_s": 120.0,
         "cold_ratio": 5.0}
+#: [s] a process older than this when the suite starts was not started for it (a
+#: notebook, a test run): its age is not counted in the wall time
+STARTUP_MAX_S = 30.0
 
 
 def machine() -> dict[str, Any]:
@@ -58,9 +62,11 @@ def run_benchmarks(out_dir: str | os.PathLike, quick: bool = False,
 
     Args:
         out_dir: output folder (created).
-        quick: fewer robots, repeats and step sizes (under two minutes on 2 cores), and
-            no cold-cache run (:mod:`.cold_start`, which compiles every kernel afresh).
-        progress: called with a short line as each part starts.
+        quick: what the bars need and a smaller table around it, in under two minutes
+            on 2 cores (:data:`~.cases.QUICK_LEAVES_OUT` lists what only the full bench
+            measures).
+        progress: called with a short line as each part starts (its number, the time
+            so far).
     """
     # The suite deliberately runs steps and bands the guards warn about (Karnopp's band,
     # the RK4 step of the accuracy table): one warning per run would bury the progress.
@@ -77,27 +83,37 @@ def _run(out_dir: str | os.PathLike, quick: bool, progress: Callable[[str], None
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
+    before = _process_age()  # imports before the suite, when the process began for it
     repeats = 3 if quick else 7
     names = cases.ROBOTS_QUICK if quick else cases.ROBOTS_FULL
+    # two threads only in the full bench: their wall time says nothing on a loaded machine
+    threads = (1,) if quick else (1, 2)
     has_mujoco = _have("mujoco")
     results: dict[str, Any] = {"quick": quick, "machine": machine(), "robots": {},
                                "settings": {"friction": cases.FRICTION, "gains": cases.GAINS,
-                                            "dt": cases.DT, "repeats": repeats}}
+                                            "dt": cases.DT, "repeats": repeats,
+                                            "threads": list(threads)}}
+    if quick:
+        results["settings"]["left_out"] = list(cases.QUICK_LEAVES_OUT)
     robots = {name: cases.load_robot(name, folder) for name in names}
     B_small = 256 if quick else 1024
     sections: dict[str, float] = {}
+    compiled: dict[str, float] = {}
+    parts = len(names) * (5 if has_mujoco else 3) + 4 + has_mujoco + (not quick)
 
     def section(label: str, fn: Callable[[], Any]) -> Any:
-        say(label)
+        say(f"[{len(sections) + 1}/{parts}, {time.perf_counter() - start:.0f} s] {label}")
         t0 = time.perf_counter()
-        value = fn()
+        with compiling() as spent:
+            value = fn()
         sections[label] = time.perf_counter() - t0
+        if spent[0] > 0.0:
+            compiled[label] = spent[0]
         return value
 
     for name, robot in robots.items():
         entry: dict[str, Any] = {"nv": robot.nv}
         full = name == "ur5" or not quick  # the bars' robot gets every variant
-        threads = (1, 2) if full else (1,)
         entry["pinocchio"] = section(f"{name} (nv = {robot.nv}): Pinocchio calls",
                                      lambda r=robot: speed.pinocchio_calls(r, repeats))
         entry["methods"] = section(f"{name}: methods", lambda r=robot, n=name: (
@@ -106,8 +122,8 @@ def _run(out_dir: str | os.PathLike, quick: bool, progress: Callable[[str], None
         B = 1024 if name == "ur5" else (B_small if robot.nv <= 16 or not quick else 128)
         big_repeats = 2 if quick else repeats  # batch and rollout runs are long
         entry["batch"] = section(
-            f"{name}: batch B = {B}", lambda r=robot, B=B, th=threads, f=full, br=big_repeats:
-            speed.batch_costs(r, B, 200, br, th, decimated=f))
+            f"{name}: batch B = {B}", lambda r=robot, B=B, f=full, br=big_repeats:
+            speed.batch_costs(r, B, 200, br, threads, decimated=f))
         if has_mujoco:
             from . import mujoco_runs
 
@@ -115,8 +131,8 @@ def _run(out_dir: str | os.PathLike, quick: bool, progress: Callable[[str], None
                 mujoco_runs.python_pd_cost(r, duration=0.5 if quick else 2.0,
                                            repeats=repeats)))
             entry["mujoco_rollout"] = section(
-                f"{name}: mujoco.rollout", lambda r=robot, B=B, th=threads, br=big_repeats:
-                mujoco_runs.rollout_cost(r, B, 200, br, th))
+                f"{name}: mujoco.rollout", lambda r=robot, B=B, br=big_repeats:
+                mujoco_runs.rollout_cost(r, B, 200, br, threads))
         results["robots"][name] = entry
     results["oscillator"] = section("accuracy: Coulomb oscillator",
                                     lambda: accuracy.oscillator_runs(quick))
@@ -127,11 +143,11 @@ def _run(out_dir: str | os.PathLike, quick: bool, progress: Callable[[str], None
         from . import mujoco_runs
 
         slider = cases.load_robot("slider_1dof", folder)
-        results["oscillator"]["mujoco"] = [
+        results["oscillator"]["mujoco"] = section("MuJoCo: Coulomb oscillator", lambda: [
             {"dt": dt, **mujoco_runs.oscillator(slider, dt, accuracy.SPRING["x0"],
                                                 accuracy.SPRING["k"], accuracy.SPRING["F"],
                                                 accuracy.SPRING_DURATION)}
-            for dt in ((1e-2, 1e-3) if quick else (1e-2, 1e-3, 1e-4))]
+            for dt in ((1e-2, 1e-3) if quick else (1e-2, 1e-3, 1e-4))])
         results["holding"]["mujoco"] = mujoco_runs.creep(ur5, 2.0)
     results["friction_solvers"] = section(
         "friction solvers: exact vs PGS vs ADMM",
@@ -142,14 +158,26 @@ def _run(out_dir: str | os.PathLike, quick: bool, progress: Callable[[str], None
 
         results["cold_start"] = section("UR5 timestep run: empty numba cache, then warm",
                                         lambda: cold_and_warm(folder / "cold_start"))
-    results["wall_time_s"] = time.perf_counter() - start
     results["section_wall_s"] = sections
-    results["bars"] = bars(results)
-    write_json(out / "results.json", results)
+    results["section_compile_s"] = compiled
     results["figure"] = plot(results, out / "cost_vs_n.png")
+    # the wall time covers the imports before the suite and the figure too
+    results["startup_s"] = before if before is not None and before < STARTUP_MAX_S else 0.0
+    results["wall_time_s"] = results["startup_s"] + time.perf_counter() - start
+    results["bars"] = bars(results)
     write_json(out / "results.json", results)
     write_text(out / "results.md", markdown(results))
     return results
+
+
+def _process_age() -> float | None:
+    """Seconds since this process started (Linux ``/proc``); None where unknown."""
+    try:
+        fields = Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()
+        uptime = float(Path("/proc/uptime").read_text().split()[0])
+        return uptime - float(fields[19]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, AttributeError):
+        return None
 
 
 def bars(results: dict[str, Any]) -> dict[str, Any]:
@@ -189,7 +217,10 @@ def _have(module: str) -> bool:
 
 def summary_line(results: dict[str, Any]) -> str:
     met = sum(b["met"] for b in results["bars"].values())
-    return (f"{met}/{len(results['bars'])} bars met; wall {results['wall_time_s']:.0f} s; "
+    spent = sum(results.get("section_compile_s", {}).values())
+    compiled = f" ({spent:.0f} s of it compiling)" if spent >= 1.0 else ""
+    return (f"{met}/{len(results['bars'])} bars met; wall {results['wall_time_s']:.0f} s"
+            f"{compiled}; "
             f"UR5 timestep {results['robots']['ur5']['methods']['timestep']['ratio']:.2f}x aba, "
             f"batch {results['robots']['ur5']['batch']['threads1']['ratio']:.2f}x "
             "abaInParallel")

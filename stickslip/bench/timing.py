@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import statistics
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 
@@ -31,19 +32,22 @@ def timed(fn: Callable[[], Any], threads: int = 1) -> tuple[float, Any]:
 
 
 def interleaved(reference: Callable[[], float], target: Callable[[], float],
-                repeats: int = 5) -> dict[str, float]:
+                repeats: int = 5, warm_up: bool = True) -> dict[str, float]:
     """Per-unit costs of ``target`` and ``reference``, timed alternately.
 
     Args:
         reference: runs the reference work, returns its cost per unit [s] (e.g. per call).
         target: runs the target work, returns its cost per unit [s] (e.g. per step).
         repeats: pairs to time (after one warm-up pair).
+        warm_up: False to leave out the warm-up pair, where the same work (the same
+            kernels, the same data) has just run untimed: another variant of it.
 
     Returns:
         ``target_s`` and ``reference_s`` (minimum per-unit costs) [s], ``ratio`` (their
         ratio), and ``ratio_median``, ``ratio_min``, ``ratio_max`` over the pairs.
     """
-    reference(), target()  # warm-up: caches, compilation
+    if warm_up:
+        reference(), target()  # caches, compilation
     ratios, refs, targets = [], [], []
     for _ in range(max(1, repeats)):
         r = reference()
@@ -54,3 +58,20 @@ def interleaved(reference: Callable[[], float], target: Callable[[], float],
     return {"ratio": min(targets) / min(refs), "ratio_median": statistics.median(ratios),
             "ratio_min": min(ratios), "ratio_max": max(ratios), "target_s": min(targets),
             "reference_s": min(refs)}
+
+
+@contextmanager
+def compiling() -> Iterator[list[float]]:
+    """Wall time [s] numba spends compiling inside the block (its outermost
+    ``numba:compile`` events, which fire for real compilations only, not for loads from
+    its disk cache), in ``spent[0]`` once the block ends; 0 without numba."""
+    from ..simulation.jit import HAVE_NUMBA
+
+    spent = [0.0]
+    if not HAVE_NUMBA:
+        yield spent
+        return
+    from numba.core import event
+
+    with event.install_timer("numba:compile", lambda seconds: spent.__setitem__(0, seconds)):
+        yield spent
