@@ -46,10 +46,13 @@ def markdown(results: dict[str, Any], title: bool = True, figure: bool = True) -
         "",
     ]
     if busy:
+        two = 2 in results["settings"].get("threads", [1, 2])
         lines += [
             f"**The machine was busy** (load average {load:.1f} on {m.get('cores')} cores at "
-            "the start): one-thread ratios in CPU time hold up, but the two-thread columns "
-            "(wall time) are not meaningful in this run.",
+            "the start): one-thread ratios in CPU time hold up"
+            + (", but the two-thread columns (wall time) are not meaningful in this run."
+               if two else "; the wall times (Case 1, the total) are longer than on an idle "
+               "machine."),
             "",
         ]
     lines += [

@@ -138,7 +138,7 @@ def batch_costs(robot: Robot, B: int, steps: int, repeats: int,
         ref = ParallelAbaReference(robot, B, th)
         variants = (("", None, True), ("_decimated", 10 * cases.DT, True),
                     ("_state", None, False)) if decimated and th == 1 else (("", None, True),)
-        for k, (label, output_dt, torques) in enumerate(variants):
+        for label, output_dt, torques in variants:
             opts = SimulationOptions(duration=steps * cases.DT, method="timestep",
                                      dt=cases.DT, output_dt=output_dt)
             info: dict[str, Any] = {}
@@ -150,8 +150,7 @@ def batch_costs(robot: Robot, B: int, steps: int, repeats: int,
                                                       / steps)
                 return elapsed / (B * steps)
 
-            # the variants run the same kernels on the same copies: one warm-up for all
-            result = interleaved(ref, target, repeats, warm_up=k == 0)
+            result = interleaved(ref, target, repeats)
             result.update(info)
             out[f"threads{th}{label}"] = result
     return out

@@ -32,22 +32,19 @@ def timed(fn: Callable[[], Any], threads: int = 1) -> tuple[float, Any]:
 
 
 def interleaved(reference: Callable[[], float], target: Callable[[], float],
-                repeats: int = 5, warm_up: bool = True) -> dict[str, float]:
+                repeats: int = 5) -> dict[str, float]:
     """Per-unit costs of ``target`` and ``reference``, timed alternately.
 
     Args:
         reference: runs the reference work, returns its cost per unit [s] (e.g. per call).
         target: runs the target work, returns its cost per unit [s] (e.g. per step).
         repeats: pairs to time (after one warm-up pair).
-        warm_up: False to leave out the warm-up pair, where the same work (the same
-            kernels, the same data) has just run untimed: another variant of it.
 
     Returns:
         ``target_s`` and ``reference_s`` (minimum per-unit costs) [s], ``ratio`` (their
         ratio), and ``ratio_median``, ``ratio_min``, ``ratio_max`` over the pairs.
     """
-    if warm_up:
-        reference(), target()  # caches, compilation
+    reference(), target()  # warm-up: caches, compilation
     ratios, refs, targets = [], [], []
     for _ in range(max(1, repeats)):
         r = reference()
