@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import statistics
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 
@@ -54,3 +55,20 @@ def interleaved(reference: Callable[[], float], target: Callable[[], float],
     return {"ratio": min(targets) / min(refs), "ratio_median": statistics.median(ratios),
             "ratio_min": min(ratios), "ratio_max": max(ratios), "target_s": min(targets),
             "reference_s": min(refs)}
+
+
+@contextmanager
+def compiling() -> Iterator[list[float]]:
+    """Wall time [s] numba spends compiling inside the block (its outermost
+    ``numba:compile`` events, which fire for real compilations only, not for loads from
+    its disk cache), in ``spent[0]`` once the block ends; 0 without numba."""
+    from ..simulation.jit import HAVE_NUMBA
+
+    spent = [0.0]
+    if not HAVE_NUMBA:
+        yield spent
+        return
+    from numba.core import event
+
+    with event.install_timer("numba:compile", lambda seconds: spent.__setitem__(0, seconds)):
+        yield spent
