@@ -10,8 +10,11 @@ def add(sub) -> None:
     p = sub.add_parser("bench", help="measure speed and accuracy; write JSON, Markdown, plot")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--quick", action="store_true",
-                   help="fewer robots, repeats and step sizes, no run with an empty numba "
-                        "cache (under two minutes)")
+                   help="the bars, measured as in the full bench, and a smaller table "
+                        "around them (2-link arm, UR5, chain16; one thread; fewer repeats "
+                        "and step sizes; no run with an empty numba cache): under two "
+                        "minutes; docs/performance.md lists what only the full bench "
+                        "measures")
     p.add_argument("--quiet", action="store_true",
                    help="no progress lines (there are none when stderr is not a terminal)")
     p.add_argument("--docs", default=None, metavar="FILE",
