@@ -64,3 +64,17 @@ def test_readme_quick_start_is_the_command_the_install_benchmark_times():
     spec.loader.exec_module(bench)
     install = (root / "README.md").read_text(encoding="utf-8").split("## Install", 1)[1]
     assert f"```bash\n{bench.QUICK_START}\n```" in install.split("\n## ", 1)[0]
+
+
+def test_every_subpackage_ships_in_the_wheel():
+    """pyproject lists the wheel's packages by hand: a new subpackage left out of the list
+    imports from a checkout (as the tests do) but not from `pip install .` (the cli
+    package once did exactly that)."""
+    from stickslip.results.io import tomllib
+
+    root = Path(__file__).resolve().parents[1]
+    listed = set(tomllib.loads((root / "pyproject.toml").read_text("utf-8"))
+                 ["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(root).parts)
+             for p in (root / "stickslip").rglob("__init__.py")}
+    assert found - listed == set(), f"subpackages missing from pyproject.toml: {found - listed}"
