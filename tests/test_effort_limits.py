@@ -15,7 +15,8 @@ import pytest
 from stickslip import ClosedLoop, Scenario, StickslipWarning
 from stickslip.exceptions import ScenarioError
 from stickslip.results.summary import summarize
-from stickslip.simulation.jit import HAVE_NUMBA, python_version
+from stickslip.simulation.jit import HAVE_NUMBA
+from stickslip.simulation.kernel_state import interpreted
 from stickslip.simulation.step_rules import saturate
 from stickslip.toml_io import loads_toml
 
@@ -74,11 +75,11 @@ def _run(scenario: Scenario, kind: str):
 def test_saturate_is_one_elementwise_rule_for_scalars_and_arrays():
     tau = np.array([np.nan, 100.0, -100.0, 5.0, -3.0])
     limit = np.array([1.0, 87.0, 87.0, np.inf, 3.0])
-    on_arrays = python_version(saturate)(tau, limit)
+    on_arrays = interpreted(saturate)(tau, limit)
     per_joint = np.array([saturate(a, b) for a, b in zip(tau, limit, strict=True)])  # compiled
     np.testing.assert_array_equal(on_arrays, [np.nan, 87.0, -87.0, 5.0, -3.0])
     np.testing.assert_array_equal(per_joint, on_arrays)
-    batch = python_version(saturate)(np.full((2, 5), -200.0), limit)  # (B, nv) against (nv,)
+    batch = interpreted(saturate)(np.full((2, 5), -200.0), limit)  # (B, nv) against (nv,)
     np.testing.assert_array_equal(batch[1], [-1.0, -87.0, -87.0, -200.0, -3.0])
 
 

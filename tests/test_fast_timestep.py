@@ -14,7 +14,8 @@ from stickslip.controllers import make_controller
 from stickslip.exceptions import ParameterError
 from stickslip.friction import make_friction
 from stickslip.simulation import lcp_kernel
-from stickslip.simulation.jit import HAVE_NUMBA, python_version
+from stickslip.simulation.jit import HAVE_NUMBA
+from stickslip.simulation.kernel_state import interpreted
 
 needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason="numba (the 'fast' extra) not installed")
 
@@ -162,7 +163,7 @@ def test_the_box_solve_solves_its_problem_in_both_builds(rng):
         c = rng.standard_normal(n)
         bound = rng.uniform(0.0, 1.5, n)
         solutions = []
-        for kernel in (lcp_kernel.box_lcp, python_version(lcp_kernel.box_lcp)):
+        for kernel in (lcp_kernel.box_lcp, interpreted(lcp_kernel.box_lcp)):
             f, w, held = np.empty(n), np.empty(n), np.empty(n, bool)
             assert kernel(W, c, bound, f, w, held) == lcp_kernel.OK
             residual = W @ f + c

@@ -19,7 +19,8 @@ from stickslip.results.summary import summarize
 from stickslip.robot.limits import STOP_ULPS
 from stickslip.scenario import Scenario
 from stickslip.simulation import box_kernel, lcp_kernel
-from stickslip.simulation.jit import HAVE_NUMBA, python_version
+from stickslip.simulation.jit import HAVE_NUMBA
+from stickslip.simulation.kernel_state import interpreted
 from stickslip.simulation.timestep import TimestepSimulator
 
 ROBOTS = Path(__file__).resolve().parents[1] / "robots"
@@ -154,7 +155,7 @@ def test_box_with_one_sided_bounds_meets_its_conditions_in_both_builds(rng):
         lo[side > 0], hi[side < 0] = -np.inf, np.inf
         free = lo < hi  # a row with b = 0 and no stop is fixed at 0: no condition
         out = []
-        for kernel in (lcp_kernel.box_mlcp, python_version(lcp_kernel.box_mlcp)):
+        for kernel in (lcp_kernel.box_mlcp, interpreted(lcp_kernel.box_mlcp)):
             f, w, held = np.empty(n), np.empty(n), np.empty(n, bool)
             assert kernel(W, c, lo, hi, f, w, held) == lcp_kernel.OK
             r = W @ f + c
@@ -256,7 +257,7 @@ def test_the_step_with_stops_meets_the_stop_conditions(rng):
         f_slip = np.where(v != 0.0, -np.sign(v) * slip, 0.0)
         v_free = v + dt * Minv @ (rng.uniform(-50.0, 50.0, n) + f_slip)
         outs = []
-        for kernel in (box_kernel.box_friction, python_version(box_kernel.box_friction)):
+        for kernel in (box_kernel.box_friction, interpreted(box_kernel.box_friction)):
             v_next, f, f_stop, held = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
             S = np.zeros((lcp_kernel.S_ROWS + 3 * n, n))
             Z = np.zeros((lcp_kernel.Z_ROWS, n), np.int64)

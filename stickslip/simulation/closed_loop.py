@@ -20,10 +20,10 @@ from ..friction.friction import Friction, StatefulFriction
 from ..reference import Reference, RefSample
 from ..robot import Robot, Terms
 from ..robot.limits import effort_limit
-from .jit import python_version
+from .kernel_state import interpreted
 from .step_rules import saturate
 
-_saturate = python_version(saturate)  # on arrays: (nv,) or (B, nv) against (nv,)
+_saturate = interpreted(saturate)  # on arrays: (nv,) or (B, nv) against (nv,)
 
 
 @dataclass

@@ -260,7 +260,3 @@ def threading_layer() -> str | None:
     except ValueError:  # no parallel function has run yet
         return None
 
-
-def python_version(func: Any) -> Any:
-    """The plain-Python function behind a kernel (itself without numba)."""
-    return getattr(func, "py_func", func)

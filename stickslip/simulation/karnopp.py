@@ -33,13 +33,12 @@ import numpy as np
 from ..friction.friction import Friction
 from ..results.trajectory import EventKind
 from .closed_loop import ClosedLoop
-from .jit import python_version
 from .kernel_state import interpreted as _interpreted
 from .options import SimulationOptions
 from .recorder import Recorder
 from .step_rules import FINE, diverged, diverged_arrays, divergence_error, saturate
 
-_saturate = python_version(saturate)  # on (nv,) arrays
+_saturate = _interpreted(saturate)  # on (nv,) arrays
 
 
 def _slip_and_bound(friction: Friction) -> Callable[[np.ndarray, np.ndarray], tuple]:

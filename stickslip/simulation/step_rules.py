@@ -136,7 +136,7 @@ def saturate(tau, limit):
 
     Elementwise: scalars in the compiled loops, arrays (``(nv,)`` or ``(B, nv)`` against
     ``(nv,)``) when the numpy side calls the plain function
-    (:func:`~.jit.python_version`). ``limit = inf`` leaves ``tau`` unchanged; a NaN
+    (:func:`~.kernel_state.interpreted`). ``limit = inf`` leaves ``tau`` unchanged; a NaN
     torque stays NaN (the divergence check sees it)."""
     return np.minimum(np.maximum(tau, -limit), limit)
 
